@@ -1,0 +1,206 @@
+"""A bank of geared permanent-magnet DC motors, one per active joint (paper eqs. 2-5).
+
+Per joint i (all diagonal in the paper's matrix form):
+
+    J thm_dd + B thm_d + r tau = Km I          motor shaft (eq. 2, 5)
+    r thm_d = qd                               gear (eq. 3)
+    R I + L dI/dt + Kb r^-1 qd + phi = v       armature circuit (eqs. 4, 8)
+
+The amplifier saturates the commanded voltage at ``±v_max``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from voltarm.errors import ConfigError, MotorParameterError
+
+FloatArray = np.ndarray
+
+#: Parameter symbol -> (description, unit).
+PARAMETERS: dict[str, tuple[str, str]] = {
+    "R": ("armature resistance", "ohm"),
+    "L": ("armature inductance", "H"),
+    "Kb": ("back-EMF constant", "V s/rad"),
+    "Km": ("torque constant", "N m/A"),
+    "J": ("rotor inertia", "kg m^2"),
+    "B": ("rotor viscous damping", "N m s/rad"),
+    "r": ("gear ratio joint/motor (m/rad for prismatic)", "-"),
+    "v_max": ("amplifier voltage limit", "V"),
+}
+
+
+def _readonly(
+    values: Any, name: str, n: int, joint_names: Sequence[str], source: str
+) -> FloatArray:
+    try:
+        arr = np.array(values, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise MotorParameterError(
+            name, f"{values!r} is not a number", "give numbers", source
+        ) from exc
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise MotorParameterError(
+            name,
+            f"{arr.size} values for {n} active joints",
+            f"give one value per joint ({', '.join(joint_names)}) or a single scalar",
+            source,
+        )
+    for i, value in enumerate(arr):
+        if not np.isfinite(value) or value <= 0.0:
+            raise MotorParameterError(
+                name,
+                f"value {value} for joint {joint_names[i]!r} is not positive and finite",
+                f"{PARAMETERS[name][0]} must be > 0 [{PARAMETERS[name][1]}]",
+                source,
+            )
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class MotorBank:
+    """Parameters of one geared PMDC motor per active joint, as read-only arrays of length n.
+
+    Attributes:
+        R: Armature resistance [ohm].
+        L: Armature inductance [H].
+        Kb: Back-EMF constant [V s/rad].
+        Km: Torque constant [N m/A].
+        J: Rotor inertia [kg m^2].
+        B: Rotor viscous damping [N m s/rad].
+        r: Gear ratio, joint over motor [-] (r = 0.01 is 100:1; m/rad for a prismatic joint).
+        v_max: Amplifier voltage limit [V].
+        joint_names: The joints the motors drive, in order.
+    """
+
+    R: FloatArray
+    L: FloatArray
+    Kb: FloatArray
+    Km: FloatArray
+    J: FloatArray
+    B: FloatArray
+    r: FloatArray
+    v_max: FloatArray
+    joint_names: tuple[str, ...] = field(default=())
+
+    @classmethod
+    def create(
+        cls,
+        n: int | None = None,
+        joint_names: Sequence[str] | None = None,
+        source: str = "",
+        **params: float | Sequence[float],
+    ) -> MotorBank:
+        """Build and validate a bank from keyword arguments; a scalar applies to every joint.
+
+        Args:
+            n: Number of motors (defaults to ``len(joint_names)``).
+            joint_names: Joint names for messages and tables.
+            source: Where the values come from (a file), for messages.
+            **params: ``R, L, Kb, Km, J, B, r, v_max`` (all required).
+
+        Returns:
+            The validated bank.
+
+        Raises:
+            MotorParameterError: A parameter is missing, unknown, of the wrong length, or not
+                positive and finite.
+        """
+        if n is None:
+            if joint_names is None:
+                raise MotorParameterError("n", "unknown number of motors", "give n or joint_names")
+            n = len(joint_names)
+        names = tuple(joint_names) if joint_names is not None else tuple(f"j{i}" for i in range(n))
+        if len(names) != n:
+            raise MotorParameterError(
+                "joint_names", f"{len(names)} names for {n} motors", "", source
+            )
+        unknown = sorted(set(params) - set(PARAMETERS))
+        if unknown:
+            raise MotorParameterError(
+                unknown[0],
+                "unknown parameter",
+                f"valid parameters: {', '.join(PARAMETERS)}",
+                source,
+            )
+        missing = [p for p in PARAMETERS if p not in params]
+        if missing:
+            raise MotorParameterError(
+                missing[0], "missing", f"every motor table needs {', '.join(PARAMETERS)}", source
+            )
+        arrays = {p: _readonly(params[p], p, n, names, source) for p in PARAMETERS}
+        return cls(**arrays, joint_names=names)
+
+    @classmethod
+    def from_mapping(
+        cls, table: Mapping[str, Any], joint_names: Sequence[str], source: str = "motor table"
+    ) -> MotorBank:
+        """Build a bank from a mapping such as a parsed ``motors.yaml``.
+
+        Raises:
+            MotorParameterError: As :meth:`create`; the message names the source.
+        """
+        return cls.create(joint_names=joint_names, source=source, **dict(table))
+
+    @classmethod
+    def from_yaml(cls, path: str | Path, joint_names: Sequence[str]) -> MotorBank:
+        """Load a motor table from a YAML file (keys ``R, L, Kb, Km, J, B, r, v_max``).
+
+        Raises:
+            ConfigError: If the file is missing or is not a mapping.
+            MotorParameterError: If a parameter is invalid.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise ConfigError(f"motor table not found: {str(path)!r}")
+        try:
+            table = yaml.safe_load(path.read_text())
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"motor table {str(path)!r} is not valid YAML: {exc}") from exc
+        if not isinstance(table, dict):
+            raise ConfigError(f"motor table {str(path)!r} must be a mapping of R, L, Kb, ...")
+        return cls.from_mapping(table, joint_names, source=str(path))
+
+    # --- derived quantities -----------------------------------------------------------------
+
+    @property
+    def n(self) -> int:
+        """Number of motors."""
+        return int(self.R.shape[0])
+
+    @property
+    def reflected_inertia(self) -> FloatArray:
+        """Rotor inertia seen at the joint, ``J / r^2`` [kg m^2 or kg]."""
+        return self.J / self.r**2
+
+    @property
+    def electrical_time_constant(self) -> FloatArray:
+        """``L / R`` [s]."""
+        return self.L / self.R
+
+    def saturate(self, v: FloatArray) -> FloatArray:
+        """The amplifier: commanded voltage -> applied voltage, clipped to ``±v_max`` [V]."""
+        return np.minimum(np.maximum(v, -self.v_max), self.v_max)
+
+    def joint_torque(self, current: FloatArray, qd: FloatArray) -> FloatArray:
+        """Torque the motor delivers to the joint after the gear, ``Km I / r - B qd / r^2``."""
+        return self.Km * current / self.r - self.B * qd / self.r**2
+
+    def table(self) -> str:
+        """A plain-text table of the parameters, one row per joint."""
+        head = f"{'joint':<14}" + "".join(f"{p:>12}" for p in PARAMETERS)
+        units = f"{'':<14}" + "".join(f"{'[' + PARAMETERS[p][1] + ']':>12}" for p in PARAMETERS)
+        rows = [head, units]
+        for i, name in enumerate(self.joint_names):
+            vals = "".join(f"{getattr(self, p)[i]:>12.4g}" for p in PARAMETERS)
+            rows.append(f"{name:<14}{vals}")
+        return "\n".join(rows)

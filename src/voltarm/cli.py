@@ -1,0 +1,123 @@
+"""The ``voltarm`` command line.
+
+Every error voltarm raises on purpose is printed in one or two lines, without a traceback, and the
+command exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from voltarm.errors import ConfigError, VoltarmError
+
+
+def _parse_assignments(items: Sequence[str], what: str) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for item in items:
+        if "=" not in item:
+            raise ConfigError(f"{what} {item!r} is not of the form NAME=VALUE")
+        key, value = item.split("=", 1)
+        out[key.strip()] = value.strip()
+    return out
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from voltarm.actuators import MotorBank
+    from voltarm.robot import Robot
+
+    locked = {k: float(v) for k, v in _parse_assignments(args.lock, "--lock").items()}
+    urdf = Path(args.urdf)
+    probe = Robot.from_urdf(urdf, end_effector=_default_frame(urdf), locked_joints=locked)
+    ee = args.end_effector or probe.end_effector
+    robot = probe if ee == probe.end_effector else Robot.from_urdf(urdf, ee, locked)
+    motors_file = Path(args.motors) if args.motors else urdf.parent / "motors.yaml"
+    np.set_printoptions(precision=5, suppress=True, linewidth=100)
+
+    print(f"robot      {robot.name}  ({urdf})")
+    print(f"active     {robot.nv} joints; locked: {robot.locked_joints or 'none'}")
+    print(f"task frame {robot.end_effector}")
+    print()
+    print(f"{'joint':<14}{'type':<11}{'lower':>9}{'upper':>9}{'effort':>9}{'velocity':>10}")
+    for j in robot.joints:
+        print(
+            f"{j.name:<14}{j.kind:<11}{j.lower:>9.4g}{j.upper:>9.4g}{j.effort:>9.4g}"
+            f"{j.velocity:>10.4g}"
+        )
+    print()
+    print("frames     " + ", ".join(robot.frame_names))
+    print()
+    if motors_file.is_file():
+        motors = MotorBank.from_yaml(motors_file, robot.joint_names)
+        print(f"motors ({motors_file})")
+        print(motors.table())
+    else:
+        print(f"motors     no motor table ({motors_file} not found)")
+    print()
+    q = np.array([float(s) for s in args.q.split(",")]) if args.q else robot.neutral()
+    if q.shape != (robot.nq,):
+        raise ConfigError(f"--q needs {robot.nq} comma-separated values, got {q.size}")
+    print(f"at q = {q}  [rad, m]")
+    print(f"task position X(q) [m]\n{robot.task_position(q)}")
+    print(f"D(q) [kg m^2, kg]\n{robot.mass_matrix(q)}")
+    print(f"G(q) [N m, N]\n{robot.gravity(q)}")
+    return 0
+
+
+def _default_frame(urdf: Path) -> str:
+    """``tool0`` if the URDF has it, else the last link (the usual tool of a serial chain)."""
+    import xml.etree.ElementTree as ET
+
+    from voltarm.errors import MalformedURDFError, URDFNotFoundError
+
+    if not urdf.is_file():
+        raise URDFNotFoundError(str(urdf), "no such file")
+    try:
+        links = [e.get("name", "") for e in ET.parse(urdf).getroot().iter("link")]
+    except ET.ParseError as exc:
+        raise MalformedURDFError(str(urdf), f"XML does not parse: {exc}") from exc
+    if not links:
+        raise MalformedURDFError(str(urdf), "no <link> in the description")
+    return "tool0" if "tool0" in links else links[-1]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``voltarm`` command."""
+    parser = argparse.ArgumentParser(
+        prog="voltarm",
+        description="Simulate and control electrically driven robot manipulators.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    info = sub.add_parser("info", help="print a robot's joints, frames, motors and dynamics")
+    info.add_argument("urdf", help="URDF file")
+    info.add_argument("--end-effector", help="task frame (default: tool0 or the last link)")
+    info.add_argument(
+        "--lock", action="append", default=[], metavar="JOINT=VALUE", help="lock a joint"
+    )
+    info.add_argument("--motors", help="motor table YAML (default: motors.yaml beside the URDF)")
+    info.add_argument("--q", help="configuration, comma-separated (default: neutral)")
+    info.set_defaults(func=_cmd_info)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``voltarm`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except VoltarmError as exc:
+        print(f"voltarm: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("voltarm: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,439 @@
+"""The rigid-body arm: a URDF turned into a Pinocchio model, its dynamics terms and task kinematics.
+
+Notation follows the paper (eq. 1): ``D(q) qdd + C(q, qd) qd + G(q) = tau``. The task point is the
+origin of a chosen frame (``end_effector``); its Jacobian is the linear part of the frame Jacobian
+expressed in the world-aligned frame at that point (eq. 9), and ``Jdot qd`` its bias acceleration
+(eq. 10).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import yourdfpy
+
+from voltarm.errors import (
+    FrameNotFoundError,
+    InverseKinematicsError,
+    JointNotFoundError,
+    MalformedURDFError,
+    RobotModelError,
+    StateError,
+    UnsupportedJointError,
+    URDFNotFoundError,
+)
+from voltarm.robot.sources import example_robot_data_share, example_robot_urdf
+
+FloatArray = np.ndarray
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True)
+class JointInfo:
+    """One active (motor-driven) joint.
+
+    Attributes:
+        name: URDF joint name.
+        kind: ``"revolute"`` or ``"prismatic"``.
+        lower: Lower position limit [rad or m].
+        upper: Upper position limit [rad or m].
+        effort: Effort limit [N m or N].
+        velocity: Velocity limit [rad/s or m/s].
+    """
+
+    name: str
+    kind: str
+    lower: float
+    upper: float
+    effort: float
+    velocity: float
+
+
+def _resolve_package_path(filename: str, package_dirs: Sequence[Path], urdf_dir: Path) -> str:
+    """Resolve ``package://pkg/rest`` (or a relative path) against the package directories."""
+    if filename.startswith("package://"):
+        rest = filename[len("package://") :]
+        for base in package_dirs:
+            candidate = Path(base) / rest
+            if candidate.exists():
+                return str(candidate)
+        return filename
+    if filename.startswith("file://"):
+        return filename[len("file://") :]
+    path = Path(filename)
+    return str(path if path.is_absolute() else urdf_dir / path)
+
+
+def _check_urdf(path: Path, package_dirs: Sequence[Path]) -> yourdfpy.URDF:
+    """Parse and validate a URDF with yourdfpy; return the parsed description.
+
+    Raises:
+        MalformedURDFError: If the XML does not parse or the description is incomplete.
+    """
+    try:
+        ET.parse(path)
+    except ET.ParseError as exc:
+        raise MalformedURDFError(str(path), f"XML does not parse: {exc}") from exc
+    urdf_dir = path.parent
+
+    def handler(fname: str) -> str:
+        return _resolve_package_path(fname, package_dirs, urdf_dir)
+
+    yd_logger = logging.getLogger("yourdfpy")
+    previous = yd_logger.level
+    yd_logger.setLevel(logging.ERROR)
+    try:
+        desc = yourdfpy.URDF.load(
+            str(path), build_scene_graph=False, load_meshes=False, filename_handler=handler
+        )
+    except Exception as exc:  # yourdfpy raises assorted types on bad input
+        raise MalformedURDFError(str(path), f"{type(exc).__name__}: {exc}") from exc
+    finally:
+        yd_logger.setLevel(previous)
+    if not desc.validate():
+        reasons = "; ".join(str(e) for e in desc.errors)
+        raise MalformedURDFError(str(path), reasons or "yourdfpy validation failed")
+    if desc.robot is None or not desc.robot.links:
+        raise MalformedURDFError(str(path), "no <link> in the description")
+    return desc
+
+
+class Robot:
+    """An arm whose active joints are all revolute or prismatic, with one task frame.
+
+    Build it with :meth:`from_urdf` or :meth:`from_example_robot_data`. All arrays returned are new
+    arrays (never views into Pinocchio's data).
+
+    Attributes:
+        model: The (reduced) Pinocchio model. Treat as read-only.
+        end_effector: Name of the task frame.
+        urdf_path: The URDF it came from.
+        package_dirs: Folders used to resolve ``package://`` paths.
+        locked_joints: Joints removed from the model, name -> locked value.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        end_effector: str,
+        *,
+        urdf_path: Path,
+        package_dirs: Sequence[Path] = (),
+        locked_joints: Mapping[str, float] | None = None,
+        full_model: pin.Model | None = None,
+        reference_configuration: FloatArray | None = None,
+        description: yourdfpy.URDF | None = None,
+    ) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.urdf_path = Path(urdf_path)
+        self.package_dirs = tuple(Path(p) for p in package_dirs)
+        self.locked_joints = dict(locked_joints or {})
+        self.full_model = full_model if full_model is not None else model
+        self.reference_configuration = (
+            np.asarray(reference_configuration, dtype=float).copy()
+            if reference_configuration is not None
+            else pin.neutral(self.full_model)
+        )
+        self.description = description
+        self.joints = self._active_joints()
+        if not model.existFrame(end_effector):
+            raise FrameNotFoundError(end_effector, self.frame_names)
+        self.end_effector = end_effector
+        self.frame_id = model.getFrameId(end_effector)
+        self._zeros = np.zeros(model.nv)
+
+    # --- construction -----------------------------------------------------------------------
+
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | Path,
+        end_effector: str,
+        locked_joints: Mapping[str, float] | None = None,
+        package_dirs: Sequence[str | Path] | None = None,
+    ) -> Robot:
+        """Load an arm from a URDF file.
+
+        Args:
+            path: The URDF file.
+            end_effector: Name of the task frame (a link or any frame of the model).
+            locked_joints: Joints to remove from the model, name -> locked value [rad or m].
+            package_dirs: Folders that contain the packages named by ``package://`` mesh paths.
+                The URDF's folder and example-robot-data's share folder are always searched.
+
+        Returns:
+            The robot.
+
+        Raises:
+            URDFNotFoundError: If the file does not exist.
+            MalformedURDFError: If it is not a valid URDF.
+            JointNotFoundError: If a locked joint is not in the model.
+            FrameNotFoundError: If the task frame is not in the model (lists the valid ones).
+            UnsupportedJointError: If an active joint is not a 1-DOF revolute or prismatic joint.
+        """
+        path = Path(path).expanduser()
+        if not path.is_file():
+            hint = "no such file" if not path.exists() else "not a file"
+            raise URDFNotFoundError(str(path), hint)
+        dirs = [Path(p) for p in (package_dirs or [])] + [path.parent]
+        with contextlib.suppress(URDFNotFoundError):
+            dirs.append(example_robot_data_share())
+        desc = _check_urdf(path, dirs)
+        try:
+            full = pin.buildModelFromUrdf(str(path))
+        except (ValueError, RuntimeError) as exc:
+            raise MalformedURDFError(str(path), f"Pinocchio cannot build it: {exc}") from exc
+        locked = dict(locked_joints or {})
+        q_ref = pin.neutral(full)
+        lock_ids = []
+        valid = [n for n in list(full.names)[1:]]
+        for name, value in locked.items():
+            if not full.existJointName(name):
+                raise JointNotFoundError(name, valid)
+            jid = full.getJointId(name)
+            joint = full.joints[jid]
+            if joint.nq != 1:
+                raise UnsupportedJointError(
+                    f"cannot lock joint {name!r} at a scalar value: it has {joint.nq} coordinates"
+                )
+            lower = full.lowerPositionLimit[joint.idx_q]
+            upper = full.upperPositionLimit[joint.idx_q]
+            if not lower - 1e-12 <= float(value) <= upper + 1e-12:
+                raise RobotModelError(
+                    f"cannot lock joint {name!r} at {value}: outside its limits [{lower}, {upper}]"
+                )
+            q_ref[joint.idx_q] = float(value)
+            lock_ids.append(jid)
+        model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else pin.Model(full)
+        return cls(
+            model,
+            end_effector,
+            urdf_path=path,
+            package_dirs=dirs,
+            locked_joints=locked,
+            full_model=full,
+            reference_configuration=q_ref,
+            description=desc,
+        )
+
+    @classmethod
+    def from_example_robot_data(
+        cls,
+        name: str,
+        end_effector: str | None = None,
+        locked_joints: Mapping[str, float] | None = None,
+    ) -> Robot:
+        """Load a known arm of ``example-robot-data`` (see :data:`voltarm.robot.sources.ARMS`).
+
+        Args:
+            name: The arm's name, e.g. ``"ur5"`` or ``"panda"``.
+            end_effector: Task frame; defaults to the arm's tool frame.
+            locked_joints: Joints to lock; defaults to the arm's gripper joints.
+
+        Returns:
+            The robot.
+        """
+        path, entry = example_robot_urdf(name)
+        return cls.from_urdf(
+            path,
+            end_effector or entry.end_effector,
+            entry.locked_joints if locked_joints is None else locked_joints,
+            package_dirs=[example_robot_data_share()],
+        )
+
+    def _active_joints(self) -> tuple[JointInfo, ...]:
+        m = self.model
+        infos = []
+        for jid in range(1, m.njoints):
+            joint = m.joints[jid]
+            short = joint.shortname()
+            if joint.nq != 1 or joint.nv != 1:
+                raise UnsupportedJointError(
+                    f"joint {m.names[jid]!r} is a {short} with nq={joint.nq}, nv={joint.nv}; "
+                    "voltarm drives revolute and prismatic joints with bounded limits "
+                    "(lock it, or give the URDF joint type revolute with limits)"
+                )
+            kind = "prismatic" if short.startswith("JointModelP") else "revolute"
+            i = joint.idx_q
+            infos.append(
+                JointInfo(
+                    name=m.names[jid],
+                    kind=kind,
+                    lower=float(m.lowerPositionLimit[i]),
+                    upper=float(m.upperPositionLimit[i]),
+                    effort=float(m.effortLimit[i]),
+                    velocity=float(m.velocityLimit[i]),
+                )
+            )
+        return tuple(infos)
+
+    # --- description ------------------------------------------------------------------------
+
+    @property
+    def name(self) -> str:
+        """The model's name (the URDF robot name)."""
+        return str(self.model.name)
+
+    @property
+    def nq(self) -> int:
+        """Number of position coordinates of the active joints."""
+        return int(self.model.nq)
+
+    @property
+    def nv(self) -> int:
+        """Number of velocity coordinates (= number of motors)."""
+        return int(self.model.nv)
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the active joints, in the order of q."""
+        return [j.name for j in self.joints]
+
+    @property
+    def frame_names(self) -> list[str]:
+        """Names of all frames of the model."""
+        return [f.name for f in self.model.frames]
+
+    @property
+    def lower_limits(self) -> FloatArray:
+        """Lower position limits [rad or m]."""
+        return np.array([j.lower for j in self.joints])
+
+    @property
+    def upper_limits(self) -> FloatArray:
+        """Upper position limits [rad or m]."""
+        return np.array([j.upper for j in self.joints])
+
+    def neutral(self) -> FloatArray:
+        """The neutral configuration, moved inside the joint limits."""
+        return np.clip(pin.neutral(self.model), self.lower_limits, self.upper_limits)
+
+    def _check(self, name: str, value: FloatArray, size: int) -> FloatArray:
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != (size,):
+            raise StateError(f"{name} must have shape ({size},), got {arr.shape}")
+        return arr
+
+    # --- dynamics (eq. 1) -------------------------------------------------------------------
+
+    def mass_matrix(self, q: FloatArray) -> FloatArray:
+        """Joint-space inertia matrix D(q) [kg m^2, kg], symmetric, n x n (no rotor inertia)."""
+        q = self._check("q", q, self.nq)
+        M = pin.crba(self.model, self.data, q)
+        return np.triu(M) + np.triu(M, 1).T
+
+    def coriolis(self, q: FloatArray, qd: FloatArray) -> FloatArray:
+        """Centrifugal and Coriolis torques C(q, qd) qd [N m or N], n."""
+        q = self._check("q", q, self.nq)
+        qd = self._check("qd", qd, self.nv)
+        nle = pin.nonLinearEffects(self.model, self.data, q, qd)
+        g = pin.computeGeneralizedGravity(self.model, self.data, q)
+        return np.array(nle - g)
+
+    def gravity(self, q: FloatArray) -> FloatArray:
+        """Gravity torques G(q) [N m or N], n."""
+        q = self._check("q", q, self.nq)
+        return np.array(pin.computeGeneralizedGravity(self.model, self.data, q))
+
+    def energy(self, q: FloatArray, qd: FloatArray) -> tuple[float, float]:
+        """Kinetic and potential energy of the rigid bodies [J] (no rotor inertia)."""
+        q = self._check("q", q, self.nq)
+        qd = self._check("qd", qd, self.nv)
+        D = self.mass_matrix(q)
+        kinetic = 0.5 * float(qd @ D @ qd)
+        potential = float(pin.computePotentialEnergy(self.model, self.data, q))
+        return kinetic, potential
+
+    # --- task kinematics (eqs. 9-10) --------------------------------------------------------
+
+    def task_position(self, q: FloatArray) -> FloatArray:
+        """Origin of the task frame in the world frame [m], 3."""
+        q = self._check("q", q, self.nq)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return np.array(self.data.oMf[self.frame_id].translation)
+
+    def task_rotation(self, q: FloatArray) -> FloatArray:
+        """Orientation of the task frame in the world frame, 3 x 3."""
+        q = self._check("q", q, self.nq)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return np.array(self.data.oMf[self.frame_id].rotation)
+
+    def task_jacobian(self, q: FloatArray) -> FloatArray:
+        """Linear Jacobian of the task point, world-aligned [m/rad or -], 3 x n (eq. 9)."""
+        q = self._check("q", q, self.nq)
+        J = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)
+        return np.array(J[:3])
+
+    def task_kinematics(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Task position and linear Jacobian in one kinematics pass.
+
+        Args:
+            q: Joint positions [rad or m] (not checked: this is the controller's hot path).
+
+        Returns:
+            ``(X, J)``: position [m], 3, and Jacobian, 3 x n.
+        """
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacement(model, data, self.frame_id)
+        J = pin.getFrameJacobian(model, data, self.frame_id, _LWA)
+        return np.array(data.oMf[self.frame_id].translation), np.array(J[:3])
+
+    def task_bias_acceleration(self, q: FloatArray, qd: FloatArray) -> FloatArray:
+        """``Jdot(q, qd) qd`` [m/s^2], 3: the task point's acceleration when qdd = 0 (eq. 10)."""
+        q = self._check("q", q, self.nq)
+        qd = self._check("qd", qd, self.nv)
+        pin.forwardKinematics(self.model, self.data, q, qd, self._zeros)
+        acc = pin.getFrameClassicalAcceleration(self.model, self.data, self.frame_id, _LWA)
+        return np.array(acc.linear)
+
+    def inverse_kinematics(
+        self,
+        target: FloatArray,
+        q0: FloatArray | None = None,
+        *,
+        tol: float = 1e-10,
+        max_iter: int = 200,
+        damping: float = 1e-6,
+    ) -> FloatArray:
+        """Joint positions that put the task point at ``target`` (damped Newton, within limits).
+
+        Args:
+            target: Desired task position [m], 3.
+            q0: Starting guess; it selects the branch (e.g. the SCARA's elbow sign).
+            tol: Position tolerance [m].
+            max_iter: Iteration limit.
+            damping: Levenberg-Marquardt damping [m].
+
+        Returns:
+            The joint positions.
+
+        Raises:
+            InverseKinematicsError: If the target is not reached within the joint limits.
+        """
+        target = self._check("target", target, 3)
+        q = self.neutral() if q0 is None else self._check("q0", q0, self.nq).copy()
+        lo, hi = self.lower_limits, self.upper_limits
+        err = np.inf
+        for _ in range(max_iter):
+            x, J = self.task_kinematics(q)
+            dx = target - x
+            err = float(np.linalg.norm(dx))
+            if err < tol:
+                return q
+            JJt = J @ J.T + damping**2 * np.eye(3)
+            q = np.clip(q + J.T @ np.linalg.solve(JJt, dx), lo, hi)
+        raise InverseKinematicsError(
+            f"inverse kinematics of frame {self.end_effector!r} did not reach "
+            f"{np.round(target, 6).tolist()} m within the joint limits "
+            f"(residual {err:.3g} m after {max_iter} iterations); the point may be out of reach"
+        )
