@@ -10,6 +10,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -68,6 +69,70 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _resolved_config(loaded: Any) -> dict[str, Any]:
+    cfg = loaded.config.model_dump(mode="json")
+    cfg["controller"] = {"type": loaded.config.controller.type}
+    cfg["controller"].update(loaded.controller.model_dump(mode="json"))
+    return dict(cfg)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from voltarm.analysis import format_table, summary
+    from voltarm.analysis.plots import write_figures
+    from voltarm.config import load_config
+    from voltarm.errors import SimulationError
+    from voltarm.experiment import Experiment
+    from voltarm.runs import FIGURES, write_run
+
+    loaded = load_config(args.config, args.set)
+    exp = Experiment.build(loaded)
+    cfg = loaded.config
+    parent = Path(args.out) if args.out else (cfg.outputs.dir or Path("runs"))
+    print(
+        f"{loaded.name}: {exp.robot.name} ({exp.robot.nv} joints), controller "
+        f"{exp.controller.name}, T = {cfg.sampling_period:g} s, {cfg.duration:g} s "
+        f"({exp.ticks} ticks, RK4 x {exp.substeps})",
+        flush=True,
+    )
+    bar = tqdm(
+        total=exp.ticks, unit="tick", desc=loaded.name, file=sys.stderr,
+        disable=args.quiet, mininterval=0.5, leave=False,
+    )  # fmt: skip
+
+    def progress(done: int, total: int) -> None:
+        bar.update(done - bar.n)
+
+    error: SimulationError | None = None
+    try:
+        result = exp.run(progress=progress)
+    except SimulationError as exc:
+        error = exc
+        result = exc.result
+    finally:
+        bar.close()
+    metrics = summary(result)
+    metrics["experiment"] = loaded.name
+    if error is not None:
+        metrics["error"] = str(error)
+
+    def extras(folder: Path) -> None:
+        if cfg.outputs.figures and not args.no_figures:
+            write_figures(result, folder / FIGURES)
+
+    folder = write_run(
+        parent, loaded.name, result, _resolved_config(loaded), metrics, extras, error is not None
+    )
+    print(format_table(metrics))
+    print(f"run folder: {folder}")
+    if error is not None:
+        print(f"voltarm: error: run stopped early: {error}", file=sys.stderr)
+        print(f"voltarm: the {len(result)} ticks recorded are kept in {folder}", file=sys.stderr)
+        return 2
+    return 0
+
+
 def _default_frame(urdf: Path) -> str:
     """``tool0`` if the URDF has it, else the last link (the usual tool of a serial chain)."""
     import xml.etree.ElementTree as ET
@@ -102,6 +167,19 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--motors", help="motor table YAML (default: motors.yaml beside the URDF)")
     info.add_argument("--q", help="configuration, comma-separated (default: neutral)")
     info.set_defaults(func=_cmd_info)
+
+    run = sub.add_parser("run", help="run a YAML experiment and write a new run folder")
+    run.add_argument("config", help="experiment YAML (see configs/)")
+    run.add_argument(
+        "--out", help="folder that holds the run folders (default: outputs.dir or runs/)"
+    )
+    run.add_argument(
+        "--set", action="append", default=[], metavar="KEY.PATH=VALUE",
+        help="override a config value, e.g. --set controller.alpha=0",
+    )  # fmt: skip
+    run.add_argument("--no-figures", action="store_true", help="skip the figures")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=_cmd_run)
     return parser
 
 

@@ -1,0 +1,212 @@
+"""Loading a YAML experiment: overrides, relative paths, validation with the key's full path."""
+
+from __future__ import annotations
+
+import types
+import typing
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from voltarm.config.schema import ExperimentConfig
+from voltarm.control import ControllerParams, controller_spec
+from voltarm.errors import ConfigError
+
+_TAGGED = {"trajectory", "disturbance"}
+
+
+@dataclass(frozen=True)
+class LoadedConfig:
+    """A validated experiment and where it came from.
+
+    Attributes:
+        config: The experiment, with every path made absolute.
+        controller: The validated parameters of its controller.
+        path: The YAML file.
+        raw: The mapping that was validated (after overrides and path resolution).
+    """
+
+    config: ExperimentConfig
+    controller: ControllerParams
+    path: Path
+    raw: dict[str, Any]
+
+    @property
+    def name(self) -> str:
+        """The experiment's name: ``name:`` or the file's stem."""
+        return self.config.name or self.path.stem
+
+
+def _loc_path(loc: Sequence[int | str]) -> str:
+    parts: list[str] = []
+    previous: int | str | None = None
+    for item in loc:
+        # Drop the tag pydantic puts after a discriminated union (trajectory.circle.radius).
+        tagged = previous in _TAGGED and previous != "disturbance"
+        tagged = tagged or (isinstance(previous, int) and parts and parts[0] == "disturbance")
+        if tagged and isinstance(item, str):
+            previous = None
+            continue
+        parts.append(f"[{item}]" if isinstance(item, int) else str(item))
+        previous = item
+    return ".".join(parts).replace(".[", "[")
+
+
+def _unwrap(annotation: Any) -> list[type[BaseModel]]:
+    """The pydantic models an annotation can hold (through Optional, list, unions)."""
+    origin = typing.get_origin(annotation)
+    if origin is typing.Annotated:
+        return _unwrap(typing.get_args(annotation)[0])
+    if origin in (typing.Union, types.UnionType, list):
+        out: list[type[BaseModel]] = []
+        for arg in typing.get_args(annotation):
+            out.extend(_unwrap(arg))
+        return out
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    return []
+
+
+def _valid_keys(model: type[BaseModel], loc: Sequence[int | str], data: Any) -> list[str]:
+    """Field names of the section that holds the last element of ``loc``."""
+    models = [model]
+    node = data
+    for item in loc[:-1]:
+        if isinstance(item, int):
+            node = node[item] if isinstance(node, list) and item < len(node) else None
+            continue
+        nxt: list[type[BaseModel]] = []
+        for m in models:
+            field = m.model_fields.get(str(item))
+            if field is not None:
+                nxt.extend(_unwrap(field.annotation))
+        node = node.get(item) if isinstance(node, dict) else None
+        # Pick the union member whose ``type`` tag matches the data.
+        if isinstance(node, dict) and "type" in node and len(nxt) > 1:
+            tagged = [
+                m
+                for m in nxt
+                if "type" in m.model_fields
+                and node["type"] in typing.get_args(m.model_fields["type"].annotation)
+            ]
+            nxt = tagged or nxt
+        models = nxt
+        if not models:
+            return []
+    keys: list[str] = []
+    for m in models:
+        keys.extend(k for k in m.model_fields if k not in keys)
+    return keys
+
+
+def _format(exc: ValidationError, model: type[BaseModel], data: Any, prefix: str = "") -> str:
+    lines = []
+    for err in exc.errors():
+        loc = tuple(err["loc"])
+        path = _loc_path(loc)
+        if prefix:
+            path = f"{prefix}.{path}" if path else prefix
+        if err["type"] == "extra_forbidden":
+            valid = _valid_keys(model, loc, data)
+            hint = f" (valid keys: {', '.join(valid)})" if valid else ""
+            lines.append(f"{path}: unknown key{hint}")
+        elif err["type"] == "missing":
+            lines.append(f"{path}: required key is missing")
+        else:
+            got = err.get("input")
+            shown = repr(got) if not isinstance(got, dict | list) else type(got).__name__
+            lines.append(f"{path}: {err['msg']} (got {shown})")
+    return "; ".join(dict.fromkeys(lines))
+
+
+def _set_override(raw: dict[str, Any], assignment: str) -> None:
+    if "=" not in assignment:
+        raise ConfigError(f"--set {assignment!r}: expected KEY.PATH=VALUE")
+    key, text = assignment.split("=", 1)
+    parts = [p for p in key.strip().split(".") if p]
+    if not parts:
+        raise ConfigError(f"--set {assignment!r}: empty key")
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"--set {key}: value {text!r} is not valid YAML: {exc}") from exc
+    node: Any = raw
+    for i, part in enumerate(parts[:-1]):
+        if isinstance(node, list) and part.isdigit() and int(part) < len(node):
+            node = node[int(part)]
+            continue
+        if not isinstance(node, dict):
+            raise ConfigError(f"--set {key}: {'.'.join(parts[: i + 1])} is not a section")
+        node = node.setdefault(part, {})
+    last = parts[-1]
+    if isinstance(node, list) and last.isdigit() and int(last) < len(node):
+        node[int(last)] = value
+    elif isinstance(node, dict):
+        node[last] = value
+    else:
+        raise ConfigError(f"--set {key}: {'.'.join(parts[:-1])} is not a section")
+
+
+def _resolve(base: Path, value: Any) -> Any:
+    if isinstance(value, str) and value:
+        p = Path(value).expanduser()
+        return str(p if p.is_absolute() else (base / p).resolve())
+    return value
+
+
+def _resolve_paths(raw: dict[str, Any], base: Path) -> None:
+    robot = raw.get("robot")
+    if isinstance(robot, dict):
+        if "urdf" in robot:
+            robot["urdf"] = _resolve(base, robot["urdf"])
+        if isinstance(robot.get("package_dirs"), list):
+            robot["package_dirs"] = [_resolve(base, p) for p in robot["package_dirs"]]
+    if isinstance(raw.get("motors"), str):
+        raw["motors"] = _resolve(base, raw["motors"])
+    outputs = raw.get("outputs")
+    if isinstance(outputs, dict) and outputs.get("dir"):
+        outputs["dir"] = _resolve(base, outputs["dir"])
+
+
+def load_config(path: str | Path, overrides: Sequence[str] = ()) -> LoadedConfig:
+    """Read, override, resolve and validate an experiment.
+
+    Args:
+        path: The YAML file.
+        overrides: ``KEY.PATH=VALUE`` assignments applied before validation (values are YAML).
+
+    Returns:
+        The validated experiment.
+
+    Raises:
+        ConfigError: On a missing file, invalid YAML, an unknown key or a wrong type; the message
+            names the file and the key's full path.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file not found: {str(path)!r}")
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}".replace("\n", " ")) from exc
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: an experiment must be a mapping of sections")
+    for assignment in overrides:
+        _set_override(raw, assignment)
+    _resolve_paths(raw, path.resolve().parent)
+    try:
+        config = ExperimentConfig.model_validate(raw)
+    except ValidationError as exc:
+        raise ConfigError(f"{path}: {_format(exc, ExperimentConfig, raw)}") from exc
+    spec = controller_spec(config.controller.type)
+    params_raw = config.controller_params()
+    try:
+        params = spec.params.model_validate(params_raw)
+    except ValidationError as exc:
+        msg = _format(exc, spec.params, params_raw, prefix="controller")
+        raise ConfigError(f"{path}: {msg}") from exc
+    return LoadedConfig(config, params, path, raw)

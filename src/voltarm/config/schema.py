@@ -1,0 +1,238 @@
+"""The typed schema of a YAML experiment.
+
+Every section is a frozen pydantic model that refuses unknown keys. Units are SI and stated next
+to each field. The ``controller`` section is validated in a second stage against the parameter
+model of the registered controller its ``type`` names (see :mod:`voltarm.control.base`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    NonNegativeFloat,
+    PositiveFloat,
+    PositiveInt,
+    model_validator,
+)
+
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Scalars = float | list[float]
+
+
+class Section(BaseModel):
+    """Base of every section: unknown keys are errors, values are frozen."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# --- robot and motors -----------------------------------------------------------------------
+
+
+class InitialState(Section):
+    """The state at t = 0: at rest, currents zero.
+
+    ``q`` gives the joint positions directly; otherwise they come from inverse kinematics of the
+    path's first point, started from ``ik_seed`` (which picks the branch, e.g. the SCARA's elbow
+    ``q2 > 0``) or from the neutral configuration.
+    """
+
+    q: list[float] | None = None  # [rad, m]
+    ik_seed: list[float] | None = None  # [rad, m]
+
+    @model_validator(mode="after")
+    def _one(self) -> InitialState:
+        if self.q is not None and self.ik_seed is not None:
+            raise ValueError("give either q or ik_seed, not both")
+        return self
+
+
+class RobotSection(Section):
+    """Which arm: a URDF file (relative to the config file) or an example-robot-data name."""
+
+    urdf: Path | None = None
+    name: str | None = None
+    package_dirs: list[Path] = []
+    end_effector: str | None = None
+    locked_joints: dict[str, float] = {}  # [rad, m]
+    initial: InitialState = InitialState()
+
+    @model_validator(mode="after")
+    def _source(self) -> RobotSection:
+        if (self.urdf is None) == (self.name is None):
+            raise ValueError(
+                "give exactly one of urdf (a file) and name (an example-robot-data arm)"
+            )
+        if self.urdf is not None and self.end_effector is None:
+            raise ValueError("end_effector is required with urdf")
+        return self
+
+
+class MotorTable(Section):
+    """A motor table inline; each entry a scalar (every joint) or one value per active joint."""
+
+    R: Scalars  # [ohm]
+    L: Scalars  # [H]
+    Kb: Scalars  # [V s/rad]
+    Km: Scalars  # [N m/A]
+    J: Scalars  # [kg m^2]
+    B: Scalars  # [N m s/rad]
+    r: Scalars  # [-] (m/rad for prismatic joints)
+    v_max: Scalars  # [V]
+
+
+# --- trajectory -----------------------------------------------------------------------------
+
+
+class CircleSection(Section):
+    """``X = center + radius (cos th u + sin th w)``, ``th = phase + direction 2 pi t / period``."""
+
+    type: Literal["circle"]
+    center: Vec3  # [m]
+    radius: PositiveFloat  # [m]
+    period: PositiveFloat  # [s]
+    plane: Literal["xy", "yz", "zx", "xz"] = "xy"
+    phase_deg: float = 0.0  # [deg]
+    direction: Literal[1, -1] = 1
+
+
+class LineSection(Section):
+    """A straight move with minimum-jerk timing."""
+
+    type: Literal["line"]
+    start: Vec3  # [m]
+    end: Vec3  # [m]
+    duration: PositiveFloat  # [s]
+    start_time: NonNegativeFloat = 0.0  # [s]
+
+
+class PointToPointSection(Section):
+    """Straight minimum-jerk moves through points, resting ``dwell`` seconds at each."""
+
+    type: Literal["point_to_point"]
+    points: Annotated[list[Vec3], Field(min_length=2)]  # [m]
+    segment_duration: PositiveFloat | list[PositiveFloat]  # [s]
+    dwell: NonNegativeFloat = 0.0  # [s]
+    start_time: NonNegativeFloat = 0.0  # [s]
+
+
+class WaypointsSection(Section):
+    """A clamped cubic spline through waypoints at given times."""
+
+    type: Literal["waypoints"]
+    points: Annotated[list[Vec3], Field(min_length=2)]  # [m]
+    times: list[float]  # [s]
+
+
+TrajectorySection = Annotated[
+    CircleSection | LineSection | PointToPointSection | WaypointsSection,
+    Field(discriminator="type"),
+]
+
+
+# --- disturbances ---------------------------------------------------------------------------
+
+
+class _DisturbanceBase(Section):
+    amplitude: Scalars  # [V]
+    motors: Literal["all"] | list[str] = "all"  # joint names
+
+
+class PulseTrainSection(_DisturbanceBase):
+    """Pulses of ``amplitude`` from ``delay`` on, ``width`` (fraction) of every ``period``."""
+
+    type: Literal["pulse_train"]
+    period: PositiveFloat  # [s]
+    delay: NonNegativeFloat = 0.0  # [s]
+    width: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5  # [-]
+
+
+class StepSection(_DisturbanceBase):
+    """A step of ``amplitude`` at ``time``."""
+
+    type: Literal["step"]
+    time: NonNegativeFloat = 0.0  # [s]
+
+
+class SineSection(_DisturbanceBase):
+    """``amplitude sin(2 pi frequency t + phase)``."""
+
+    type: Literal["sine"]
+    frequency: PositiveFloat  # [Hz]
+    phase: float = 0.0  # [rad]
+
+
+class NoiseSection(_DisturbanceBase):
+    """White Gaussian noise of standard deviation ``amplitude``; ``seed`` defaults to the
+    experiment's seed."""
+
+    type: Literal["noise"]
+    seed: int | None = None
+
+
+DisturbanceSection = Annotated[
+    PulseTrainSection | StepSection | SineSection | NoiseSection,
+    Field(discriminator="type"),
+]
+
+
+# --- loop and outputs -----------------------------------------------------------------------
+
+
+class IntegrationSection(Section):
+    """Plant integration between ticks: RK4 with ``substeps`` steps, or a step length."""
+
+    method: Literal["rk4"] = "rk4"
+    substeps: PositiveInt | None = None
+    step: PositiveFloat | None = None  # [s]
+
+
+class MonitorSection(Section):
+    """Checks made during the run."""
+
+    joint_limits: bool = True
+
+
+class OutputsSection(Section):
+    """What a run writes. ``dir`` is relative to the config file (default: ``runs`` in the
+    current directory)."""
+
+    dir: Path | None = None
+    figures: bool = True
+    playback: bool = True
+    playback_fps: PositiveFloat = 30.0  # [frames/s]
+
+
+class ControllerSection(Section):
+    """The controller: its registered ``type`` and that controller's parameters."""
+
+    model_config = ConfigDict(extra="allow", frozen=True)
+
+    type: str = "fuzzy_task_space"
+
+
+class ExperimentConfig(Section):
+    """A whole experiment."""
+
+    name: str | None = None
+    description: str = ""
+    seed: int = 0
+    robot: RobotSection
+    motors: Path | MotorTable
+    controller: ControllerSection = ControllerSection()
+    trajectory: TrajectorySection
+    disturbance: list[DisturbanceSection] = []
+    duration: PositiveFloat  # [s]
+    sampling_period: PositiveFloat  # [s]
+    integration: IntegrationSection = IntegrationSection()
+    monitor: MonitorSection = MonitorSection()
+    outputs: OutputsSection = OutputsSection()
+
+    def controller_params(self) -> dict[str, Any]:
+        """The controller section without its ``type``."""
+        extra = self.controller.model_extra or {}
+        return dict(extra)

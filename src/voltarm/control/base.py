@@ -1,0 +1,136 @@
+"""The small interface every voltage controller shares, and the registry that names them.
+
+A controller runs at the ticks ``t = k T`` (the loop owns time and calls :meth:`Controller.step`
+once per tick, starting at ``t = 0``). It returns the commanded motor voltages; the amplifier of
+the motor bank saturates them at ``±v_max`` (the ``sat`` of eq. 16). What a controller wants to
+have recorded it publishes in :attr:`Controller.telemetry`, arrays it overwrites at every tick.
+
+A new controller is one new file in ``voltarm.control`` whose class is decorated with
+:func:`register`, together with a pydantic model of its parameters.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+from voltarm.actuators import MotorBank
+from voltarm.errors import ConfigError
+from voltarm.robot import Robot
+
+FloatArray = np.ndarray
+
+
+class ControllerParams(BaseModel):
+    """Base of every controller's parameter model: frozen, unknown keys refused."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Controller(ABC):
+    """A discrete-time voltage controller.
+
+    Args:
+        robot: The controller's model of the arm (kinematics it may use).
+        motors: The controller's nominal motor table.
+        sampling_period: T [s].
+    """
+
+    #: Registry name, set by :func:`register`.
+    name: str = ""
+
+    def __init__(self, robot: Robot, motors: MotorBank, sampling_period: float) -> None:
+        self.robot = robot
+        self.motors = motors
+        self.T = float(sampling_period)
+        self.telemetry: dict[str, FloatArray] = {}
+
+    @abstractmethod
+    def reset(self) -> None:
+        """Forget all internal state (estimates, previous measurements) before a run."""
+
+    @abstractmethod
+    def step(
+        self,
+        t: float,
+        q: FloatArray,
+        qd: FloatArray,
+        x_d: FloatArray,
+        v_d: FloatArray,
+        a_d: FloatArray,
+    ) -> FloatArray:
+        """One controller update at tick time ``t``.
+
+        Args:
+            t: Tick time ``k T`` [s].
+            q: Measured joint positions [rad or m].
+            qd: Measured joint velocities [rad/s or m/s].
+            x_d: Desired task position at ``t`` [m].
+            v_d: Desired task velocity [m/s].
+            a_d: Desired task acceleration [m/s^2].
+
+        Returns:
+            Commanded motor voltages [V], before the amplifier's saturation.
+        """
+
+
+P = TypeVar("P", bound=ControllerParams)
+C = TypeVar("C", bound=type[Controller])
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A registered controller: its class and its parameter model."""
+
+    name: str
+    cls: type[Controller]
+    params: type[ControllerParams]
+    summary: str
+
+
+CONTROLLERS: dict[str, ControllerSpec] = {}
+
+
+def register(name: str, params: type[ControllerParams]) -> Callable[[C], C]:
+    """Class decorator that adds a controller to :data:`CONTROLLERS` under ``name``."""
+
+    def deco(cls: C) -> C:
+        if name in CONTROLLERS:
+            raise ValueError(f"controller {name!r} is registered twice")
+        cls.name = name
+        doc = (cls.__doc__ or "").strip().splitlines()
+        CONTROLLERS[name] = ControllerSpec(name, cls, params, doc[0] if doc else "")
+        return cls
+
+    return deco
+
+
+def controller_spec(name: str) -> ControllerSpec:
+    """The registered controller called ``name``.
+
+    Raises:
+        ConfigError: If no controller has that name (lists the registered ones).
+    """
+    if name not in CONTROLLERS:
+        valid = ", ".join(sorted(CONTROLLERS))
+        raise ConfigError(f"controller.type: unknown controller {name!r}; valid types: {valid}")
+    return CONTROLLERS[name]
+
+
+def make_controller(
+    name: str,
+    robot: Robot,
+    motors: MotorBank,
+    sampling_period: float,
+    params: ControllerParams | dict[str, Any],
+) -> Controller:
+    """Build a registered controller from validated (or raw) parameters."""
+    spec = controller_spec(name)
+    if not isinstance(params, spec.params):
+        params = spec.params.model_validate(params)
+    return spec.cls(robot, motors, sampling_period, params)  # type: ignore[call-arg]

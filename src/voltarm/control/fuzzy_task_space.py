@@ -1,0 +1,192 @@
+"""The paper's controller: discrete-time, model-free task-space voltage control with an adaptive
+fuzzy estimator of the lumped uncertainty (paper sections 3-4; ``scara.md`` §3).
+
+At tick k, from the measured ``q, qd`` and the desired ``X_d, V_d, A_d`` at ``t = k T``:
+
+    X_k = fk(q),   V_k = J(q) qd,   A_k = (V_k - V_{k-1}) / T   (A_0 = 0)
+    e = X_d - X_k,   ed = V_d - V_k,   edd = A_d - A_k
+    Jh = jacobian_scale * J(q)                                     (kinematic uncertainty)
+    s = Jh^-1 (edd + kd ed + kp e)
+    v = Jh^-1 (A_d + kd ed + kp e) + f(e, ed, edd)                 (eq. 16)
+    ybar_i^l += alpha * w_i^l * s_i                                (eq. 29)
+
+``f`` is :class:`~voltarm.control.fuzzy.AdaptiveFuzzyEstimator`, one system per motor, whose
+premise is either the task-space components ``(e_i, ed_i, edd_i)`` (needs as many task coordinates
+as joints) or their joint-space projections ``Jh^-1 e``, ``Jh^-1 ed``, ``Jh^-1 edd``. The
+saturation of eq. 16 at ``±v_max`` is the amplifier's (:meth:`MotorBank.saturate`).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validator
+
+from voltarm.actuators import MotorBank
+from voltarm.control.base import Controller, ControllerParams, register
+from voltarm.control.fuzzy import AdaptiveFuzzyEstimator
+from voltarm.errors import ConfigError
+from voltarm.robot import Robot
+
+FloatArray = np.ndarray
+
+
+class MembershipSet(BaseModel):
+    """The two Gaussian sets of one input: N at ``-center``, P at ``+center``, width ``width``.
+
+    A bare number ``c`` means ``center = width = c``.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    center: PositiveFloat
+    width: PositiveFloat
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_number(cls, data: Any) -> Any:
+        if isinstance(data, int | float) and not isinstance(data, bool):
+            return {"center": data, "width": data}
+        return data
+
+
+class Memberships(BaseModel):
+    """Membership sets of the three inputs (defaults of scara.md §3, task-space units)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    e: MembershipSet = MembershipSet(center=0.1, width=0.1)  # [m]
+    ed: MembershipSet = MembershipSet(center=0.5, width=0.5)  # [m/s]
+    edd: MembershipSet = MembershipSet(center=5.0, width=5.0)  # [m/s^2]
+
+
+class FuzzyTaskSpaceParams(ControllerParams):
+    """Parameters of the paper's controller.
+
+    Attributes:
+        kp: Position gain [1/s^2].
+        kd: Velocity gain [1/s].
+        alpha: Adaptation gain of eq. 29 (0 switches adaptation off).
+        jacobian_scale: The controller uses ``Jh = jacobian_scale * J`` (0.8 in the paper).
+        premise: ``"task"``: inputs ``(e_i, ed_i, edd_i)``; ``"joint"``: their projections by
+            ``Jh^-1``.
+        membership: Centers and widths of the input sets.
+        initial_consequents: ``ybar(0)`` [V].
+    """
+
+    kp: PositiveFloat = 388.0
+    kd: PositiveFloat = 108.0
+    alpha: float = Field(default=0.285, ge=0.0)
+    jacobian_scale: PositiveFloat = 1.0
+    premise: Literal["task", "joint"] = "task"
+    membership: Memberships = Memberships()
+    initial_consequents: float = 0.0
+
+
+@register("fuzzy_task_space", FuzzyTaskSpaceParams)
+class FuzzyTaskSpaceController(Controller):
+    """Model-free task-space voltage control with an adaptive fuzzy estimator (eqs. 16, 29)."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        motors: MotorBank,
+        sampling_period: float,
+        params: FuzzyTaskSpaceParams,
+    ) -> None:
+        super().__init__(robot, motors, sampling_period)
+        self.params = params
+        n = robot.nv
+        self.n = n
+        self.m = 3  # task coordinates (position of the task point)
+        if params.premise == "task" and self.m != n:
+            raise ConfigError(
+                f"controller.premise: 'task' needs as many task coordinates as joints "
+                f"({self.m} task, {n} joints); use premise: joint"
+            )
+        if self.m != n:
+            raise ConfigError(
+                f"controller: the task has {self.m} coordinates and the robot {n} joints; "
+                "this controller inverts a square Jacobian"
+            )
+        mb = params.membership
+        self.estimator = AdaptiveFuzzyEstimator(
+            n,
+            centers=[mb.e.center, mb.ed.center, mb.edd.center],
+            widths=[mb.e.width, mb.ed.width, mb.edd.width],
+            alpha=params.alpha,
+            initial_consequents=params.initial_consequents,
+        )
+        self._joint_premise = params.premise == "joint"
+        self._rhs = np.empty((self.m, 5 if self._joint_premise else 2))
+        self._premise = np.empty((n, 3))
+        self.telemetry = {
+            "X": np.zeros(self.m),
+            "e": np.zeros(self.m),
+            "ed": np.zeros(self.m),
+            "edd": np.zeros(self.m),
+            "s": np.zeros(n),
+            "f": np.zeros(n),
+            "ybar": np.zeros_like(self.estimator.ybar),  # the consequents used at this tick
+        }
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero the previous task velocity and restore ``ybar(0)``."""
+        self.estimator.reset()
+        self._v_prev = np.zeros(self.m)
+        self._first = True
+
+    def step(
+        self,
+        t: float,
+        q: FloatArray,
+        qd: FloatArray,
+        x_d: FloatArray,
+        v_d: FloatArray,
+        a_d: FloatArray,
+    ) -> FloatArray:
+        """Eq. 16 with the estimator, then the update of eq. 29. See the module docstring."""
+        p = self.params
+        X, J = self.robot.task_kinematics(q)
+        V = J @ qd
+        if self._first:
+            A = np.zeros(self.m)
+            self._first = False
+        else:
+            A = (V - self._v_prev) / self.T
+        self._v_prev = V
+        e = x_d - X
+        ed = v_d - V
+        edd = a_d - A
+        pd = p.kd * ed + p.kp * e
+        rhs = self._rhs
+        rhs[:, 0] = a_d + pd
+        rhs[:, 1] = edd + pd
+        if self._joint_premise:
+            rhs[:, 2] = e
+            rhs[:, 3] = ed
+            rhs[:, 4] = edd
+        sol = np.linalg.solve(p.jacobian_scale * J, rhs)
+        premise = self._premise
+        if self._joint_premise:
+            premise[:] = sol[:, 2:5]
+        else:
+            premise[:, 0] = e
+            premise[:, 1] = ed
+            premise[:, 2] = edd
+        w = self.estimator.weights(premise)
+        f = self.estimator.output(w)
+        v = sol[:, 0] + f
+        s = sol[:, 1]
+        tel = self.telemetry
+        tel["ybar"][:] = self.estimator.ybar
+        self.estimator.update(w, s)
+        tel["X"][:] = X
+        tel["e"][:] = e
+        tel["ed"][:] = ed
+        tel["edd"][:] = edd
+        tel["s"][:] = s
+        tel["f"][:] = f
+        return v

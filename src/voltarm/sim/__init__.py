@@ -1,0 +1,6 @@
+"""The discrete-time simulation loop and its result record."""
+
+from voltarm.sim.loop import compute_substeps, compute_ticks, simulate
+from voltarm.sim.result import SIGNAL_UNITS, SimResult
+
+__all__ = ["SIGNAL_UNITS", "SimResult", "compute_substeps", "compute_ticks", "simulate"]

@@ -1,0 +1,235 @@
+"""The discrete-time loop: controller at the ticks, zero-order hold, RK4 plant in between.
+
+Time is counted in integer ticks ``k``; the tick time is ``t_k = k T``, never a running sum. The
+first controller update happens at ``t = 0`` with the initial state (as Drake's periodic discrete
+updates do). Over ``[t_k, t_{k+1})`` the applied voltage and the disturbance are held constant and
+the plant is integrated with ``substeps`` RK4 steps of ``T / substeps`` (dm_control's
+``compute_n_steps``: the plant step must divide the sampling period).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from voltarm.control import Controller
+from voltarm.disturbances import Disturbance, total
+from voltarm.errors import (
+    JointLimitError,
+    NonFiniteStateError,
+    SimulationError,
+    TimingError,
+)
+from voltarm.plant import ElectricArm
+from voltarm.sim.result import SimResult
+from voltarm.trajectories import Trajectory
+
+FloatArray = np.ndarray
+ProgressFn = Callable[[int, int], None]
+TickFn = Callable[[int, float, FloatArray, FloatArray], None]
+
+_RTOL = 1e-9
+
+
+def compute_substeps(
+    sampling_period: float, plant_step: float | None = None, substeps: int | None = None
+) -> int:
+    """Number of plant steps per sampling period.
+
+    Args:
+        sampling_period: T [s], > 0.
+        plant_step: Plant integration step [s]; must divide T.
+        substeps: Or directly the number of steps per period (>= 1).
+
+    Returns:
+        The number of substeps.
+
+    Raises:
+        TimingError: If T is not positive, both or neither of ``plant_step`` and ``substeps``
+            are given, or the plant step does not divide T.
+    """
+    if not np.isfinite(sampling_period) or sampling_period <= 0:
+        raise TimingError(f"sampling period must be > 0 [s], got {sampling_period}")
+    if (plant_step is None) == (substeps is None):
+        raise TimingError("give exactly one of the plant step [s] and the number of substeps")
+    if substeps is not None:
+        if int(substeps) != substeps or substeps < 1:
+            raise TimingError(f"substeps must be a whole number >= 1, got {substeps}")
+        return int(substeps)
+    assert plant_step is not None
+    if not plant_step > 0:
+        raise TimingError(f"plant step must be > 0 [s], got {plant_step}")
+    ratio = sampling_period / plant_step
+    n = round(ratio)
+    if n < 1 or abs(ratio - n) > _RTOL * max(1.0, ratio):
+        lower = sampling_period / max(1, int(np.floor(ratio)))
+        upper = sampling_period / (int(np.floor(ratio)) + 1)
+        raise TimingError(
+            f"the plant step {plant_step:g} s does not divide the sampling period "
+            f"{sampling_period:g} s (ratio {ratio:.6g}); valid steps are T / n, e.g. "
+            f"{lower:g} s or {upper:g} s"
+        )
+    return int(n)
+
+
+def compute_ticks(duration: float, sampling_period: float) -> int:
+    """Number of controller ticks in ``duration``.
+
+    Raises:
+        TimingError: If the duration is not a positive whole multiple of T.
+    """
+    if not np.isfinite(duration) or duration <= 0:
+        raise TimingError(f"duration must be > 0 [s], got {duration}")
+    ratio = duration / sampling_period
+    n = round(ratio)
+    if n < 1 or abs(ratio - n) > _RTOL * max(1.0, ratio):
+        raise TimingError(
+            f"duration {duration:g} s is not a whole number of sampling periods "
+            f"({sampling_period:g} s); e.g. {max(n, 1) * sampling_period:g} s"
+        )
+    return int(n)
+
+
+def simulate(
+    arm: ElectricArm,
+    controller: Controller,
+    trajectory: Trajectory,
+    disturbances: Sequence[Disturbance] = (),
+    *,
+    duration: float,
+    sampling_period: float,
+    substeps: int = 4,
+    x0: FloatArray,
+    check_joint_limits: bool = True,
+    progress: ProgressFn | None = None,
+    progress_every: int = 250,
+    on_tick: TickFn | None = None,
+    on_tick_every: int = 1,
+    meta: dict[str, Any] | None = None,
+) -> SimResult:
+    """Run the closed loop and record every signal at every tick.
+
+    Args:
+        arm: The plant.
+        controller: The voltage controller (reset before the run).
+        trajectory: The desired task path.
+        disturbances: Disturbance voltages added in the armature circuits.
+        duration: Simulated time [s], a whole number of sampling periods.
+        sampling_period: T [s].
+        substeps: RK4 steps per period.
+        x0: Initial state ``[q, qd, I]``.
+        check_joint_limits: Stop when a joint leaves its position limits.
+        progress: Called as ``progress(ticks_done, ticks_total)`` every ``progress_every`` ticks.
+        on_tick: Called as ``on_tick(k, t, q, X_d)`` every ``on_tick_every`` ticks (live view).
+        meta: Extra metadata to store in the result.
+
+    Returns:
+        The full record.
+
+    Raises:
+        TimingError: If the timing does not fit.
+        NonFiniteStateError: If the state or a voltage becomes non-finite; ``.result`` holds
+            the record up to that tick.
+        JointLimitError: If a joint leaves its limits; ``.result`` holds the partial record.
+    """
+    T = float(sampling_period)
+    substeps = compute_substeps(T, substeps=substeps)
+    N = compute_ticks(duration, T)
+    n = arm.n
+    x = arm.check_state(x0).copy()
+    lo = arm.robot.lower_limits
+    hi = arm.robot.upper_limits
+    names = arm.robot.joint_names
+    motors = arm.motors
+
+    t = np.arange(N) * T
+    X_d, V_d, A_d = trajectory.evaluate(t)
+    phi = total(disturbances, t, n)
+
+    controller.reset()
+    logs: dict[str, FloatArray] = {
+        "q": np.empty((N, n)),
+        "qd": np.empty((N, n)),
+        "I": np.empty((N, n)),
+        "v_cmd": np.empty((N, n)),
+        "v": np.empty((N, n)),
+    }
+    tel = controller.telemetry
+    tel_logs = {name: np.empty((N, *np.shape(arr))) for name, arr in tel.items()}
+    tel_pairs = [(tel_logs[name], arr) for name, arr in tel.items()]
+    q_log, qd_log, i_log = logs["q"], logs["qd"], logs["I"]
+    vc_log, v_log = logs["v_cmd"], logs["v"]
+    step = arm.step
+    ctrl_step = controller.step
+
+    base_meta: dict[str, Any] = {
+        "robot": arm.robot.name,
+        "joint_names": names,
+        "end_effector": arm.robot.end_effector,
+        "controller": controller.name,
+        "sampling_period": T,
+        "substeps": substeps,
+        "duration": float(duration),
+        "ticks_planned": N,
+        "v_max": motors.v_max.tolist(),
+        **(meta or {}),
+    }
+
+    def record(k_done: int, status: str, message: str = "", wall: float = 0.0) -> SimResult:
+        signals: dict[str, FloatArray] = {
+            "X_d": X_d[:k_done],
+            "V_d": V_d[:k_done],
+            "A_d": A_d[:k_done],
+            "phi": phi[:k_done],
+        }
+        signals.update({name: arr[:k_done] for name, arr in logs.items()})
+        signals.update({name: arr[:k_done] for name, arr in tel_logs.items()})
+        info = {**base_meta, "status": status, "ticks": k_done, "wall_time_s": wall}
+        if message:
+            info["error"] = message
+        return SimResult(t[:k_done].copy(), signals, x.copy(), info)
+
+    start = time.perf_counter()
+    k = 0
+    try:
+        for k in range(N):
+            q = x[:n]
+            qd = x[n : 2 * n]
+            q_log[k] = q
+            qd_log[k] = qd
+            i_log[k] = x[2 * n :]
+            v_cmd = ctrl_step(k * T, q, qd, X_d[k], V_d[k], A_d[k])
+            vc_log[k] = v_cmd
+            for log, arr in tel_pairs:
+                log[k] = arr
+            if not np.isfinite(v_cmd).all():
+                raise NonFiniteStateError(
+                    f"the controller's voltage became non-finite at t = {k * T:.6g} s"
+                )
+            v = motors.saturate(v_cmd)
+            v_log[k] = v
+            x = step(x, v, phi[k], T, substeps)
+            if check_joint_limits:
+                qn = x[:n]
+                out = np.flatnonzero((qn < lo - 1e-9) | (qn > hi + 1e-9))
+                if out.size:
+                    j = int(out[0])
+                    raise JointLimitError(
+                        f"joint {names[j]!r} left its limits at t = {(k + 1) * T:.6g} s: "
+                        f"q = {qn[j]:.6g}, limits [{lo[j]:g}, {hi[j]:g}]"
+                    )
+            if on_tick is not None and k % on_tick_every == 0:
+                on_tick(k, k * T, x[:n], X_d[k])
+            if progress is not None and (k + 1) % progress_every == 0:
+                progress(k + 1, N)
+    except SimulationError as exc:
+        wall = time.perf_counter() - start
+        exc.result = record(k + 1, "failed", str(exc), wall)
+        raise
+    wall = time.perf_counter() - start
+    if progress is not None:
+        progress(N, N)
+    return record(N, "completed", wall=wall)
