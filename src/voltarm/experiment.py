@@ -178,7 +178,9 @@ class Experiment:
         try:
             q0 = robot.inverse_kinematics(x_start, seed)
         except InverseKinematicsError as exc:
-            raise ConfigError(f"robot.initial: the path's first point is not reachable: {exc}")
+            raise ConfigError(
+                f"robot.initial: the path's first point is not reachable: {exc}"
+            ) from exc
         return arm.initial_state(q0)
 
     def run(

@@ -48,7 +48,8 @@ class Trajectory(ABC):
 class Circle(Trajectory):
     """A circle ``X = c + r (cos th u + sin th w)``, ``th = phase + direction * 2 pi t / period``.
 
-    ``(u, w)`` are the unit axes of ``plane``: xy -> (x, y), yz -> (y, z), zx -> (z, x), xz -> (x, z).
+    ``(u, w)`` are the unit axes of ``plane``: xy -> (x, y), yz -> (y, z), zx -> (z, x),
+    xz -> (x, z).
     The paper's eq. (33) is ``Circle(center=(0.75, 0.65, 0), radius=0.1, period=6, phase=pi)``:
     ``X_d = [0.75 - 0.1 cos(pi t / 3), 0.65 - 0.1 sin(pi t / 3), 0]``.
 

@@ -91,7 +91,7 @@ def plot_consequents(result: SimResult, path: Path) -> Path:
     n, n_rules = ybar.shape[1], ybar.shape[2]
     fig = Figure(figsize=(8, 1.9 * n + 0.8), layout="constrained")
     axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
-    k = int(round(np.log2(n_rules)))
+    k = n_rules.bit_length() - 1
     for i, ax in enumerate(axes):
         for rule in range(n_rules):
             label = "".join("P" if (rule >> (k - 1 - j)) & 1 else "N" for j in range(k))

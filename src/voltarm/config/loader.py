@@ -16,8 +16,6 @@ from voltarm.config.schema import ExperimentConfig
 from voltarm.control import ControllerParams, controller_spec
 from voltarm.errors import ConfigError
 
-_TAGGED = {"trajectory", "disturbance"}
-
 
 @dataclass(frozen=True)
 class LoadedConfig:
@@ -46,8 +44,9 @@ def _loc_path(loc: Sequence[int | str]) -> str:
     previous: int | str | None = None
     for item in loc:
         # Drop the tag pydantic puts after a discriminated union (trajectory.circle.radius).
-        tagged = previous in _TAGGED and previous != "disturbance"
-        tagged = tagged or (isinstance(previous, int) and parts and parts[0] == "disturbance")
+        tagged = previous == "trajectory" or (
+            isinstance(previous, int) and bool(parts) and parts[0] == "disturbance"
+        )
         if tagged and isinstance(item, str):
             previous = None
             continue
@@ -71,30 +70,22 @@ def _unwrap(annotation: Any) -> list[type[BaseModel]]:
     return []
 
 
-def _valid_keys(model: type[BaseModel], loc: Sequence[int | str], data: Any) -> list[str]:
+def _valid_keys(model: type[BaseModel], loc: Sequence[int | str]) -> list[str]:
     """Field names of the section that holds the last element of ``loc``."""
     models = [model]
-    node = data
     for item in loc[:-1]:
         if isinstance(item, int):
-            node = node[item] if isinstance(node, list) and item < len(node) else None
             continue
-        nxt: list[type[BaseModel]] = []
-        for m in models:
-            field = m.model_fields.get(str(item))
-            if field is not None:
-                nxt.extend(_unwrap(field.annotation))
-        node = node.get(item) if isinstance(node, dict) else None
-        # Pick the union member whose ``type`` tag matches the data.
-        if isinstance(node, dict) and "type" in node and len(nxt) > 1:
-            tagged = [
+        fields = [m.model_fields[item] for m in models if item in m.model_fields]
+        if fields:
+            models = [sub for f in fields for sub in _unwrap(f.annotation)]
+        else:  # the tag of a discriminated union: keep the member it names
+            models = [
                 m
-                for m in nxt
+                for m in models
                 if "type" in m.model_fields
-                and node["type"] in typing.get_args(m.model_fields["type"].annotation)
+                and item in typing.get_args(m.model_fields["type"].annotation)
             ]
-            nxt = tagged or nxt
-        models = nxt
         if not models:
             return []
     keys: list[str] = []
@@ -103,7 +94,7 @@ def _valid_keys(model: type[BaseModel], loc: Sequence[int | str], data: Any) -> 
     return keys
 
 
-def _format(exc: ValidationError, model: type[BaseModel], data: Any, prefix: str = "") -> str:
+def _format(exc: ValidationError, model: type[BaseModel], prefix: str = "") -> str:
     lines = []
     for err in exc.errors():
         loc = tuple(err["loc"])
@@ -111,7 +102,7 @@ def _format(exc: ValidationError, model: type[BaseModel], data: Any, prefix: str
         if prefix:
             path = f"{prefix}.{path}" if path else prefix
         if err["type"] == "extra_forbidden":
-            valid = _valid_keys(model, loc, data)
+            valid = _valid_keys(model, loc)
             hint = f" (valid keys: {', '.join(valid)})" if valid else ""
             lines.append(f"{path}: unknown key{hint}")
         elif err["type"] == "missing":
@@ -201,12 +192,12 @@ def load_config(path: str | Path, overrides: Sequence[str] = ()) -> LoadedConfig
     try:
         config = ExperimentConfig.model_validate(raw)
     except ValidationError as exc:
-        raise ConfigError(f"{path}: {_format(exc, ExperimentConfig, raw)}") from exc
+        raise ConfigError(f"{path}: {_format(exc, ExperimentConfig)}") from exc
     spec = controller_spec(config.controller.type)
     params_raw = config.controller_params()
     try:
         params = spec.params.model_validate(params_raw)
     except ValidationError as exc:
-        msg = _format(exc, spec.params, params_raw, prefix="controller")
+        msg = _format(exc, spec.params, prefix="controller")
         raise ConfigError(f"{path}: {msg}") from exc
     return LoadedConfig(config, params, path, raw)

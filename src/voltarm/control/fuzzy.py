@@ -102,7 +102,7 @@ class AdaptiveFuzzyEstimator:
         return np.exp(self.log_firing(u))
 
     def weights(self, u: FloatArray) -> FloatArray:
-        """Normalised firing strengths ``z / sum z`` from the log domain, (n, 2^k), rows sum to 1."""
+        """Normalised strengths ``z / sum z`` from the log domain, (n, 2^k); rows sum to 1."""
         lz = self.log_firing(u)
         lz -= lz.max(axis=1, keepdims=True)
         w = np.exp(lz)

@@ -93,14 +93,11 @@ class SimResult:
 
     def save(self, path: str | Path) -> None:
         """Write every signal, the final state and the metadata to one ``.npz`` file."""
-        arrays = {name: np.asarray(a) for name, a in self.signals.items()}
-        np.savez_compressed(
-            Path(path),
-            t=self.t,
-            final_state=self.final_state,
-            meta=np.array(json.dumps(dict(self.meta))),
-            **arrays,
+        arrays: dict[str, Any] = {name: np.asarray(a) for name, a in self.signals.items()}
+        arrays.update(
+            t=self.t, final_state=self.final_state, meta=np.array(json.dumps(dict(self.meta)))
         )
+        np.savez_compressed(Path(path), **arrays)
 
     @classmethod
     def load(cls, path: str | Path) -> SimResult:

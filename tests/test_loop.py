@@ -1,0 +1,109 @@
+"""The discrete-time loop: zero-order hold, timing checks, determinism, early stops."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import CONFIGS
+from voltarm import ElectricArm
+from voltarm.config import load_config
+from voltarm.errors import JointLimitError, TimingError
+from voltarm.experiment import Experiment
+from voltarm.sim import SimResult, compute_substeps, compute_ticks, simulate
+from voltarm.trajectories import Line
+
+
+class RecordingArm(ElectricArm):
+    """The real plant, recording the input of every derivative evaluation."""
+
+    def __init__(self, *args: object) -> None:
+        super().__init__(*args)  # type: ignore[arg-type]
+        self.inputs: list[np.ndarray] = []
+
+    def _derivative(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        self.inputs.append(np.array(u))
+        return super()._derivative(x, u)
+
+
+def _experiment(*overrides: str) -> Experiment:
+    return Experiment.build(load_config(CONFIGS / "scara_sim2.yaml", list(overrides)))
+
+
+def test_voltage_is_held_over_each_sampling_period() -> None:
+    exp = _experiment("duration=0.05")
+    arm = RecordingArm(exp.robot, exp.motors)
+    res = simulate(
+        arm, exp.controller, exp.trajectory, exp.disturbances,
+        duration=0.05, sampling_period=1e-3, substeps=4, x0=exp.x0,
+    )  # fmt: skip
+    inputs = np.array(arm.inputs).reshape(50, 16, 3)  # 4 RK4 steps x 4 stages per tick
+    for k in range(50):
+        assert np.all(inputs[k] == inputs[k, 0]), f"input varies within period {k}"
+        np.testing.assert_array_equal(inputs[k, 0], res["v"][k] - res["phi"][k])
+    np.testing.assert_array_equal(res["v"], np.clip(res["v_cmd"], -40, 40))
+    assert len(np.unique(inputs[:, 0], axis=0)) > 40  # it does change from period to period
+
+
+def test_time_is_counted_in_ticks() -> None:
+    exp = _experiment("duration=0.3")
+    res = exp.run()
+    np.testing.assert_array_equal(res.t, np.arange(300) * 1e-3)
+
+
+def test_substep_must_divide_the_period() -> None:
+    assert compute_substeps(1e-3, plant_step=2.5e-4) == 4
+    assert compute_substeps(1e-3, substeps=7) == 7
+    with pytest.raises(
+        TimingError, match=r"plant step 0.0003 s does not divide the sampling period"
+    ):
+        compute_substeps(1e-3, plant_step=3e-4)
+    with pytest.raises(TimingError, match="sampling period must be > 0"):
+        compute_substeps(0.0, substeps=4)
+    with pytest.raises(TimingError, match="not a whole number of sampling periods"):
+        compute_ticks(1.0005, 1e-3)
+    with pytest.raises(TimingError, match="does not divide"):
+        _experiment("integration={method: rk4, step: 0.0003}")
+
+
+def test_same_config_twice_gives_identical_arrays(tmp_path: Path) -> None:
+    a = _experiment("duration=0.5").run()
+    b = _experiment("duration=0.5").run()
+    a.save(tmp_path / "a.npz")
+    b.save(tmp_path / "b.npz")
+    ra, rb = SimResult.load(tmp_path / "a.npz"), SimResult.load(tmp_path / "b.npz")
+    assert set(ra.signals) == set(rb.signals)
+    for name in ra.signals:
+        np.testing.assert_array_equal(ra[name], rb[name], err_msg=name)
+    np.testing.assert_array_equal(ra.final_state, rb.final_state)
+
+
+def test_every_signal_is_recorded() -> None:
+    res = _experiment("duration=0.1").run()
+    for name in ("q", "qd", "I", "X", "X_d", "e", "ed", "edd", "v_cmd", "v", "phi", "f", "ybar"):
+        assert name in res and len(res[name]) == 100
+    assert res["ybar"].shape == (100, 3, 8)
+    np.testing.assert_allclose(res["e"], res["X_d"] - res["X"], atol=1e-15)
+
+
+def test_leaving_the_joint_limits_stops_the_run_and_keeps_the_record() -> None:
+    exp = _experiment("duration=2.0")
+    # Drive the quill 0.3 m below its lower travel: z = 0.2 - q3 needs q3 = 0.5 > 0.4.
+    x0 = exp.x0
+    start = exp.robot.task_position(x0[:3])
+    down = Line(start, start + np.array([0.0, 0.0, -0.3]), 1.0)
+    with pytest.raises(
+        JointLimitError, match=r"joint 'joint3' left its limits at t = .* s"
+    ) as info:
+        simulate(
+            exp.arm, exp.controller, down, [],
+            duration=2.0, sampling_period=1e-3, substeps=4, x0=x0,
+        )  # fmt: skip
+    partial = info.value.result
+    assert isinstance(partial, SimResult)
+    assert 0 < len(partial) < 2000
+    assert partial.meta["status"] == "failed" and "joint3" in partial.meta["error"]
+    assert partial["q"][-1, 2] <= 0.4 + 1e-9  # the last recorded tick is inside the limits
+    assert partial.final_state[2] > 0.4  # the state that left them is the final state
