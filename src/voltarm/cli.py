@@ -7,6 +7,7 @@ command exits with status 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -84,7 +85,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from voltarm.config import load_config
     from voltarm.errors import SimulationError
     from voltarm.experiment import Experiment
-    from voltarm.runs import FIGURES, write_run
+    from voltarm.runs import FIGURES, PLAYBACK, write_run
 
     loaded = load_config(args.config, args.set)
     exp = Experiment.build(loaded)
@@ -104,9 +105,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
     def progress(done: int, total: int) -> None:
         bar.update(done - bar.n)
 
+    live = None
+    if args.live:
+        from voltarm.viz import LiveView
+
+        desired, _, _ = exp.trajectory.evaluate(np.arange(0, exp.ticks, 10) * cfg.sampling_period)
+        live = LiveView(exp.robot, desired, fps=args.live_fps, q0=exp.x0[: exp.robot.nq])
+        print(f"live view: {live.url}", flush=True)
+
     error: SimulationError | None = None
     try:
-        result = exp.run(progress=progress)
+        result = exp.run(progress=progress, on_tick=live.on_tick if live else None)
     except SimulationError as exc:
         error = exc
         result = exc.result
@@ -120,16 +129,68 @@ def _cmd_run(args: argparse.Namespace) -> int:
     def extras(folder: Path) -> None:
         if cfg.outputs.figures and not args.no_figures:
             write_figures(result, folder / FIGURES)
+        if cfg.outputs.playback and not args.no_playback and len(result) > 0:
+            from voltarm.viz import export_html
+
+            export_html(result, exp.robot, folder / PLAYBACK, fps=cfg.outputs.playback_fps)
 
     folder = write_run(
         parent, loaded.name, result, _resolved_config(loaded), metrics, extras, error is not None
     )
     print(format_table(metrics))
     print(f"run folder: {folder}")
+    if (folder / PLAYBACK).is_file():
+        print(f"playback:   {folder / PLAYBACK}  (open it in a browser)")
     if error is not None:
         print(f"voltarm: error: run stopped early: {error}", file=sys.stderr)
         print(f"voltarm: the {len(result)} ticks recorded are kept in {folder}", file=sys.stderr)
         return 2
+    return 0
+
+
+def _run_robot(folder: Path) -> Any:
+    """The robot a run folder simulated, rebuilt from its resolved ``config.yaml``."""
+    from voltarm.config import load_config
+    from voltarm.errors import RunDirectoryError
+    from voltarm.experiment import build_robot
+    from voltarm.runs import CONFIG
+
+    if not (folder / CONFIG).is_file():
+        raise RunDirectoryError(
+            f"run folder {str(folder)!r} has no {CONFIG}: cannot rebuild its robot"
+        )
+    return build_robot(load_config(folder / CONFIG))
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from voltarm.runs import load_run
+    from voltarm.viz import export_html
+
+    folder = Path(args.run_dir)
+    result, _ = load_run(folder)
+    robot = _run_robot(folder)
+    info = export_html(
+        result, robot, Path(args.html), fps=args.fps, speed=args.speed, geometry=args.geometry
+    )
+    print(
+        f"wrote {info.path} ({info.size_bytes / 1e6:.2f} MB, {info.frames} frames, "
+        f"{info.link_tracks} moving links)"
+    )
+    return 0
+
+
+def _cmd_play(args: argparse.Namespace) -> int:
+    from voltarm.runs import load_run
+    from voltarm.viz import play, start_server
+
+    folder = Path(args.run_dir)
+    result, _ = load_run(folder)
+    robot = _run_robot(folder)
+    vis = start_server()
+    print(f"meshcat: {vis.url()}  (Ctrl-C to stop)", flush=True)
+    with contextlib.suppress(KeyboardInterrupt):
+        play(result, robot, vis, speed=args.speed, fps=args.fps, loops=args.loops,
+             geometry=args.geometry)  # fmt: skip
     return 0
 
 
@@ -148,6 +209,13 @@ def _default_frame(urdf: Path) -> str:
     if not links:
         raise MalformedURDFError(str(urdf), "no <link> in the description")
     return "tool0" if "tool0" in links else links[-1]
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -178,8 +246,32 @@ def build_parser() -> argparse.ArgumentParser:
         help="override a config value, e.g. --set controller.alpha=0",
     )  # fmt: skip
     run.add_argument("--no-figures", action="store_true", help="skip the figures")
+    run.add_argument("--no-playback", action="store_true", help="skip playback.html")
+    run.add_argument("--live", action="store_true", help="stream the run to a meshcat server")
+    run.add_argument("--live-fps", type=float, default=20.0, help="live frames per wall second")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_cmd_run)
+
+    for name, helptext in (
+        ("play", "play a saved run on a meshcat server, looping until stopped"),
+        ("export", "write a self-contained playback HTML file of a saved run"),
+    ):
+        p = sub.add_parser(name, help=helptext)
+        p.add_argument("run_dir", help="a run folder written by `voltarm run`")
+        p.add_argument(
+            "--speed", type=_positive, default=1.0, help="playback speed (1 = real time)"
+        )
+        p.add_argument("--fps", type=_positive, default=30.0, help="frames per simulated second")
+        p.add_argument(
+            "--geometry", choices=("visual", "collision"), default="visual",
+            help="meshes to draw (collision meshes are lighter)",
+        )  # fmt: skip
+        if name == "play":
+            p.add_argument("--loops", type=int, default=0, help="number of loops (0: forever)")
+            p.set_defaults(func=_cmd_play)
+        else:
+            p.add_argument("--html", required=True, help="output file")
+            p.set_defaults(func=_cmd_export)
     return parser
 
 

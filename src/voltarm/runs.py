@@ -58,6 +58,9 @@ def write_run(
     try:
         parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{name}.", suffix=".partial", dir=parent))
+        umask = os.umask(0)
+        os.umask(umask)
+        tmp.chmod(0o777 & ~umask)  # mkdtemp makes it private; a run folder is an ordinary one
     except OSError as exc:
         raise RunDirectoryError(f"cannot create a run folder in {str(parent)!r}: {exc}") from exc
     try:

@@ -149,7 +149,9 @@ class Robot:
             raise FrameNotFoundError(end_effector, self.frame_names)
         self.end_effector = end_effector
         self.frame_id = model.getFrameId(end_effector)
+        self.locked_joint_ids: tuple[int, ...] = ()
         self._zeros = np.zeros(model.nv)
+        self._geometry: dict[str, pin.GeometryModel] = {}
 
     # --- construction -----------------------------------------------------------------------
 
@@ -214,7 +216,7 @@ class Robot:
             q_ref[joint.idx_q] = float(value)
             lock_ids.append(jid)
         model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else pin.Model(full)
-        return cls(
+        robot = cls(
             model,
             end_effector,
             urdf_path=path,
@@ -224,6 +226,8 @@ class Robot:
             reference_configuration=q_ref,
             description=desc,
         )
+        robot.locked_joint_ids = tuple(lock_ids)
+        return robot
 
     @classmethod
     def from_example_robot_data(
@@ -322,6 +326,31 @@ class Robot:
         if arr.shape != (size,):
             raise StateError(f"{name} must have shape ({size},), got {arr.shape}")
         return arr
+
+    def geometry(self, kind: str = "visual") -> pin.GeometryModel:
+        """The URDF's visual (or collision) geometry, attached to this (reduced) model.
+
+        ``package://`` mesh paths are resolved against :attr:`package_dirs`. The placements of
+        geometries behind a locked joint include its locked value.
+
+        Args:
+            kind: ``"visual"`` or ``"collision"``.
+        """
+        if kind not in self._geometry:
+            gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
+            dirs = [str(p) for p in self.package_dirs]
+            full_geom = pin.buildGeomFromUrdf(
+                self.full_model, str(self.urdf_path), gtype, package_dirs=dirs
+            )
+            if self.locked_joint_ids:
+                _, geom = pin.buildReducedModel(
+                    self.full_model, full_geom, list(self.locked_joint_ids),
+                    self.reference_configuration,
+                )  # fmt: skip
+            else:
+                geom = full_geom
+            self._geometry[kind] = geom
+        return self._geometry[kind]
 
     # --- dynamics (eq. 1) -------------------------------------------------------------------
 
