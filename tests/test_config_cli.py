@@ -60,8 +60,9 @@ def test_unknown_key_names_its_full_path(tmp_path: Path) -> None:
     msg = str(info.value)
     assert "controller.kpp: unknown key" in msg and "valid keys:" in msg and "kp" in msg
     path = _write(tmp_path, {"trajectory.radiuss": 0.1})
-    with pytest.raises(ConfigError, match=r"trajectory\.radiuss: unknown key \(valid keys: type"):
+    with pytest.raises(ConfigError, match=r"trajectory\.radiuss: unknown key \(valid keys: ") as info:
         load_config(path)
+    assert "type" in str(info.value) and "radius" in str(info.value)
     path = _write(tmp_path, {"robot.initial.seed": [0, 1, 0]})
     with pytest.raises(ConfigError, match=r"robot\.initial\.seed: unknown key.*ik_seed"):
         load_config(path)
@@ -145,6 +146,7 @@ def test_failed_run_keeps_its_record_and_leaves_earlier_runs_alone(tmp_path: Pat
     bad = _cli(
         "run", str(CONFIGS / "scara_sim1.yaml"), "--out", str(tmp_path), "--quiet",
         "--set", "duration=2.0", "--set", "robot.initial={q: [0.2, 1.4, 0.39]}",
+        "--set", "monitor.check_path=false",  # let it start: the run itself must stop
         "--set", "trajectory={type: line, start: [0.65, 0.65, -0.19], end: [0.65, 0.65, -0.5], "
         "duration: 1.0}",
     )  # fmt: skip

@@ -123,6 +123,10 @@ class JointLimitError(SimulationError):
     """A joint left its position limits during a run."""
 
 
+class SingularityError(SimulationError):
+    """The arm came too close to a singularity during a run."""
+
+
 class TimingError(VoltarmError):
     """Sampling period, plant step and duration do not fit together."""
 

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from voltarm.actuators import MotorBank
 from voltarm.config import LoadedConfig
@@ -26,10 +27,11 @@ from voltarm.control import Controller, make_controller
 from voltarm.disturbances import Disturbance, Noise, PulseTrain, Sine, Step
 from voltarm.errors import ConfigError, InverseKinematicsError, TrajectoryError
 from voltarm.plant import ElectricArm
-from voltarm.robot import Robot
+from voltarm.robot import Robot, Task
+from voltarm.robot.reach import PathCheck, check_path
 from voltarm.sim import SimResult, compute_substeps, compute_ticks, simulate
 from voltarm.sim.loop import ProgressFn, TickFn
-from voltarm.trajectories import Circle, Line, PointToPoint, Trajectory, Waypoints
+from voltarm.trajectories import Circle, Line, PointToPoint, Trajectory, Waypoints, starting_at
 
 FloatArray = np.ndarray
 
@@ -45,11 +47,24 @@ def build_robot(loaded: LoadedConfig) -> Robot:
 
 
 def build_motors(loaded: LoadedConfig, robot: Robot) -> MotorBank:
-    """The motor bank of the ``motors`` section (a file or an inline table)."""
+    """The motor bank of the ``motors`` section: a file, an inline table, or (no section) the
+    reference motor with gears sized from the URDF's effort limits
+    (:meth:`MotorBank.for_effort_limits`)."""
     motors = loaded.config.motors
+    if motors is None:
+        return MotorBank.for_effort_limits(robot.joint_names, [j.effort for j in robot.joints])
     if isinstance(motors, MotorTable):
         return MotorBank.from_mapping(motors.model_dump(), robot.joint_names, source="motors")
     return MotorBank.from_yaml(motors, robot.joint_names)
+
+
+def build_task(loaded: LoadedConfig, robot: Robot) -> Task:
+    """The tracked coordinates of the ``task`` section (orientation fixed later for a pose)."""
+    sec = loaded.config.task
+    task = Task(robot, sec.type, sec.axes)
+    if sec.orientation_rpy_deg is not None:
+        task.set_orientation(pin.rpy.rpyToMatrix(*np.radians(sec.orientation_rpy_deg)))
+    return task
 
 
 def build_trajectory(sec: TrajectorySection) -> Trajectory:
@@ -126,6 +141,8 @@ class Experiment:
     x0: FloatArray
     substeps: int
     ticks: int
+    task: Task
+    path_check: PathCheck | None = None
 
     @classmethod
     def build(cls, loaded: LoadedConfig) -> Experiment:
@@ -147,41 +164,60 @@ class Experiment:
             T, plant_step=integ.step, substeps=None if integ.step else (integ.substeps or 4)
         )
         ticks = compute_ticks(cfg.duration, T)
+        task = build_task(loaded, robot)
         trajectory = build_trajectory(cfg.trajectory)
+        q0 = cls._initial_configuration(loaded, robot, task, trajectory)
+        if cfg.trajectory.relative:
+            trajectory = starting_at(trajectory, robot.task_position(q0))
+        if task.kind == "pose" and cfg.task.orientation_rpy_deg is None:
+            task.set_orientation(robot.task_rotation(q0))
+        path_check = None
+        if cfg.monitor.check_path:
+            times = np.linspace(0.0, cfg.duration, cfg.monitor.path_samples + 1)
+            points, _, _ = trajectory.evaluate(times)
+            path_check = check_path(task, times, points, q0, cfg.monitor.singular_value_min)
         disturbances = build_disturbances(cfg.disturbance, robot.joint_names, cfg.seed)
-        controller = make_controller(cfg.controller.type, robot, motors, T, loaded.controller)
-        x0 = cls._initial_state(loaded, robot, arm, trajectory)
+        controller = make_controller(cfg.controller.type, robot, motors, T, loaded.controller, task)
         return cls(
-            loaded, robot, motors, arm, controller, trajectory, disturbances, x0, substeps, ticks
-        )
+            loaded, robot, motors, arm, controller, trajectory, disturbances,
+            arm.initial_state(q0), substeps, ticks, task, path_check,
+        )  # fmt: skip
 
     @staticmethod
-    def _initial_state(
-        loaded: LoadedConfig, robot: Robot, arm: ElectricArm, trajectory: Trajectory
+    def _initial_configuration(
+        loaded: LoadedConfig, robot: Robot, task: Task, trajectory: Trajectory
     ) -> FloatArray:
-        init = loaded.config.robot.initial
+        cfg = loaded.config
+        init = cfg.robot.initial
+        names = ", ".join(robot.joint_names)
+        if init.q == "neutral" or (init.q is None and cfg.trajectory.relative):
+            return robot.neutral()
         if init.q is not None:
             if len(init.q) != robot.nq:
                 raise ConfigError(
-                    f"robot.initial.q: {len(init.q)} values for {robot.nq} joints "
-                    f"({', '.join(robot.joint_names)})"
+                    f"robot.initial.q: {len(init.q)} values for {robot.nq} joints ({names})"
                 )
-            return arm.initial_state(np.array(init.q))
-        seed = None
+            return np.array(init.q, dtype=float)
+        seed = robot.neutral()
         if init.ik_seed is not None:
             if len(init.ik_seed) != robot.nq:
                 raise ConfigError(
-                    f"robot.initial.ik_seed: {len(init.ik_seed)} values for {robot.nq} joints"
+                    f"robot.initial.ik_seed: {len(init.ik_seed)} values for {robot.nq} joints "
+                    f"({names})"
                 )
-            seed = np.array(init.ik_seed)
+            seed = np.array(init.ik_seed, dtype=float)
         x_start, _, _ = trajectory(0.0)
         try:
-            q0 = robot.inverse_kinematics(x_start, seed)
+            if task.kind == "pose" and cfg.task.orientation_rpy_deg is not None:
+                q0, err = task.solve(x_start, seed, tol=1e-10, max_iter=300)
+                if err > 1e-6:
+                    raise InverseKinematicsError(f"pose residual {err:.3g}")
+                return q0
+            return robot.inverse_kinematics(x_start, seed)
         except InverseKinematicsError as exc:
             raise ConfigError(
                 f"robot.initial: the path's first point is not reachable: {exc}"
             ) from exc
-        return arm.initial_state(q0)
 
     def run(
         self,
@@ -201,6 +237,7 @@ class Experiment:
             "urdf": str(self.robot.urdf_path),
             "locked_joints": self.robot.locked_joints,
             "seed": cfg.seed,
+            "task": {"type": self.task.kind, "axes": self.task.axes, "labels": self.task.labels},
         }
         return simulate(
             self.arm,
@@ -212,6 +249,7 @@ class Experiment:
             substeps=self.substeps,
             x0=self.x0,
             check_joint_limits=cfg.monitor.joint_limits,
+            singular_value_min=cfg.monitor.singular_value_min,
             progress=progress,
             on_tick=on_tick,
             on_tick_every=on_tick_every,

@@ -25,7 +25,7 @@ _PLANES = {
 }
 
 
-def _point(value: Sequence[float], name: str) -> FloatArray:
+def _point(value: Sequence[float] | FloatArray, name: str) -> FloatArray:
     arr = np.asarray(value, dtype=float)
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise TrajectoryError(f"{name} must be 3 finite numbers [m], got {value!r}")
@@ -43,6 +43,24 @@ class Trajectory(ABC):
         """The same at one time, each (3,)."""
         x, v, a = self.evaluate(np.array([float(t)]))
         return x[0], v[0], a[0]
+
+
+class Shifted(Trajectory):
+    """Another trajectory moved by a constant offset [m]."""
+
+    def __init__(self, base: Trajectory, offset: Sequence[float] | FloatArray) -> None:
+        self.base = base
+        self.offset = _point(offset, "offset")
+
+    def evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        x, v, a = self.base.evaluate(t)
+        return x + self.offset, v, a
+
+
+def starting_at(base: Trajectory, start: Sequence[float] | FloatArray) -> Shifted:
+    """``base`` moved so that it starts at ``start`` (a relative path)."""
+    x0, _, _ = base(0.0)
+    return Shifted(base, np.asarray(start, dtype=float) - x0)
 
 
 class Circle(Trajectory):

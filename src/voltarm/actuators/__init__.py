@@ -1,5 +1,5 @@
 """Actuator models between the controller's voltages and the joints' torques."""
 
-from voltarm.actuators.dc_motor import PARAMETERS, MotorBank
+from voltarm.actuators.dc_motor import PARAMETERS, REFERENCE_MOTOR, MotorBank
 
-__all__ = ["PARAMETERS", "MotorBank"]
+__all__ = ["PARAMETERS", "REFERENCE_MOTOR", "MotorBank"]

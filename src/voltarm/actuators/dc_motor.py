@@ -23,6 +23,19 @@ from voltarm.errors import ConfigError, MotorParameterError
 
 FloatArray = np.ndarray
 
+#: The reference motor of scara.md §2 (the gear ratio r is chosen per joint by
+#: :meth:`MotorBank.for_effort_limits`).
+REFERENCE_MOTOR: dict[str, float] = {
+    "R": 1.6,
+    "L": 4.8e-3,
+    "Kb": 0.26,
+    "Km": 0.26,
+    "J": 2.0e-4,
+    "B": 1.0e-3,
+    "r": 0.01,
+    "v_max": 40.0,
+}
+
 #: Parameter symbol -> (description, unit).
 PARAMETERS: dict[str, tuple[str, str]] = {
     "R": ("armature resistance", "ohm"),
@@ -39,6 +52,18 @@ PARAMETERS: dict[str, tuple[str, str]] = {
 def _readonly(
     values: Any, name: str, n: int, joint_names: Sequence[str], source: str
 ) -> FloatArray:
+    if isinstance(values, Mapping):
+        unknown = [k for k in values if k not in joint_names]
+        missing = [j for j in joint_names if j not in values]
+        if unknown or missing:
+            problem = f"no joint {unknown[0]!r}" if unknown else f"no value for {missing[0]!r}"
+            raise MotorParameterError(
+                name,
+                problem,
+                f"a mapping needs exactly the joints {', '.join(joint_names)}",
+                source,
+            )
+        values = [values[j] for j in joint_names]
     try:
         arr = np.array(values, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -169,6 +194,34 @@ class MotorBank:
         if not isinstance(table, dict):
             raise ConfigError(f"motor table {str(path)!r} must be a mapping of R, L, Kb, ...")
         return cls.from_mapping(table, joint_names, source=str(path))
+
+    @classmethod
+    def for_effort_limits(
+        cls,
+        joint_names: Sequence[str],
+        efforts: Sequence[float],
+        reference: Mapping[str, float] | None = None,
+    ) -> MotorBank:
+        """The documented default for an arm without a motor table: the reference motor of
+        scara.md §2 on every joint, with the gear ratio chosen so that the stall torque at the
+        amplifier limit, ``Km v_max / (R r)``, equals the joint's effort limit in the URDF.
+
+        For the SCARA (650 N m) this gives r = 0.01, its own table.
+
+        Raises:
+            MotorParameterError: If an effort limit is not positive (the URDF gives none).
+        """
+        ref: dict[str, Any] = dict(REFERENCE_MOTOR if reference is None else reference)
+        stall = ref["Km"] * ref["v_max"] / ref["R"]
+        for name, effort in zip(joint_names, efforts, strict=True):
+            if not effort > 0:
+                raise MotorParameterError(
+                    "r",
+                    f"joint {name!r} has no effort limit in the URDF to size its gear from",
+                    "give a motor table (motors: in the experiment)",
+                )
+        ref["r"] = [stall / float(e) for e in efforts]
+        return cls.create(joint_names=joint_names, source="default motors", **ref)
 
     # --- derived quantities -----------------------------------------------------------------
 

@@ -22,6 +22,7 @@ from pydantic import (
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Scalars = float | list[float]
+PerJoint = float | list[float] | dict[str, float]
 
 
 class Section(BaseModel):
@@ -36,12 +37,14 @@ class Section(BaseModel):
 class InitialState(Section):
     """The state at t = 0: at rest, currents zero.
 
-    ``q`` gives the joint positions directly; otherwise they come from inverse kinematics of the
-    path's first point, started from ``ik_seed`` (which picks the branch, e.g. the SCARA's elbow
-    ``q2 > 0``) or from the neutral configuration.
+    ``q`` gives the joint positions directly (or ``neutral``: the URDF's neutral configuration,
+    moved inside the limits); otherwise they come from inverse kinematics of the path's first
+    point, started from ``ik_seed`` (which picks the branch, e.g. the SCARA's elbow ``q2 > 0``)
+    or from the neutral configuration. With a relative trajectory (which starts where the tool
+    is), the default is ``neutral``.
     """
 
-    q: list[float] | None = None  # [rad, m]
+    q: list[float] | Literal["neutral"] | None = None  # [rad, m]
     ik_seed: list[float] | None = None  # [rad, m]
 
     @model_validator(mode="after")
@@ -73,22 +76,39 @@ class RobotSection(Section):
 
 
 class MotorTable(Section):
-    """A motor table inline; each entry a scalar (every joint) or one value per active joint."""
+    """A motor table inline; each entry a scalar (every joint), one value per active joint, or a
+    mapping joint name -> value."""
 
-    R: Scalars  # [ohm]
-    L: Scalars  # [H]
-    Kb: Scalars  # [V s/rad]
-    Km: Scalars  # [N m/A]
-    J: Scalars  # [kg m^2]
-    B: Scalars  # [N m s/rad]
-    r: Scalars  # [-] (m/rad for prismatic joints)
-    v_max: Scalars  # [V]
+    R: PerJoint  # [ohm]
+    L: PerJoint  # [H]
+    Kb: PerJoint  # [V s/rad]
+    Km: PerJoint  # [N m/A]
+    J: PerJoint  # [kg m^2]
+    B: PerJoint  # [N m s/rad]
+    r: PerJoint  # [-] (m/rad for prismatic joints)
+    v_max: PerJoint  # [V]
+
+
+class TaskSection(Section):
+    """What the controller tracks: the tool point's position (all or some of x, y, z), or its
+    full pose with a fixed orientation (the initial one, or roll-pitch-yaw angles)."""
+
+    type: Literal["position", "pose"] = "position"
+    axes: str = "xyz"
+    orientation_rpy_deg: Vec3 | None = None  # [deg]; default: the initial tool orientation
 
 
 # --- trajectory -----------------------------------------------------------------------------
 
 
-class CircleSection(Section):
+class _TrajectoryBase(Section):
+    """``relative: true`` moves the path so that it starts where the tool is at t = 0 (its
+    coordinates are then offsets, and the arm's absolute coordinates need not be known)."""
+
+    relative: bool = False
+
+
+class CircleSection(_TrajectoryBase):
     """``X = center + radius (cos th u + sin th w)``, ``th = phase + direction 2 pi t / period``."""
 
     type: Literal["circle"]
@@ -100,7 +120,7 @@ class CircleSection(Section):
     direction: Literal[1, -1] = 1
 
 
-class LineSection(Section):
+class LineSection(_TrajectoryBase):
     """A straight move with minimum-jerk timing."""
 
     type: Literal["line"]
@@ -110,7 +130,7 @@ class LineSection(Section):
     start_time: NonNegativeFloat = 0.0  # [s]
 
 
-class PointToPointSection(Section):
+class PointToPointSection(_TrajectoryBase):
     """Straight minimum-jerk moves through points, resting ``dwell`` seconds at each."""
 
     type: Literal["point_to_point"]
@@ -120,7 +140,7 @@ class PointToPointSection(Section):
     start_time: NonNegativeFloat = 0.0  # [s]
 
 
-class WaypointsSection(Section):
+class WaypointsSection(_TrajectoryBase):
     """A clamped cubic spline through waypoints at given times."""
 
     type: Literal["waypoints"]
@@ -192,9 +212,18 @@ class IntegrationSection(Section):
 
 
 class MonitorSection(Section):
-    """Checks made during the run."""
+    """Checks made before and during the run.
+
+    Before the run, the desired path is followed by inverse kinematics at ``path_samples``
+    instants: every point must be reachable within the joint limits, with the smallest singular
+    value of the task Jacobian above ``singular_value_min``. During the run the same singular
+    value is recorded at every tick, and the run stops if it falls below the threshold.
+    """
 
     joint_limits: bool = True
+    check_path: bool = True
+    path_samples: PositiveInt = 200
+    singular_value_min: NonNegativeFloat = 1e-3  # [m/rad]
 
 
 class OutputsSection(Section):
@@ -222,7 +251,8 @@ class ExperimentConfig(Section):
     description: str = ""
     seed: int = 0
     robot: RobotSection
-    motors: Path | MotorTable
+    motors: Path | MotorTable | None = None
+    task: TaskSection = TaskSection()
     controller: ControllerSection = ControllerSection()
     trajectory: TrajectorySection
     disturbance: list[DisturbanceSection] = []

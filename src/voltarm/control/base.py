@@ -21,7 +21,7 @@ from pydantic import BaseModel, ConfigDict
 
 from voltarm.actuators import MotorBank
 from voltarm.errors import ConfigError
-from voltarm.robot import Robot
+from voltarm.robot import Robot, Task
 
 FloatArray = np.ndarray
 
@@ -128,9 +128,14 @@ def make_controller(
     motors: MotorBank,
     sampling_period: float,
     params: ControllerParams | dict[str, Any],
+    task: Task | None = None,
 ) -> Controller:
-    """Build a registered controller from validated (or raw) parameters."""
+    """Build a registered controller from validated (or raw) parameters.
+
+    Args:
+        task: The tracked task coordinates (default: the tool point's position).
+    """
     spec = controller_spec(name)
     if not isinstance(params, spec.params):
         params = spec.params.model_validate(params)
-    return spec.cls(robot, motors, sampling_period, params)  # type: ignore[call-arg]
+    return spec.cls(robot, motors, sampling_period, params, task)  # type: ignore[call-arg]

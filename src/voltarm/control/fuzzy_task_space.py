@@ -14,6 +14,11 @@ At tick k, from the measured ``q, qd`` and the desired ``X_d, V_d, A_d`` at ``t 
 premise is either the task-space components ``(e_i, ed_i, edd_i)`` (needs as many task coordinates
 as joints) or their joint-space projections ``Jh^-1 e``, ``Jh^-1 ed``, ``Jh^-1 edd``. The
 saturation of eq. 16 at ``±v_max`` is the amplifier's (:meth:`MotorBank.saturate`).
+
+The task (:class:`~voltarm.robot.Task`) may have fewer or more coordinates m than the n joints:
+``Jh^-1`` is then the damped least-squares inverse ``Jh^+`` (exact inverse for a square Jh by
+default), and a redundant arm may add a null-space posture term
+``(I - Jh^+ Jh) k_null (q_posture - q)`` [V] to the voltage.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ from voltarm.actuators import MotorBank
 from voltarm.control.base import Controller, ControllerParams, register
 from voltarm.control.fuzzy import AdaptiveFuzzyEstimator
 from voltarm.errors import ConfigError
-from voltarm.robot import Robot
+from voltarm.robot import Robot, Task, damped_solve
 
 FloatArray = np.ndarray
 
@@ -61,6 +66,20 @@ class Memberships(BaseModel):
     edd: MembershipSet = MembershipSet(center=5.0, width=5.0)  # [m/s^2]
 
 
+class NullSpace(BaseModel):
+    """A posture term for redundant arms, acting only in the null space of ``Jh``.
+
+    Attributes:
+        gain: ``k_null`` [V/rad] (0 switches it off).
+        posture: Joint positions to return to; default the initial configuration.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    gain: float = Field(default=0.0, ge=0.0)
+    posture: list[float] | None = None
+
+
 class FuzzyTaskSpaceParams(ControllerParams):
     """Parameters of the paper's controller.
 
@@ -70,7 +89,11 @@ class FuzzyTaskSpaceParams(ControllerParams):
         alpha: Adaptation gain of eq. 29 (0 switches adaptation off).
         jacobian_scale: The controller uses ``Jh = jacobian_scale * J`` (0.8 in the paper).
         premise: ``"task"``: inputs ``(e_i, ed_i, edd_i)``; ``"joint"``: their projections by
-            ``Jh^-1``.
+            ``Jh^-1``; ``"auto"``: task when the task has as many coordinates as joints.
+        inverse: ``"exact"`` (square Jh only), ``"dls"`` (damped least squares), or ``"auto"``
+            (exact when square).
+        damping: lambda of the damped least-squares inverse [m/rad].
+        null_space: Posture term for redundant arms.
         membership: Centers and widths of the input sets.
         initial_consequents: ``ybar(0)`` [V].
     """
@@ -79,7 +102,10 @@ class FuzzyTaskSpaceParams(ControllerParams):
     kd: PositiveFloat = 108.0
     alpha: float = Field(default=0.285, ge=0.0)
     jacobian_scale: PositiveFloat = 1.0
-    premise: Literal["task", "joint"] = "task"
+    premise: Literal["auto", "task", "joint"] = "auto"
+    inverse: Literal["auto", "exact", "dls"] = "auto"
+    damping: float = Field(default=0.0, ge=0.0)
+    null_space: NullSpace = NullSpace()
     membership: Memberships = Memberships()
     initial_consequents: float = 0.0
 
@@ -94,22 +120,39 @@ class FuzzyTaskSpaceController(Controller):
         motors: MotorBank,
         sampling_period: float,
         params: FuzzyTaskSpaceParams,
+        task: Task | None = None,
     ) -> None:
         super().__init__(robot, motors, sampling_period)
         self.params = params
+        self.task = task if task is not None else Task(robot)
         n = robot.nv
-        self.n = n
-        self.m = 3  # task coordinates (position of the task point)
-        if params.premise == "task" and self.m != n:
+        m = self.task.m
+        self.n, self.m = n, m
+        premise = params.premise
+        if premise == "auto":
+            premise = "task" if m == n else "joint"
+        if premise == "task" and m != n:
             raise ConfigError(
                 f"controller.premise: 'task' needs as many task coordinates as joints "
-                f"({self.m} task, {n} joints); use premise: joint"
+                f"({m} task, {n} joints); use premise: joint (or auto)"
             )
-        if self.m != n:
+        inverse = params.inverse
+        if inverse == "auto":
+            inverse = "exact" if m == n and params.damping == 0.0 else "dls"
+        if inverse == "exact" and m != n:
             raise ConfigError(
-                f"controller: the task has {self.m} coordinates and the robot {n} joints; "
-                "this controller inverts a square Jacobian"
+                f"controller.inverse: 'exact' needs a square Jacobian ({m} task, {n} joints); "
+                "use inverse: dls (or auto)"
             )
+        self.premise = premise
+        self.inverse = inverse
+        ns = params.null_space
+        self._k_null = float(ns.gain)
+        if ns.posture is not None and len(ns.posture) != n:
+            raise ConfigError(
+                f"controller.null_space.posture: {len(ns.posture)} values for {n} joints"
+            )
+        self._posture = None if ns.posture is None else np.array(ns.posture, dtype=float)
         mb = params.membership
         self.estimator = AdaptiveFuzzyEstimator(
             n,
@@ -118,17 +161,19 @@ class FuzzyTaskSpaceController(Controller):
             alpha=params.alpha,
             initial_consequents=params.initial_consequents,
         )
-        self._joint_premise = params.premise == "joint"
-        self._rhs = np.empty((self.m, 5 if self._joint_premise else 2))
+        self._joint_premise = premise == "joint"
+        self._rhs = np.empty((m, 5 if self._joint_premise else 2))
         self._premise = np.empty((n, 3))
+        self._eye_n = np.eye(n)
         self.telemetry = {
-            "X": np.zeros(self.m),
-            "e": np.zeros(self.m),
-            "ed": np.zeros(self.m),
-            "edd": np.zeros(self.m),
+            "X": np.zeros(3),
+            "e": np.zeros(m),
+            "ed": np.zeros(m),
+            "edd": np.zeros(m),
             "s": np.zeros(n),
             "f": np.zeros(n),
             "ybar": np.zeros_like(self.estimator.ybar),  # the consequents used at this tick
+            "sigma_min": np.zeros(()),
         }
         self.reset()
 
@@ -137,6 +182,12 @@ class FuzzyTaskSpaceController(Controller):
         self.estimator.reset()
         self._v_prev = np.zeros(self.m)
         self._first = True
+        self._q_null: FloatArray | None = self._posture
+
+    def _inverse(self, Jh: FloatArray, rhs: FloatArray) -> FloatArray:
+        if self.inverse == "exact":
+            return np.linalg.solve(Jh, rhs)
+        return damped_solve(Jh, rhs, self.params.damping)
 
     def step(
         self,
@@ -149,26 +200,28 @@ class FuzzyTaskSpaceController(Controller):
     ) -> FloatArray:
         """Eq. 16 with the estimator, then the update of eq. 29. See the module docstring."""
         p = self.params
-        X, J = self.robot.task_kinematics(q)
+        X, R, J = self.task.kinematics(q)
         V = J @ qd
         if self._first:
             A = np.zeros(self.m)
             self._first = False
+            if self._q_null is None:
+                self._q_null = np.array(q)
         else:
             A = (V - self._v_prev) / self.T
         self._v_prev = V
-        e = x_d - X
-        ed = v_d - V
-        edd = a_d - A
+        e, ed, edd = self.task.errors(X, R, V, A, x_d, v_d, a_d)
+        a_ref = edd + A
         pd = p.kd * ed + p.kp * e
         rhs = self._rhs
-        rhs[:, 0] = a_d + pd
+        rhs[:, 0] = a_ref + pd
         rhs[:, 1] = edd + pd
         if self._joint_premise:
             rhs[:, 2] = e
             rhs[:, 3] = ed
             rhs[:, 4] = edd
-        sol = np.linalg.solve(p.jacobian_scale * J, rhs)
+        Jh = p.jacobian_scale * J
+        sol = self._inverse(Jh, rhs)
         premise = self._premise
         if self._joint_premise:
             premise[:] = sol[:, 2:5]
@@ -179,6 +232,9 @@ class FuzzyTaskSpaceController(Controller):
         w = self.estimator.weights(premise)
         f = self.estimator.output(w)
         v = sol[:, 0] + f
+        if self._k_null > 0.0 and self._q_null is not None:
+            projector = self._eye_n - damped_solve(Jh, Jh, p.damping)
+            v = v + projector @ (self._k_null * (self._q_null - q))
         s = sol[:, 1]
         tel = self.telemetry
         tel["ybar"][:] = self.estimator.ybar
@@ -189,4 +245,5 @@ class FuzzyTaskSpaceController(Controller):
         tel["edd"][:] = edd
         tel["s"][:] = s
         tel["f"][:] = f
+        tel["sigma_min"][...] = np.linalg.svd(J, compute_uv=False)[-1]
         return v

@@ -21,6 +21,7 @@ from voltarm.errors import (
     JointLimitError,
     NonFiniteStateError,
     SimulationError,
+    SingularityError,
     TimingError,
 )
 from voltarm.plant import ElectricArm
@@ -104,6 +105,7 @@ def simulate(
     substeps: int = 4,
     x0: FloatArray,
     check_joint_limits: bool = True,
+    singular_value_min: float = 0.0,
     progress: ProgressFn | None = None,
     progress_every: int = 250,
     on_tick: TickFn | None = None,
@@ -122,6 +124,8 @@ def simulate(
         substeps: RK4 steps per period.
         x0: Initial state ``[q, qd, I]``.
         check_joint_limits: Stop when a joint leaves its position limits.
+        singular_value_min: Stop when the controller's ``sigma_min`` telemetry (the smallest
+            singular value of its task Jacobian) falls below this [m/rad].
         progress: Called as ``progress(ticks_done, ticks_total)`` every ``progress_every`` ticks.
         on_tick: Called as ``on_tick(k, t, q, X_d)`` every ``on_tick_every`` ticks (live view).
         meta: Extra metadata to store in the result.
@@ -134,6 +138,7 @@ def simulate(
         NonFiniteStateError: If the state or a voltage becomes non-finite; ``.result`` holds
             the record up to that tick.
         JointLimitError: If a joint leaves its limits; ``.result`` holds the partial record.
+        SingularityError: If the arm comes too close to a singularity; likewise.
     """
     T = float(sampling_period)
     substeps = compute_substeps(T, substeps=substeps)
@@ -158,6 +163,7 @@ def simulate(
         "v": np.empty((N, n)),
     }
     tel = controller.telemetry
+    sigma = tel.get("sigma_min") if singular_value_min > 0 else None
     tel_logs = {name: np.empty((N, *np.shape(arr))) for name, arr in tel.items()}
     tel_pairs = [(tel_logs[name], arr) for name, arr in tel.items()]
     q_log, qd_log, i_log = logs["q"], logs["qd"], logs["I"]
@@ -208,6 +214,12 @@ def simulate(
             if not np.isfinite(v_cmd).all():
                 raise NonFiniteStateError(
                     f"the controller's voltage became non-finite at t = {k * T:.6g} s"
+                )
+            if sigma is not None and sigma < singular_value_min:
+                raise SingularityError(
+                    f"the arm came too close to a singularity at t = {k * T:.6g} s: smallest "
+                    f"singular value of the task Jacobian {float(sigma):.3g} < "
+                    f"{singular_value_min:g} (monitor.singular_value_min)"
                 )
             v = motors.saturate(v_cmd)
             v_log[k] = v

@@ -1,0 +1,79 @@
+"""Before a run: can the arm follow the whole desired path, away from singularities?"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from voltarm.errors import TrajectoryError
+from voltarm.robot.task import Task
+
+FloatArray = np.ndarray
+
+
+@dataclass(frozen=True)
+class PathCheck:
+    """Inverse kinematics along the path.
+
+    Attributes:
+        times: Instants checked [s].
+        q: Joint positions found at each instant.
+        sigma_min: Smallest singular value of the task Jacobian there [m/rad].
+        residual: Task error left by inverse kinematics there.
+    """
+
+    times: FloatArray
+    q: FloatArray
+    sigma_min: FloatArray
+    residual: FloatArray
+
+
+def check_path(
+    task: Task,
+    times: FloatArray,
+    points: FloatArray,
+    q0: FloatArray,
+    singular_value_min: float = 1e-3,
+    tolerance: float = 1e-6,
+) -> PathCheck:
+    """Follow the desired path by inverse kinematics, each instant starting from the last.
+
+    Args:
+        task: The tracked coordinates (a pose task also holds its fixed orientation).
+        times: Instants [s], increasing.
+        points: Desired tool points at those instants [m], (N, 3).
+        q0: Joint positions at the first instant.
+        singular_value_min: Refuse a path where the task Jacobian's smallest singular value
+            falls below this [m/rad].
+        tolerance: Largest task error that counts as reached.
+
+    Returns:
+        What was found along the path.
+
+    Raises:
+        TrajectoryError: The first instant where the path is out of reach (within the joint
+            limits) or too close to a singularity, with the time and the point.
+    """
+    q = np.array(q0, dtype=float)
+    qs, sig, res = [], [], []
+    for t, x_d in zip(times, points, strict=True):
+        q, err = task.solve(x_d, q, tol=tolerance * 1e-3)
+        where = f"at t = {t:.3f} s (X_d = {np.round(x_d, 4).tolist()} m)"
+        if err > tolerance:
+            raise TrajectoryError(
+                f"the desired path is out of reach {where}: inverse kinematics of "
+                f"{task.robot.end_effector!r} stops {err:.3g} short within the joint limits"
+            )
+        _, _, J = task.kinematics(q)
+        s = float(np.linalg.svd(J, compute_uv=False)[-1])
+        if s < singular_value_min:
+            raise TrajectoryError(
+                f"the desired path passes through a singularity {where}: the smallest singular "
+                f"value of the task Jacobian is {s:.3g} < {singular_value_min:g} "
+                "(monitor.singular_value_min)"
+            )
+        qs.append(q.copy())
+        sig.append(s)
+        res.append(err)
+    return PathCheck(np.asarray(times), np.array(qs), np.array(sig), np.array(res))
