@@ -19,7 +19,7 @@ controller:
   kd: 108.0                      # [1/s]
   alpha: 0.285                   # adaptation gain, eq. 29
   jacobian_scale: 0.8            # Jh = 0.8 J
-  premise: task                  # fuzzy inputs (e_i, ed_i, edd_i)
+  premise: auto                  # task-space inputs (e_i, ed_i, edd_i) when square, else joint
   membership: {e: 0.1, ed: 0.5, edd: 5.0}   # c = sigma [m, m/s, m/s^2]
   initial_consequents: 0.0       # ybar(0) [V]
 

@@ -60,7 +60,9 @@ def test_unknown_key_names_its_full_path(tmp_path: Path) -> None:
     msg = str(info.value)
     assert "controller.kpp: unknown key" in msg and "valid keys:" in msg and "kp" in msg
     path = _write(tmp_path, {"trajectory.radiuss": 0.1})
-    with pytest.raises(ConfigError, match=r"trajectory\.radiuss: unknown key \(valid keys: ") as info:
+    with pytest.raises(
+        ConfigError, match=r"trajectory\.radiuss: unknown key \(valid keys: "
+    ) as info:
         load_config(path)
     assert "type" in str(info.value) and "radius" in str(info.value)
     path = _write(tmp_path, {"robot.initial.seed": [0, 1, 0]})

@@ -148,6 +148,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_robots(args: argparse.Namespace) -> int:
+    from voltarm.robot import ARMS, Robot
+
+    print(f"{'name':<8}{'DOF':>4}  {'task frame':<16}{'locked':<10}description")
+    for name, entry in ARMS.items():
+        robot = Robot.from_example_robot_data(name)
+        locked = ", ".join(entry.locked_joints) if entry.locked_joints else "-"
+        locked = "gripper" if "finger" in locked or "Gripper" in locked else locked
+        print(f"{name:<8}{robot.nv:>4}  {robot.end_effector:<16}{locked:<10}{entry.description}")
+    print("\nuse one in an experiment with   robot: {name: NAME}")
+    return 0
+
+
 def _run_robot(folder: Path) -> Any:
     """The robot a run folder simulated, rebuilt from its resolved ``config.yaml``."""
     from voltarm.config import load_config
@@ -235,6 +248,9 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--motors", help="motor table YAML (default: motors.yaml beside the URDF)")
     info.add_argument("--q", help="configuration, comma-separated (default: neutral)")
     info.set_defaults(func=_cmd_info)
+
+    robots = sub.add_parser("robots", help="list the arms of example-robot-data voltarm knows")
+    robots.set_defaults(func=_cmd_robots)
 
     run = sub.add_parser("run", help="run a YAML experiment and write a new run folder")
     run.add_argument("config", help="experiment YAML (see configs/)")

@@ -13,6 +13,9 @@ METRICS: dict[str, tuple[str, str]] = {
     "tracking_rms_m": ("RMS of the task error norm, whole run", "m"),
     "tracking_rms_last_half_m": ("RMS of the task error norm, second half", "m"),
     "tracking_max_last_half_m": ("max of the task error norm, second half", "m"),
+    "orientation_rms_last_half_rad": ("RMS of the orientation error, second half", "rad"),
+    "orientation_max_last_half_rad": ("max of the orientation error, second half", "rad"),
+    "sigma_min_min": ("smallest singular value of the task Jacobian", "m/rad"),
     "voltage_max_abs_v": ("max |commanded voltage|, whole run", "V"),
     "voltage_max_abs_after_100ms_v": ("max |commanded voltage| after t = 0.1 s", "V"),
     "saturation_fraction": ("share of ticks with a motor at the limit", "-"),
@@ -22,11 +25,25 @@ METRICS: dict[str, tuple[str, str]] = {
 }
 
 
+def _is_pose(result: SimResult) -> bool:
+    task = result.meta.get("task") or {}
+    return bool(task.get("type") == "pose")
+
+
 def error_norm(result: SimResult) -> np.ndarray:
-    """``||X_d - X||`` at every tick [m]."""
+    """Norm of the tracked position error at every tick [m]: ``X_d - X`` on the task's axes
+    (without the orientation part of a pose task)."""
     if "e" in result:
-        return np.linalg.norm(result["e"], axis=1)
+        e = result["e"]
+        return np.linalg.norm(e[:, :3] if _is_pose(result) else e, axis=1)
     return np.linalg.norm(result["X_d"] - result["X"], axis=1)
+
+
+def orientation_error_norm(result: SimResult) -> np.ndarray | None:
+    """Norm of the orientation error of a pose task at every tick [rad], else None."""
+    if not _is_pose(result) or "e" not in result:
+        return None
+    return np.linalg.norm(result["e"][:, 3:6], axis=1)
 
 
 def summary(result: SimResult) -> dict[str, Any]:
@@ -63,6 +80,13 @@ def summary(result: SimResult) -> dict[str, Any]:
             "wall_time_s": float(result.meta.get("wall_time_s", 0.0)),
         }
     )
+    orientation = orientation_error_norm(result)
+    if orientation is not None:
+        late_o = orientation[n_ticks // 2 :]
+        out["orientation_rms_last_half_rad"] = float(np.sqrt(np.mean(late_o**2)))
+        out["orientation_max_last_half_rad"] = float(np.max(late_o))
+    if "sigma_min" in result:
+        out["sigma_min_min"] = float(np.min(result["sigma_min"]))
     return out
 
 

@@ -43,8 +43,10 @@ ARMS: dict[str, ArmEntry] = {
         {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
         "Franka Emika Panda, fingers locked",
     ),
-    "xarm7": ArmEntry("xarm_description/urdf/xarm7.urdf", "link7", {}, "UFACTORY xArm 7"),
-    "z1": ArmEntry("z1_description/urdf/z1.urdf", "link06", {}, "Unitree Z1"),
+    "xarm7": ArmEntry("xarm_description/urdf/xarm7.urdf", "link_eef", {}, "UFACTORY xArm 7"),
+    "z1": ArmEntry(
+        "z1_description/urdf/z1.urdf", "link06", {"jointGripper": 0.0}, "Unitree Z1, gripper locked"
+    ),
 }
 
 

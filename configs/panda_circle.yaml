@@ -1,0 +1,33 @@
+# The paper's controller on the 7-joint Franka Panda of example-robot-data (fingers locked), a
+# redundant arm on a 3-D position task:
+# the circle of eq. 33 in size and speed (radius 0.1 m, 6 s a lap), placed where the tool starts.
+name: panda_circle
+description: "Panda, position task (3 of 7 DOF, redundant), relative circle, default motors"
+robot:
+  name: panda
+  initial:
+    q: [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]   # the Panda's 'ready' pose
+task: {type: position}
+controller:
+  type: fuzzy_task_space
+  kp: 388.0
+  kd: 108.0
+  alpha: 0.05                   # lower than the SCARA's: the wrist gears (r = 0.23) make its
+                                #   motors 20 times more responsive to voltage
+  jacobian_scale: 0.8
+  premise: joint                # 3 task coordinates, 7 motors: projections Jh^+ e, ...
+  inverse: dls
+  damping: 0.01                 # [m/rad]
+  null_space: {gain: 20.0}      # [V/rad], back to the initial posture
+  membership: {e: 0.1, ed: 0.5, edd: 5.0}
+trajectory:
+  type: circle
+  relative: true
+  center: [0.0, 0.0, 0.0]
+  radius: 0.1
+  period: 6.0
+  plane: xy
+  phase_deg: 180.0
+duration: 12.0
+sampling_period: 0.001
+integration: {method: rk4, substeps: 4}
