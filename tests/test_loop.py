@@ -17,10 +17,11 @@ from voltarm.trajectories import Line
 
 
 class RecordingArm(ElectricArm):
-    """The real plant, recording the input of every derivative evaluation."""
+    """The real plant (Pinocchio backend, whose derivative is a Python method), recording the
+    input of every derivative evaluation."""
 
     def __init__(self, *args: object) -> None:
-        super().__init__(*args)  # type: ignore[arg-type]
+        super().__init__(*args, backend="pinocchio")  # type: ignore[arg-type]
         self.inputs: list[np.ndarray] = []
 
     def _derivative(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -107,3 +108,18 @@ def test_leaving_the_joint_limits_stops_the_run_and_keeps_the_record() -> None:
     assert partial.meta["status"] == "failed" and "joint3" in partial.meta["error"]
     assert partial["q"][-1, 2] <= 0.4 + 1e-9  # the last recorded tick is inside the limits
     assert partial.final_state[2] > 0.4  # the state that left them is the final state
+
+
+def test_compiled_and_pinocchio_backends_simulate_the_same_run() -> None:
+    exp = _experiment("duration=0.5")
+    runs = {}
+    for backend in ("compiled", "pinocchio"):
+        arm = ElectricArm(exp.robot, exp.motors, backend=backend)
+        runs[backend] = simulate(
+            arm, exp.controller, exp.trajectory, exp.disturbances,
+            duration=0.5, sampling_period=1e-3, substeps=4, x0=exp.x0,
+        )  # fmt: skip
+    for name in ("q", "qd", "I", "v"):
+        np.testing.assert_allclose(
+            runs["compiled"][name], runs["pinocchio"][name], rtol=1e-9, atol=1e-11, err_msg=name
+        )

@@ -22,7 +22,11 @@ def closed_form_derivative(x: np.ndarray, v: np.ndarray, phi: np.ndarray) -> np.
     return np.concatenate([qd, qdd, didt])
 
 
-def test_derivative_matches_closed_form(scara_arm: ElectricArm, rng: np.random.Generator) -> None:
+@pytest.mark.parametrize("backend", ["compiled", "pinocchio"])
+def test_derivative_matches_closed_form(
+    scara: object, scara_motors: MotorBank, rng: np.random.Generator, backend: str
+) -> None:
+    scara_arm = ElectricArm(scara, scara_motors, backend=backend)  # type: ignore[arg-type]
     for _ in range(200):
         q, qd = cf.random_state(rng)
         x = np.concatenate([q, qd, rng.uniform(-20, 20, 3)])

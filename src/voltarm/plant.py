@@ -18,6 +18,13 @@ import pinocchio as pin
 
 from voltarm.actuators import MotorBank
 from voltarm.errors import MotorParameterError, NonFiniteStateError, StateError
+from voltarm.kernels.rigid_body import (
+    KinematicTree,
+    electric_advance,
+    electric_derivative,
+    electric_rk4,
+    spatial_inertias,
+)
 from voltarm.robot import Robot
 
 FloatArray = np.ndarray
@@ -29,12 +36,16 @@ class ElectricArm:
     Args:
         robot: The rigid-body model.
         motors: One motor per active joint of ``robot``.
+        backend: ``"compiled"`` (default): the derivative and the RK4 steps run in the numba
+            kernels of :mod:`voltarm.kernels.rigid_body` (the same algorithm as Pinocchio's
+            ``aba``, without Python in the loop); ``"pinocchio"``: one ``pinocchio.aba`` call
+            per derivative from Python. Both give the same result to rounding.
 
     Raises:
         MotorParameterError: If the motor count does not match the active joints.
     """
 
-    def __init__(self, robot: Robot, motors: MotorBank) -> None:
+    def __init__(self, robot: Robot, motors: MotorBank, backend: str = "compiled") -> None:
         if motors.n != robot.nv:
             raise MotorParameterError(
                 "motors",
@@ -54,6 +65,25 @@ class ElectricArm:
         self._kb_r = np.array(motors.Kb / motors.r)
         self._R = np.array(motors.R)
         self._inv_L = np.array(1.0 / motors.L)
+        self._v_max = np.array(motors.v_max)
+        self._lower = np.array(robot.lower_limits)
+        self._upper = np.array(robot.upper_limits)
+        self._no_lower = np.full(self.n, -np.inf)
+        self._no_upper = np.full(self.n, np.inf)
+        if backend not in ("compiled", "pinocchio"):
+            raise ValueError(f"backend must be 'compiled' or 'pinocchio', got {backend!r}")
+        self.backend = backend
+        if backend == "compiled":
+            try:
+                tree = KinematicTree.from_pinocchio(model)
+            except ValueError:  # a joint the kernels do not know: stay with Pinocchio
+                self.backend = backend = "pinocchio"
+        if backend == "compiled":
+            self._kernel_args = (
+                self._km_r, self._b_r2, self._kb_r, self._R, self._inv_L,
+                np.array(model.armature, dtype=float), tree.parent, tree.jtype, tree.axis,
+                tree.rot, tree.pos, spatial_inertias(tree), tree.gravity,
+            )  # fmt: skip
 
     # --- state --------------------------------------------------------------------------------
 
@@ -126,6 +156,10 @@ class ElectricArm:
         Returns:
             The derivative, length ``3 n``.
         """
+        if self.backend == "compiled":
+            return electric_derivative(
+                np.asarray(x, dtype=float), np.asarray(v - phi, dtype=float), *self._kernel_args
+            )
         return self._derivative(x, v - phi)
 
     def _derivative(self, x: FloatArray, u: FloatArray) -> FloatArray:
@@ -164,19 +198,50 @@ class ElectricArm:
         """
         u = self.motors.saturate(v) - phi
         h = dt / substeps
-        half = 0.5 * h
-        sixth = h / 6.0
-        f = self._derivative
-        for _ in range(substeps):
-            k1 = f(x, u)
-            k2 = f(x + half * k1, u)
-            k3 = f(x + half * k2, u)
-            k4 = f(x + h * k3, u)
-            x = x + sixth * (k1 + 2.0 * (k2 + k3) + k4)
+        if self.backend == "compiled":
+            x = electric_rk4(x, u, h, substeps, *self._kernel_args)
+        else:
+            half = 0.5 * h
+            sixth = h / 6.0
+            f = self._derivative
+            for _ in range(substeps):
+                k1 = f(x, u)
+                k2 = f(x + half * k1, u)
+                k3 = f(x + half * k2, u)
+                k4 = f(x + h * k3, u)
+                x = x + sixth * (k1 + 2.0 * (k2 + k3) + k4)
         if not np.isfinite(x).all():
             where = self._describe(np.flatnonzero(~np.isfinite(x)))
             raise NonFiniteStateError(f"the plant state became non-finite at {where}")
         return x
+
+    def advance(
+        self,
+        x: FloatArray,
+        v: FloatArray,
+        phi: FloatArray,
+        dt: float,
+        substeps: int,
+        check_limits: bool = True,
+    ) -> tuple[FloatArray, int]:
+        """:meth:`step` for the simulation loop, in one compiled call (compiled backend): the
+        state after ``dt`` and a status, 0 fine, 1 non-finite, 2 a joint outside its limits.
+        It raises nothing; the loop turns the status into an error with its context."""
+        lo = self._lower if check_limits else self._no_lower
+        hi = self._upper if check_limits else self._no_upper
+        if self.backend == "compiled":
+            x_new, status = electric_advance(
+                x, v, phi, self._v_max, lo, hi, dt / substeps, substeps, *self._kernel_args
+            )
+            return x_new, int(status)
+        try:
+            x_new = self.step(x, v, phi, dt, substeps)
+        except NonFiniteStateError:
+            return x, 1
+        q = x_new[: self.n]
+        if np.any(q < lo - 1e-9) or np.any(q > hi + 1e-9):
+            return x_new, 2
+        return x_new, 0
 
     # --- energy (for the power balance of scara.md §1) ----------------------------------------
 

@@ -32,6 +32,8 @@ from voltarm.actuators import MotorBank
 from voltarm.control.base import Controller, ControllerParams, register
 from voltarm.control.fuzzy import AdaptiveFuzzyEstimator
 from voltarm.errors import ConfigError
+from voltarm.kernels.fuzzy import fuzzy_position_tick
+from voltarm.kernels.rigid_body import KinematicTree
 from voltarm.robot import Robot, Task, damped_solve
 
 FloatArray = np.ndarray
@@ -121,6 +123,7 @@ class FuzzyTaskSpaceController(Controller):
         sampling_period: float,
         params: FuzzyTaskSpaceParams,
         task: Task | None = None,
+        compiled: bool = True,
     ) -> None:
         super().__init__(robot, motors, sampling_period)
         self.params = params
@@ -175,7 +178,30 @@ class FuzzyTaskSpaceController(Controller):
             "ybar": np.zeros_like(self.estimator.ybar),  # the consequents used at this tick
             "sigma_min": np.zeros(()),
         }
+        self._kernel: tuple[Any, ...] | None = None
+        if compiled and self.task.kind == "position":
+            self._kernel = self._kernel_arguments()
         self.reset()
+
+    def _kernel_arguments(self) -> tuple[Any, ...] | None:  # (model arrays, fuzzy arrays)
+        """Model and parameter arrays of :func:`voltarm.kernels.fuzzy.fuzzy_position_tick`."""
+        try:
+            tree = KinematicTree.from_pinocchio(self.robot.model)
+        except ValueError:
+            return None
+        frame = self.robot.model.frames[self.robot.frame_id]
+        est = self.estimator
+        return (
+            np.array(self.task.rows, dtype=np.int64),
+            int(frame.parentJoint) - 1,
+            np.array(frame.placement.rotation),
+            np.array(frame.placement.translation),
+            tree.parent,
+            tree.jtype,
+            tree.axis,
+            tree.rot,
+            tree.pos,
+        ), (est.centers, 1.0 / est.widths, np.ascontiguousarray(est.rule_bits.T))
 
     def reset(self) -> None:
         """Zero the previous task velocity and restore ``ybar(0)``."""
@@ -183,6 +209,11 @@ class FuzzyTaskSpaceController(Controller):
         self._v_prev = np.zeros(self.m)
         self._first = True
         self._q_null: FloatArray | None = self._posture
+        self._state = np.array([1.0, 1.0 if self._posture is None else 0.0])
+        self._q_null_buf = (
+            np.zeros(self.n) if self._posture is None else np.array(self._posture, dtype=float)
+        )
+        self._v_out = np.zeros(self.n)
 
     def _inverse(self, Jh: FloatArray, rhs: FloatArray) -> FloatArray:
         if self.inverse == "exact":
@@ -199,6 +230,8 @@ class FuzzyTaskSpaceController(Controller):
         a_d: FloatArray,
     ) -> FloatArray:
         """Eq. 16 with the estimator, then the update of eq. 29. See the module docstring."""
+        if self._kernel is not None:
+            return self._compiled_step(q, qd, x_d, v_d, a_d)
         p = self.params
         X, R, J = self.task.kinematics(q)
         V = J @ qd
@@ -247,3 +280,20 @@ class FuzzyTaskSpaceController(Controller):
         tel["f"][:] = f
         tel["sigma_min"][...] = np.linalg.svd(J, compute_uv=False)[-1]
         return v
+
+    def _compiled_step(
+        self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, a_d: FloatArray
+    ) -> FloatArray:
+        p = self.params
+        model_args, fuzzy_args = self._kernel  # type: ignore[misc]
+        tel = self.telemetry
+        tick: Any = fuzzy_position_tick
+        sigma = tick(
+            q, qd, x_d, v_d, a_d, *model_args, self._state, self._v_prev, self.T, p.kp, p.kd,
+            p.jacobian_scale, self.inverse == "exact", p.damping, self._joint_premise,
+            *fuzzy_args, self.estimator.ybar, self.estimator.alpha, self._k_null,
+            self._q_null_buf, self._v_out, tel["X"], tel["e"], tel["ed"], tel["edd"], tel["s"],
+            tel["f"], tel["ybar"],
+        )  # fmt: skip
+        tel["sigma_min"][...] = sigma
+        return self._v_out.copy()

@@ -94,6 +94,27 @@ def compute_ticks(duration: float, sampling_period: float) -> int:
     return int(n)
 
 
+def _raise_state_error(
+    status: int,
+    x: FloatArray,
+    n: int,
+    lo: FloatArray,
+    hi: FloatArray,
+    names: list[str],
+    t: float,
+    arm: ElectricArm,
+) -> None:
+    if status == 1:
+        where = arm._describe(np.flatnonzero(~np.isfinite(x)))
+        raise NonFiniteStateError(f"the plant state became non-finite at t = {t:.6g} s: {where}")
+    q = x[:n]
+    j = int(np.flatnonzero((q < lo - 1e-9) | (q > hi + 1e-9))[0])
+    raise JointLimitError(
+        f"joint {names[j]!r} left its limits at t = {t:.6g} s: "
+        f"q = {q[j]:.6g}, limits [{lo[j]:g}, {hi[j]:g}]"
+    )
+
+
 def simulate(
     arm: ElectricArm,
     controller: Controller,
@@ -168,7 +189,8 @@ def simulate(
     tel_pairs = [(tel_logs[name], arr) for name, arr in tel.items()]
     q_log, qd_log, i_log = logs["q"], logs["qd"], logs["I"]
     vc_log, v_log = logs["v_cmd"], logs["v"]
-    step = arm.step
+    advance = arm.advance
+    saturate = motors.saturate
     ctrl_step = controller.step
 
     base_meta: dict[str, Any] = {
@@ -221,18 +243,12 @@ def simulate(
                     f"singular value of the task Jacobian {float(sigma):.3g} < "
                     f"{singular_value_min:g} (monitor.singular_value_min)"
                 )
-            v = motors.saturate(v_cmd)
-            v_log[k] = v
-            x = step(x, v, phi[k], T, substeps)
-            if check_joint_limits:
-                qn = x[:n]
-                out = np.flatnonzero((qn < lo - 1e-9) | (qn > hi + 1e-9))
-                if out.size:
-                    j = int(out[0])
-                    raise JointLimitError(
-                        f"joint {names[j]!r} left its limits at t = {(k + 1) * T:.6g} s: "
-                        f"q = {qn[j]:.6g}, limits [{lo[j]:g}, {hi[j]:g}]"
-                    )
+            v_log[k] = saturate(v_cmd)
+            x_new, status = advance(x, v_cmd, phi[k], T, substeps, check_joint_limits)
+            if status:
+                x = x_new
+                _raise_state_error(status, x, n, lo, hi, names, (k + 1) * T, arm)
+            x = x_new
             if on_tick is not None and k % on_tick_every == 0:
                 on_tick(k, k * T, x[:n], X_d[k])
             if progress is not None and (k + 1) % progress_every == 0:

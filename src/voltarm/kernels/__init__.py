@@ -1,0 +1,1 @@
+"""Compiled kernels of the hot paths (numba)."""
