@@ -94,7 +94,7 @@ def test_missing_urdf_and_bad_sampling_period(tmp_path: Path) -> None:
     [
         ("controller.kpp=3", "controller.kpp: unknown key"),
         ("trajectory.radius=[1, 2]", "trajectory.radius: Input should be a valid number"),
-        ("controller.type=pid9", "unknown controller 'pid9'; valid types: fuzzy_task_space"),
+        ("controller.type=pid9", "unknown controller 'pid9'; valid types: computed_voltage, fuzzy"),
         ("sampling_period=-0.001", "sampling_period: Input should be greater than 0"),
     ],
 )

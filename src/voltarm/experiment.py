@@ -32,6 +32,7 @@ from voltarm.robot.reach import PathCheck, check_path
 from voltarm.sim import SimResult, compute_substeps, compute_ticks, simulate
 from voltarm.sim.loop import ProgressFn, TickFn
 from voltarm.trajectories import Circle, Line, PointToPoint, Trajectory, Waypoints, starting_at
+from voltarm.uncertainty import Sensor, perturbed_motors, perturbed_rigid_body
 
 FloatArray = np.ndarray
 
@@ -56,6 +57,41 @@ def build_motors(loaded: LoadedConfig, robot: Robot) -> MotorBank:
     if isinstance(motors, MotorTable):
         return MotorBank.from_mapping(motors.model_dump(), robot.joint_names, source="motors")
     return MotorBank.from_yaml(motors, robot.joint_names)
+
+
+def build_plant(
+    loaded: LoadedConfig, robot: Robot, motors: MotorBank
+) -> tuple[ElectricArm, Sensor | None]:
+    """The plant of the ``uncertainty`` section: the nominal robot and motors made to differ
+    (payload, masses, motor parameters, friction), and the sensor between plant and controller.
+    The controller keeps the nominal ``robot`` and ``motors``."""
+    unc = loaded.config.uncertainty
+    rigid = None
+    if unc.payload_mass > 0 or unc.link_mass_scale != 1.0:
+        rigid = perturbed_rigid_body(robot, unc.payload_mass, unc.link_mass_scale)
+    plant_motors = perturbed_motors(motors, unc.motor_scale) if unc.motor_scale else motors
+    names = robot.joint_names
+
+    def per_joint(value: Any, key: str) -> FloatArray:
+        if isinstance(value, dict):
+            unknown = [k for k in value if k not in names]
+            if unknown or len(value) != len(names):
+                raise ConfigError(f"uncertainty.{key}: give every joint of {', '.join(names)}")
+            return np.array([value[j] for j in names], dtype=float)
+        arr = np.broadcast_to(np.asarray(value, dtype=float), (len(names),))
+        if np.any(arr < 0):
+            raise ConfigError(f"uncertainty.{key}: friction must be >= 0")
+        return arr.copy()
+
+    arm = ElectricArm(
+        robot, plant_motors, rigid_body=rigid,
+        viscous=per_joint(unc.viscous_friction, "viscous_friction"),
+        coulomb=per_joint(unc.coulomb_friction, "coulomb_friction"),
+    )  # fmt: skip
+    s = unc.sensor
+    sensor = Sensor(robot.nv, s.noise_q, s.noise_qd, s.quantization, s.delay_ticks,
+                    seed=loaded.config.seed + 7)  # fmt: skip
+    return arm, (None if sensor.ideal else sensor)
 
 
 def build_task(loaded: LoadedConfig, robot: Robot) -> Task:
@@ -143,6 +179,7 @@ class Experiment:
     ticks: int
     task: Task
     path_check: PathCheck | None = None
+    sensor: Sensor | None = None
 
     @classmethod
     def build(cls, loaded: LoadedConfig) -> Experiment:
@@ -155,7 +192,7 @@ class Experiment:
         cfg = loaded.config
         robot = build_robot(loaded)
         motors = build_motors(loaded, robot)
-        arm = ElectricArm(robot, motors)
+        arm, sensor = build_plant(loaded, robot, motors)
         T = cfg.sampling_period
         integ = cfg.integration
         if integ.substeps is not None and integ.step is not None:
@@ -180,7 +217,7 @@ class Experiment:
         controller = make_controller(cfg.controller.type, robot, motors, T, loaded.controller, task)
         return cls(
             loaded, robot, motors, arm, controller, trajectory, disturbances,
-            arm.initial_state(q0), substeps, ticks, task, path_check,
+            arm.initial_state(q0), substeps, ticks, task, path_check, sensor,
         )  # fmt: skip
 
     @staticmethod
@@ -250,6 +287,7 @@ class Experiment:
             x0=self.x0,
             check_joint_limits=cfg.monitor.joint_limits,
             singular_value_min=cfg.monitor.singular_value_min,
+            sensor=self.sensor,
             progress=progress,
             on_tick=on_tick,
             on_tick_every=on_tick_every,

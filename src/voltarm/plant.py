@@ -19,6 +19,7 @@ import pinocchio as pin
 from voltarm.actuators import MotorBank
 from voltarm.errors import MotorParameterError, NonFiniteStateError, StateError
 from voltarm.kernels.rigid_body import (
+    FRICTION_EPS,
     KinematicTree,
     electric_advance,
     electric_derivative,
@@ -41,11 +42,25 @@ class ElectricArm:
             ``aba``, without Python in the loop); ``"pinocchio"``: one ``pinocchio.aba`` call
             per derivative from Python. Both give the same result to rounding.
 
+        rigid_body: The plant's own rigid-body model (default ``robot.model``); a perturbed copy
+            (payload, mass errors) makes the plant differ from the controller's model.
+        viscous: Viscous joint friction [N m s/rad or N s/m], scalar or per joint.
+        coulomb: Coulomb joint friction [N m or N], scalar or per joint, smoothed as
+            ``F_c tanh(qd / 1e-3)``.
+
     Raises:
         MotorParameterError: If the motor count does not match the active joints.
     """
 
-    def __init__(self, robot: Robot, motors: MotorBank, backend: str = "compiled") -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        motors: MotorBank,
+        backend: str = "compiled",
+        rigid_body: pin.Model | None = None,
+        viscous: float | FloatArray = 0.0,
+        coulomb: float | FloatArray = 0.0,
+    ) -> None:
         if motors.n != robot.nv:
             raise MotorParameterError(
                 "motors",
@@ -55,7 +70,7 @@ class ElectricArm:
         self.robot = robot
         self.motors = motors
         self.n = robot.nv
-        model = pin.Model(robot.model)
+        model = pin.Model(robot.model if rigid_body is None else rigid_body)
         model.armature = np.array(motors.reflected_inertia)
         self._model = model
         self._data = model.createData()
@@ -65,6 +80,8 @@ class ElectricArm:
         self._kb_r = np.array(motors.Kb / motors.r)
         self._R = np.array(motors.R)
         self._inv_L = np.array(1.0 / motors.L)
+        self.viscous = np.broadcast_to(np.asarray(viscous, dtype=float), (self.n,)).copy()
+        self.coulomb = np.broadcast_to(np.asarray(coulomb, dtype=float), (self.n,)).copy()
         self._v_max = np.array(motors.v_max)
         self._lower = np.array(robot.lower_limits)
         self._upper = np.array(robot.upper_limits)
@@ -80,9 +97,9 @@ class ElectricArm:
                 self.backend = backend = "pinocchio"
         if backend == "compiled":
             self._kernel_args = (
-                self._km_r, self._b_r2, self._kb_r, self._R, self._inv_L,
-                np.array(model.armature, dtype=float), tree.parent, tree.jtype, tree.axis,
-                tree.rot, tree.pos, spatial_inertias(tree), tree.gravity,
+                self._km_r, self._b_r2, self._kb_r, self._R, self._inv_L, self.viscous,
+                self.coulomb, np.array(model.armature, dtype=float), tree.parent, tree.jtype,
+                tree.axis, tree.rot, tree.pos, spatial_inertias(tree), tree.gravity,
             )  # fmt: skip
 
     # --- state --------------------------------------------------------------------------------
@@ -166,10 +183,14 @@ class ElectricArm:
         n = self.n
         qd = x[n : 2 * n]
         current = x[2 * n :]
-        tau = self._km_r * current - self._b_r2 * qd
+        tau = self._km_r * current - self._b_r2 * qd - self.friction(qd)
         qdd = pin.aba(self._model, self._data, x[:n], qd, tau)
         didt = (u - self._R * current - self._kb_r * qd) * self._inv_L
         return np.concatenate((qd, qdd, didt))
+
+    def friction(self, qd: FloatArray) -> FloatArray:
+        """Joint friction torque ``viscous qd + coulomb tanh(qd / eps)`` [N m or N]."""
+        return self.viscous * qd + self.coulomb * np.tanh(qd / FRICTION_EPS)
 
     def step(
         self,
@@ -246,9 +267,13 @@ class ElectricArm:
     # --- energy (for the power balance of scara.md §1) ----------------------------------------
 
     def stored_energy(self, x: FloatArray) -> float:
-        """Kinetic (links and rotors) + potential + magnetic energy [J]."""
+        """Kinetic (links and rotors) + potential + magnetic energy [J] of the plant's bodies."""
         q, qd, current = self.split(np.asarray(x, dtype=float))
-        kinetic, potential = self.robot.energy(q, qd)
+        model, data = self._model, self._data
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T - np.diag(model.armature)
+        kinetic = 0.5 * float(qd @ M @ qd)
+        potential = float(pin.computePotentialEnergy(model, data, q))
         rotor = 0.5 * float(np.sum(self.motors.reflected_inertia * qd**2))
         magnetic = 0.5 * float(np.sum(self.motors.L * current**2))
         return kinetic + rotor + potential + magnetic
@@ -261,6 +286,6 @@ class ElectricArm:
         return {
             "input": float(np.sum(v * current)),
             "resistive": float(np.sum(m.R * current**2)),
-            "damping": float(np.sum(m.B * qd**2 / m.r**2)),
+            "damping": float(np.sum(m.B * qd**2 / m.r**2) + np.sum(self.friction(qd) * qd)),
             "disturbance": float(np.sum(phi * current)),
         }

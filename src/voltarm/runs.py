@@ -31,6 +31,43 @@ FIGURES = "figures"
 PLAYBACK = "playback.html"
 
 
+def write_folder(
+    parent: str | Path, base: str, fill: Callable[[Path], None], stamp: bool = True
+) -> Path:
+    """Build a folder aside (hidden, in ``parent``), let ``fill`` write into it, then move it
+    into place as ``<base>_<YYYYmmdd-HHMMSS>[_N]`` (or ``<base>[_N]``) without ever replacing
+    an existing folder. On any error the partial folder is removed.
+
+    Raises:
+        RunDirectoryError: If the folder cannot be written.
+    """
+    parent = Path(parent)
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{base}.", suffix=".partial", dir=parent))
+        umask = os.umask(0)
+        os.umask(umask)
+        tmp.chmod(0o777 & ~umask)  # mkdtemp makes it private; a run folder is an ordinary one
+    except OSError as exc:
+        raise RunDirectoryError(f"cannot create a folder in {str(parent)!r}: {exc}") from exc
+    try:
+        fill(tmp)
+        name = f"{base}_{datetime.now().strftime('%Y%m%d-%H%M%S')}" if stamp else base
+        for i in range(1000):
+            final = parent / (name if i == 0 else f"{name}_{i}")
+            if final.exists():
+                continue
+            try:
+                os.rename(tmp, final)  # fails if another run took the name meanwhile
+            except OSError:
+                continue
+            return final
+        raise RunDirectoryError(f"no free folder name for {name!r} in {str(parent)!r}")
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
 def write_run(
     parent: str | Path,
     name: str,
@@ -54,36 +91,16 @@ def write_run(
     Raises:
         RunDirectoryError: If the folder cannot be written.
     """
-    parent = Path(parent)
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{name}.", suffix=".partial", dir=parent))
-        umask = os.umask(0)
-        os.umask(umask)
-        tmp.chmod(0o777 & ~umask)  # mkdtemp makes it private; a run folder is an ordinary one
-    except OSError as exc:
-        raise RunDirectoryError(f"cannot create a run folder in {str(parent)!r}: {exc}") from exc
-    try:
+
+    def fill(tmp: Path) -> None:
         (tmp / CONFIG).write_text(yaml.safe_dump(config, sort_keys=False))
         result.save(tmp / RESULTS)
         (tmp / SUMMARY).write_text(json.dumps(summary, indent=2) + "\n")
         if extras is not None:
             extras(tmp)
-        stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-        base = f"{name}_{stamp}" + ("-failed" if failed else "")
-        for i in range(1000):
-            final = parent / (base if i == 0 else f"{base}_{i}")
-            if final.exists():
-                continue
-            try:
-                os.rename(tmp, final)  # fails if another run took the name meanwhile
-            except OSError:
-                continue
-            return final
-        raise RunDirectoryError(f"no free run folder name for {base!r} in {str(parent)!r}")
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    return write_folder(parent, f"{name}_{stamp}" + ("-failed" if failed else ""), fill, False)
 
 
 def load_run(folder: str | Path) -> tuple[SimResult, dict[str, Any]]:

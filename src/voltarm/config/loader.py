@@ -163,12 +163,32 @@ def _resolve_paths(raw: dict[str, Any], base: Path) -> None:
         outputs["dir"] = _resolve(base, outputs["dir"])
 
 
-def load_config(path: str | Path, overrides: Sequence[str] = ()) -> LoadedConfig:
+def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
+    """Set ``a.b.c`` in a nested mapping (creating sections), as ``--set`` does.
+
+    Raises:
+        ConfigError: If the path goes through something that is not a section.
+    """
+    node: Any = raw
+    parts = [p for p in key.split(".") if p]
+    for i, part in enumerate(parts[:-1]):
+        if not isinstance(node, dict):
+            raise ConfigError(f"{key}: {'.'.join(parts[:i])} is not a section")
+        node = node.setdefault(part, {})
+    if not isinstance(node, dict):
+        raise ConfigError(f"{key}: {'.'.join(parts[:-1])} is not a section")
+    node[parts[-1]] = value
+
+
+def load_config(
+    path: str | Path, overrides: Sequence[str] = (), updates: dict[str, Any] | None = None
+) -> LoadedConfig:
     """Read, override, resolve and validate an experiment.
 
     Args:
         path: The YAML file.
         overrides: ``KEY.PATH=VALUE`` assignments applied before validation (values are YAML).
+        updates: ``{"key.path": value}`` applied after the overrides (studies use these).
 
     Returns:
         The validated experiment.
@@ -188,6 +208,8 @@ def load_config(path: str | Path, overrides: Sequence[str] = ()) -> LoadedConfig
         raise ConfigError(f"{path}: an experiment must be a mapping of sections")
     for assignment in overrides:
         _set_override(raw, assignment)
+    for key, value in (updates or {}).items():
+        set_key(raw, key, value)
     _resolve_paths(raw, path.resolve().parent)
     try:
         config = ExperimentConfig.model_validate(raw)

@@ -236,6 +236,26 @@ class OutputsSection(Section):
     playback_fps: PositiveFloat = 30.0  # [frames/s]
 
 
+class SensorSection(Section):
+    """What the controller measures: noise, encoder quantisation, delay of whole ticks."""
+
+    noise_q: NonNegativeFloat = 0.0  # [rad, m]
+    noise_qd: NonNegativeFloat = 0.0  # [rad/s, m/s]
+    quantization: NonNegativeFloat = 0.0  # [rad, m]
+    delay_ticks: Annotated[int, Field(ge=0)] = 0
+
+
+class UncertaintySection(Section):
+    """How the plant differs from the controller's nominal model."""
+
+    payload_mass: NonNegativeFloat = 0.0  # [kg] at the task frame
+    link_mass_scale: PositiveFloat = 1.0
+    motor_scale: dict[str, PositiveFloat] = {}  # parameter -> factor, e.g. {R: 1.2}
+    viscous_friction: PerJoint = 0.0  # [N m s/rad, N s/m]
+    coulomb_friction: PerJoint = 0.0  # [N m, N]
+    sensor: SensorSection = SensorSection()
+
+
 class ControllerSection(Section):
     """The controller: its registered ``type`` and that controller's parameters."""
 
@@ -256,6 +276,7 @@ class ExperimentConfig(Section):
     controller: ControllerSection = ControllerSection()
     trajectory: TrajectorySection
     disturbance: list[DisturbanceSection] = []
+    uncertainty: UncertaintySection = UncertaintySection()
     duration: PositiveFloat  # [s]
     sampling_period: PositiveFloat  # [s]
     integration: IntegrationSection = IntegrationSection()

@@ -10,17 +10,25 @@ from voltarm.control.base import (
     make_controller,
     register,
 )
+from voltarm.control.computed_voltage import ComputedVoltageController
 from voltarm.control.fuzzy import AdaptiveFuzzyEstimator
 from voltarm.control.fuzzy_task_space import FuzzyTaskSpaceController, FuzzyTaskSpaceParams
+from voltarm.control.joint_pid import JointPIDController
+from voltarm.control.sliding_mode import SlidingModeController
+from voltarm.control.task_pd import TaskPDController
 
 __all__ = [
     "CONTROLLERS",
     "AdaptiveFuzzyEstimator",
+    "ComputedVoltageController",
     "Controller",
     "ControllerParams",
     "ControllerSpec",
     "FuzzyTaskSpaceController",
     "FuzzyTaskSpaceParams",
+    "JointPIDController",
+    "SlidingModeController",
+    "TaskPDController",
     "controller_spec",
     "make_controller",
     "register",

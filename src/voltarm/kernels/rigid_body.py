@@ -23,6 +23,8 @@ from numba import njit
 
 REVOLUTE = 0
 PRISMATIC = 1
+#: Velocity scale of the smooth Coulomb friction ``F_c tanh(qd / eps)`` [rad/s or m/s].
+FRICTION_EPS = 1e-3
 
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
@@ -517,6 +519,8 @@ def _electric_derivative_into(
     kb_r: np.ndarray,
     res: np.ndarray,
     inv_l: np.ndarray,
+    fv: np.ndarray,
+    fc: np.ndarray,
     armature: np.ndarray,
     parent: np.ndarray,
     jtype: np.ndarray,
@@ -531,7 +535,9 @@ def _electric_derivative_into(
 ) -> None:  # pragma: no cover - compiled
     n = km_r.shape[0]
     for k in range(n):
-        tau[k] = km_r[k] * x[2 * n + k] - b_r2[k] * x[n + k]
+        w = x[n + k]
+        friction = fv[k] * w + fc[k] * np.tanh(w / FRICTION_EPS)
+        tau[k] = km_r[k] * x[2 * n + k] - b_r2[k] * w - friction
         out[k] = x[n + k]
         out[2 * n + k] = (u[k] - res[k] * x[2 * n + k] - kb_r[k] * x[n + k]) * inv_l[k]
     _aba_into(x[:n], x[n : 2 * n], tau, armature, parent, jtype, axis, rot, pos, inertia6,
@@ -547,6 +553,8 @@ def electric_derivative(
     kb_r: np.ndarray,
     res: np.ndarray,
     inv_l: np.ndarray,
+    fv: np.ndarray,
+    fc: np.ndarray,
     armature: np.ndarray,
     parent: np.ndarray,
     jtype: np.ndarray,
@@ -560,8 +568,8 @@ def electric_derivative(
     n = km_r.shape[0]
     out = np.empty(3 * n)
     ws = _workspace(n)
-    args = (km_r, b_r2, kb_r, res, inv_l, armature, parent, jtype, axis, rot, pos, inertia6,
-            gravity)  # fmt: skip
+    args = (km_r, b_r2, kb_r, res, inv_l, fv, fc, armature, parent, jtype, axis, rot, pos,
+            inertia6, gravity)  # fmt: skip
     _electric_derivative_into(x, u, *args, ws, np.empty(n), out)
     return out
 
@@ -581,6 +589,8 @@ def electric_advance(
     kb_r: np.ndarray,
     res: np.ndarray,
     inv_l: np.ndarray,
+    fv: np.ndarray,
+    fc: np.ndarray,
     armature: np.ndarray,
     parent: np.ndarray,
     jtype: np.ndarray,
@@ -602,8 +612,8 @@ def electric_advance(
     for k in range(n):
         vk = min(max(v[k], -v_max[k]), v_max[k])
         u[k] = vk - phi[k]
-    y = electric_rk4(x, u, h, substeps, km_r, b_r2, kb_r, res, inv_l, armature, parent, jtype,
-                     axis, rot, pos, inertia6, gravity)  # fmt: skip
+    y = electric_rk4(x, u, h, substeps, km_r, b_r2, kb_r, res, inv_l, fv, fc, armature, parent,
+                     jtype, axis, rot, pos, inertia6, gravity)  # fmt: skip
     for k in range(3 * n):
         if not np.isfinite(y[k]):
             return y, 1
@@ -624,6 +634,8 @@ def electric_rk4(
     kb_r: np.ndarray,
     res: np.ndarray,
     inv_l: np.ndarray,
+    fv: np.ndarray,
+    fc: np.ndarray,
     armature: np.ndarray,
     parent: np.ndarray,
     jtype: np.ndarray,
@@ -644,8 +656,8 @@ def electric_rk4(
     k2 = np.empty(m)
     k3 = np.empty(m)
     k4 = np.empty(m)
-    args = (km_r, b_r2, kb_r, res, inv_l, armature, parent, jtype, axis, rot, pos, inertia6,
-            gravity)  # fmt: skip
+    args = (km_r, b_r2, kb_r, res, inv_l, fv, fc, armature, parent, jtype, axis, rot, pos,
+            inertia6, gravity)  # fmt: skip
     for _ in range(substeps):
         _electric_derivative_into(y, u, *args, ws, tau, k1)
         for k in range(m):

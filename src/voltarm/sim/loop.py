@@ -27,6 +27,7 @@ from voltarm.errors import (
 from voltarm.plant import ElectricArm
 from voltarm.sim.result import SimResult
 from voltarm.trajectories import Trajectory
+from voltarm.uncertainty import Sensor
 
 FloatArray = np.ndarray
 ProgressFn = Callable[[int, int], None]
@@ -127,6 +128,7 @@ def simulate(
     x0: FloatArray,
     check_joint_limits: bool = True,
     singular_value_min: float = 0.0,
+    sensor: Sensor | None = None,
     progress: ProgressFn | None = None,
     progress_every: int = 250,
     on_tick: TickFn | None = None,
@@ -145,6 +147,8 @@ def simulate(
         substeps: RK4 steps per period.
         x0: Initial state ``[q, qd, I]``.
         check_joint_limits: Stop when a joint leaves its position limits.
+        sensor: What the controller measures of ``q, qd`` (noise, quantisation, delay); the
+            record keeps the true state.
         singular_value_min: Stop when the controller's ``sigma_min`` telemetry (the smallest
             singular value of its task Jacobian) falls below this [m/rad].
         progress: Called as ``progress(ticks_done, ticks_total)`` every ``progress_every`` ticks.
@@ -176,6 +180,9 @@ def simulate(
     phi = total(disturbances, t, n)
 
     controller.reset()
+    if sensor is not None:
+        sensor.reset()
+    measure = None if sensor is None or sensor.ideal else sensor.measure
     logs: dict[str, FloatArray] = {
         "q": np.empty((N, n)),
         "qd": np.empty((N, n)),
@@ -229,7 +236,11 @@ def simulate(
             q_log[k] = q
             qd_log[k] = qd
             i_log[k] = x[2 * n :]
-            v_cmd = ctrl_step(k * T, q, qd, X_d[k], V_d[k], A_d[k])
+            if measure is not None:
+                q_m, qd_m = measure(q, qd)
+                v_cmd = ctrl_step(k * T, q_m, qd_m, X_d[k], V_d[k], A_d[k])
+            else:
+                v_cmd = ctrl_step(k * T, q, qd, X_d[k], V_d[k], A_d[k])
             vc_log[k] = v_cmd
             for log, arr in tel_pairs:
                 log[k] = arr

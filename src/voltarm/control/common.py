@@ -1,0 +1,65 @@
+"""Pieces the baseline controllers share: task errors with the backward-difference acceleration,
+the (damped) inverse of the task Jacobian, and the standard telemetry."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from voltarm.robot import Task, damped_solve
+
+FloatArray = np.ndarray
+
+
+class TaskErrors:
+    """``e, ed, edd`` of a task at each tick, with ``A_k = (V_k - V_{k-1}) / T`` (0 at k = 0)."""
+
+    def __init__(self, task: Task, sampling_period: float) -> None:
+        self.task = task
+        self.T = float(sampling_period)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous task velocity."""
+        self._v_prev: FloatArray | None = None
+
+    def __call__(
+        self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, a_d: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """``(X, J, e, ed, edd, a_ref)``: tool position, task Jacobian, errors, and the desired
+        task acceleration."""
+        X, R, J = self.task.kinematics(q)
+        V = J @ qd
+        A = np.zeros_like(V) if self._v_prev is None else (V - self._v_prev) / self.T
+        self._v_prev = V
+        e, ed, edd = self.task.errors(X, R, V, A, x_d, v_d, a_d)
+        return X, J, e, ed, edd, edd + A
+
+
+def inverse(J: FloatArray, rhs: FloatArray, damping: float) -> FloatArray:
+    """``J^-1 rhs`` for a square J without damping, else the damped least-squares ``J^+ rhs``."""
+    if J.shape[0] == J.shape[1] and damping == 0.0:
+        return np.linalg.solve(J, rhs)
+    return damped_solve(J, rhs, damping)
+
+
+def task_telemetry(m: int, n: int) -> dict[str, FloatArray]:
+    """The signals every task-space controller publishes."""
+    return {
+        "X": np.zeros(3),
+        "e": np.zeros(m),
+        "ed": np.zeros(m),
+        "edd": np.zeros(m),
+        "sigma_min": np.zeros(()),
+    }
+
+
+def publish(
+    tel: dict[str, FloatArray], X: FloatArray, J: FloatArray, e: FloatArray, ed: FloatArray,
+    edd: FloatArray,
+) -> None:  # fmt: skip
+    """Write the standard signals of one tick."""
+    tel["X"][:] = X
+    tel["e"][:] = e
+    tel["ed"][:] = ed
+    tel["edd"][:] = edd
+    tel["sigma_min"][...] = np.linalg.svd(J, compute_uv=False)[-1]

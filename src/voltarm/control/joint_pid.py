@@ -1,0 +1,73 @@
+"""Baseline: joint-space PID voltage control on the inverse kinematics of the path.
+
+At every tick the desired joint positions ``q_d`` follow the desired task point by damped Newton
+steps started from the previous tick's solution, ``qd_d = J(q_d)^+ V_d``, and
+
+    v = kp (q_d - q) + ki integral(q_d - q) dt + kd (qd_d - qd) + (Kb / r) qd_d
+
+(the last term, from the nominal motors, feeds the back-EMF of the desired speed forward).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import Field, PositiveFloat
+
+from voltarm.actuators import MotorBank
+from voltarm.control.base import Controller, ControllerParams, register
+from voltarm.control.common import TaskErrors, inverse, publish, task_telemetry
+from voltarm.robot import Robot, Task
+
+FloatArray = np.ndarray
+
+
+class JointPIDParams(ControllerParams):
+    """Joint gains [V/rad, V/(rad s), V s/rad] and the inverse's damping [m/rad]."""
+
+    kp: PositiveFloat = 2000.0
+    ki: float = Field(default=20000.0, ge=0.0)
+    kd: float = Field(default=20.0, ge=0.0)
+    damping: float = Field(default=1e-4, ge=0.0)
+
+
+@register("joint_pid", JointPIDParams)
+class JointPIDController(Controller):
+    """Joint-space PID voltage control on the inverse kinematics of the path."""
+
+    def __init__(
+        self, robot: Robot, motors: MotorBank, sampling_period: float, params: JointPIDParams,
+        task: Task | None = None,
+    ) -> None:  # fmt: skip
+        super().__init__(robot, motors, sampling_period)
+        self.params = params
+        self.task = task if task is not None else Task(robot)
+        self.errors = TaskErrors(self.task, sampling_period)
+        self.telemetry = task_telemetry(self.task.m, robot.nv)
+        self.telemetry["q_d"] = np.zeros(robot.nv)
+        self._kb_r = motors.Kb / motors.r
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the integral and the inverse-kinematics warm start."""
+        self.errors.reset()
+        self._q_d: FloatArray | None = None
+        self._integral = np.zeros(self.robot.nv)
+
+    def step(
+        self, t: float, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
+        a_d: FloatArray,
+    ) -> FloatArray:  # fmt: skip
+        """See the module docstring."""
+        p = self.params
+        X, J, e, ed, edd, _ = self.errors(q, qd, x_d, v_d, a_d)
+        publish(self.telemetry, X, J, e, ed, edd)
+        start = np.array(q) if self._q_d is None else self._q_d
+        q_d, _ = self.task.solve(x_d, start, tol=1e-12, max_iter=5, damping=p.damping)
+        self._q_d = q_d
+        J_d = self.task.kinematics(q_d)[2]
+        v_task = v_d[self.task.rows] if self.task.kind == "position" else np.r_[v_d, 0, 0, 0]
+        qd_d = inverse(J_d, v_task, p.damping)
+        err = q_d - q
+        self._integral += err * self.T
+        self.telemetry["q_d"][:] = q_d
+        return p.kp * err + p.ki * self._integral + p.kd * (qd_d - qd) + self._kb_r * qd_d

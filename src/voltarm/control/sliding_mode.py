@@ -1,0 +1,68 @@
+"""Baseline: discrete sliding-mode voltage control with an uncertainty bound (the approach the
+paper contrasts itself with).
+
+With the task-space sliding variable ``sigma = ed + lam e`` and its joint-space image
+``s = Jh^-1 sigma``:
+
+    v = Jh^-1 (A_d + lam ed) + K sat(s / phi)
+
+``K`` [V] is the uncertainty bound; ``phi`` the boundary layer (0: the discontinuous ``sign``,
+whose chattering then shows in the voltages).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import Field, PositiveFloat
+
+from voltarm.actuators import MotorBank
+from voltarm.control.base import Controller, ControllerParams, register
+from voltarm.control.common import TaskErrors, inverse, publish, task_telemetry
+from voltarm.robot import Robot, Task
+
+FloatArray = np.ndarray
+
+
+class SlidingModeParams(ControllerParams):
+    """Surface slope ``lam`` [1/s], bound ``K`` [V], boundary layer ``phi`` [rad/s]."""
+
+    lam: PositiveFloat = 50.0
+    bound: PositiveFloat = 10.0
+    boundary: float = Field(default=0.02, ge=0.0)
+    jacobian_scale: PositiveFloat = 1.0
+    damping: float = Field(default=0.0, ge=0.0)
+
+
+@register("sliding_mode", SlidingModeParams)
+class SlidingModeController(Controller):
+    """Discrete sliding-mode voltage control with an uncertainty bound and a boundary layer."""
+
+    def __init__(
+        self, robot: Robot, motors: MotorBank, sampling_period: float, params: SlidingModeParams,
+        task: Task | None = None,
+    ) -> None:  # fmt: skip
+        super().__init__(robot, motors, sampling_period)
+        self.params = params
+        self.task = task if task is not None else Task(robot)
+        self.errors = TaskErrors(self.task, sampling_period)
+        self.telemetry = task_telemetry(self.task.m, robot.nv)
+        self.telemetry["s"] = np.zeros(robot.nv)
+
+    def reset(self) -> None:
+        """Forget the previous task velocity."""
+        self.errors.reset()
+
+    def step(
+        self, t: float, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
+        a_d: FloatArray,
+    ) -> FloatArray:  # fmt: skip
+        """See the module docstring."""
+        p = self.params
+        X, J, e, ed, edd, a_ref = self.errors(q, qd, x_d, v_d, a_d)
+        publish(self.telemetry, X, J, e, ed, edd)
+        rhs = np.stack([a_ref + p.lam * ed, ed + p.lam * e], axis=1)
+        sol = inverse(p.jacobian_scale * J, rhs, p.damping)
+        s = sol[:, 1]
+        self.telemetry["s"][:] = s
+        switch = np.sign(s) if p.boundary == 0.0 else np.clip(s / p.boundary, -1.0, 1.0)
+        return sol[:, 0] + p.bound * switch
