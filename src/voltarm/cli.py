@@ -161,6 +161,27 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from voltarm.study import METRIC_KEYS, _table, compare
+
+    study = compare(args.spec, Path(args.out))
+    print(_table(study.rows, ["scenario", "variant"], METRIC_KEYS[:6]))
+    print(f"compare folder: {study.folder}")
+    return 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from voltarm.study import sweep
+
+    study = sweep(args.spec, Path(args.out), scheduler=args.scheduler, workers=args.workers,
+                  limit=args.limit, progress=not args.quiet)  # fmt: skip
+    failed = [r for r in study.rows if r.get("status") != "completed"]
+    print(f"sweep folder: {study.folder}  ({len(study.rows)} points done, {len(failed)} failed)")
+    if (study.folder / "table.md").is_file():
+        print((study.folder / "table.md").read_text())
+    return 0
+
+
 def _run_robot(folder: Path) -> Any:
     """The robot a run folder simulated, rebuilt from its resolved ``config.yaml``."""
     from voltarm.config import load_config
@@ -248,6 +269,20 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--motors", help="motor table YAML (default: motors.yaml beside the URDF)")
     info.add_argument("--q", help="configuration, comma-separated (default: neutral)")
     info.set_defaults(func=_cmd_info)
+
+    cmp_ = sub.add_parser("compare", help="several controllers or settings on the same scenarios")
+    cmp_.add_argument("spec", help="compare spec YAML (see configs/compare_scara.yaml)")
+    cmp_.add_argument("--out", default="runs", help="parent folder of the study's folder")
+    cmp_.set_defaults(func=_cmd_compare)
+
+    swp = sub.add_parser("sweep", help="a grid or random study over config keys, on Dask")
+    swp.add_argument("spec", help="sweep spec YAML (see configs/sweep_scara_jacobian.yaml)")
+    swp.add_argument("--out", default="runs", help="parent folder of the sweep's folder")
+    swp.add_argument("--scheduler", help="address of an existing Dask scheduler")
+    swp.add_argument("--workers", type=int, help="local worker processes (default: cores)")
+    swp.add_argument("--limit", type=int, help="run at most N missing points now")
+    swp.add_argument("--quiet", action="store_true", help="no progress bar")
+    swp.set_defaults(func=_cmd_sweep)
 
     robots = sub.add_parser("robots", help="list the arms of example-robot-data voltarm knows")
     robots.set_defaults(func=_cmd_robots)

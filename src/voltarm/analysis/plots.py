@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -137,3 +138,90 @@ def write_figures(result: SimResult, folder: str | Path) -> list[Path]:
     if "ybar" in result:
         written.append(plot_consequents(result, folder / "consequents.png"))
     return written
+
+
+def plot_overlays(results: dict[str, SimResult], folder: Path, scenario: str) -> list[Path]:
+    """Overlay figures of several runs of one scenario: tracking error and motor voltages."""
+    folder.mkdir(parents=True, exist_ok=True)
+    fig = Figure(figsize=(8, 3.8), layout="constrained")
+    ax = fig.subplots()
+    for name, result in results.items():
+        if len(result):
+            ax.semilogy(result.t, np.maximum(error_norm(result), 1e-12), lw=1.0, label=name)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("||X_d - X|| [m]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"Tracking error, {scenario}")
+    paths = [_save(fig, folder / f"error_{scenario}.png")]
+    n = max(r["v"].shape[1] for r in results.values() if len(r))
+    fig = Figure(figsize=(8, 1.9 * n + 0.8), layout="constrained")
+    axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
+    for name, result in results.items():
+        if not len(result):
+            continue
+        for i, ax in enumerate(axes):
+            ax.plot(result.t, result["v"][:, i], lw=0.8, label=name)
+    for i, ax in enumerate(axes):
+        ax.set_ylabel(f"v{i + 1} [V]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=7, ncol=3)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"Motor voltages, {scenario}")
+    paths.append(_save(fig, folder / f"voltage_{scenario}.png"))
+    return paths
+
+
+SWEEP_METRICS = ("tracking_rms_last_half_m", "voltage_max_abs_v", "saturation_fraction", "energy_j")
+
+
+def plot_sweep(rows: list[dict[str, Any]], keys: list[str], folder: Path) -> list[Path]:
+    """Each metric against the swept values: a line per value of the second key (one or two
+    keys), and a heat map when two keys are swept. Failed points are left blank."""
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+
+    def value(row: dict[str, Any], metric: str) -> float:
+        v = row.get(metric)
+        if row.get("status") == "completed" and isinstance(v, int | float):
+            return float(v)
+        return float("nan")
+
+    for metric in SWEEP_METRICS:
+        fig = Figure(figsize=(7, 4.2), layout="constrained")
+        ax = fig.subplots()
+        x_key = keys[0]
+        groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
+        for row in rows:
+            groups.setdefault(tuple(row.get(k) for k in keys[1:]), []).append(row)
+        for group, members in groups.items():
+            members = sorted(members, key=lambda r: float(r[x_key]))
+            label = ", ".join(f"{k} = {g}" for k, g in zip(keys[1:], group, strict=True))
+            ax.plot([float(r[x_key]) for r in members], [value(r, metric) for r in members],
+                    "o-", ms=3, label=label or None)  # fmt: skip
+        ax.set_xlabel(x_key)
+        ax.set_ylabel(metric)
+        if metric.startswith("tracking"):
+            ax.set_yscale("log")
+        ax.grid(alpha=0.3, which="both")
+        if len(groups) > 1:
+            ax.legend(fontsize=7)
+        paths.append(_save(fig, folder / f"{metric}.png"))
+        if len(keys) == 2:
+            xs = sorted({float(r[keys[0]]) for r in rows})
+            ys = sorted({float(r[keys[1]]) for r in rows})
+            grid = np.full((len(ys), len(xs)), np.nan)
+            for r in rows:
+                grid[ys.index(float(r[keys[1]])), xs.index(float(r[keys[0]]))] = value(r, metric)
+            fig = Figure(figsize=(7, 4.2), layout="constrained")
+            ax = fig.subplots()
+            data = np.log10(grid) if metric.startswith("tracking") else grid
+            image = ax.imshow(data, origin="lower", aspect="auto", cmap="viridis")
+            ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
+            ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
+            ax.set_xlabel(keys[0])
+            ax.set_ylabel(keys[1])
+            bar = fig.colorbar(image, ax=ax)
+            bar.set_label(f"log10 {metric}" if metric.startswith("tracking") else metric)
+            paths.append(_save(fig, folder / f"{metric}_heatmap.png"))
+    return paths
