@@ -17,7 +17,10 @@ from voltarm.errors import ConfigError
 from voltarm.experiment import Experiment
 from voltarm.runs import load_run
 
-SHIPPED = sorted(CONFIGS.glob("*.yaml"))
+SHIPPED = sorted(
+    p for p in CONFIGS.glob("*.yaml") if not p.stem.startswith(("compare_", "sweep_"))
+)
+STUDIES = sorted(p for p in CONFIGS.glob("*.yaml") if p.stem.startswith(("compare_", "sweep_")))
 
 
 def _cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
@@ -159,3 +162,20 @@ def test_failed_run_keeps_its_record_and_leaves_earlier_runs_alone(tmp_path: Pat
     summary = json.loads((failed[0] / "summary.json").read_text())
     assert summary["status"] == "failed" and "joint3" in summary["error"]
     assert {p.name: p.read_bytes() for p in earlier.iterdir()} == before
+
+
+@pytest.mark.parametrize("spec", STUDIES, ids=[p.stem for p in STUDIES])
+def test_every_shipped_study_runs_a_short_horizon(spec: Path, tmp_path: Path) -> None:
+    raw = yaml.safe_load(spec.read_text())
+    raw["common"] = {**raw.get("common", {}), "duration": 0.2}
+    for scenario in raw.get("scenarios", {}).values():
+        scenario["config"] = str(CONFIGS / scenario["config"])
+    if "config" in raw:
+        raw["config"] = str(CONFIGS / raw["config"])
+    short = tmp_path / spec.name
+    short.write_text(yaml.safe_dump(raw))
+    command = spec.stem.split("_")[0]
+    extra = ["--workers", "2", "--quiet"] if command == "sweep" else []
+    res = _cli(command, str(short), "--out", str(tmp_path / "out"), *extra)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "completed" in res.stdout and "failed |" not in res.stdout
