@@ -3,9 +3,13 @@ the (damped) inverse of the task Jacobian, and the standard telemetry."""
 
 from __future__ import annotations
 
+from abc import abstractmethod
+
 import numpy as np
 
-from voltarm.robot import Task, damped_solve
+from voltarm.actuators import MotorBank
+from voltarm.control.base import Controller, ControllerParams
+from voltarm.robot import Robot, Task, damped_solve
 
 FloatArray = np.ndarray
 
@@ -63,3 +67,40 @@ def publish(
     tel["ed"][:] = ed
     tel["edd"][:] = edd
     tel["sigma_min"][...] = np.linalg.svd(J, compute_uv=False)[-1]
+
+
+class TaskController(Controller):
+    """Base of the task-space baselines: the task, its errors and the standard telemetry.
+
+    Subclasses implement :meth:`law` and may extend :meth:`reset`.
+    """
+
+    def __init__(
+        self, robot: Robot, motors: MotorBank, sampling_period: float, params: ControllerParams,
+        task: Task | None = None,
+    ) -> None:  # fmt: skip
+        super().__init__(robot, motors, sampling_period)
+        self.params = params
+        self.task = task if task is not None else Task(robot)
+        self.errors = TaskErrors(self.task, sampling_period)
+        self.telemetry = task_telemetry(self.task.m, robot.nv)
+
+    def reset(self) -> None:
+        """Forget the previous task velocity."""
+        self.errors.reset()
+
+    def step(
+        self, t: float, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
+        a_d: FloatArray,
+    ) -> FloatArray:  # fmt: skip
+        """Measure the task errors, publish them, apply :meth:`law`."""
+        X, J, e, ed, edd, a_ref = self.errors(q, qd, x_d, v_d, a_d)
+        publish(self.telemetry, X, J, e, ed, edd)
+        return self.law(q, qd, x_d, v_d, J, e, ed, a_ref)
+
+    @abstractmethod
+    def law(
+        self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, J: FloatArray,
+        e: FloatArray, ed: FloatArray, a_ref: FloatArray,
+    ) -> FloatArray:  # fmt: skip
+        """The voltages [V] from the measured state and the task errors of this tick."""

@@ -11,14 +11,14 @@ motor model to a voltage (exact when the model is exact):
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from pydantic import Field, PositiveFloat
 
-from voltarm.actuators import MotorBank
-from voltarm.control.base import Controller, ControllerParams, register
-from voltarm.control.common import TaskErrors, inverse, publish, task_telemetry
+from voltarm.control.base import ControllerParams, register
+from voltarm.control.common import TaskController, inverse
 from voltarm.errors import ConfigError
-from voltarm.robot import Robot, Task
 
 FloatArray = np.ndarray
 
@@ -33,41 +33,34 @@ class ComputedVoltageParams(ControllerParams):
 
 
 @register("computed_voltage", ComputedVoltageParams)
-class ComputedVoltageController(Controller):
+class ComputedVoltageController(TaskController):
     """Computed torque on the nominal model, through the nominal motor model to voltages."""
 
-    def __init__(
-        self, robot: Robot, motors: MotorBank, sampling_period: float,
-        params: ComputedVoltageParams, task: Task | None = None,
-    ) -> None:  # fmt: skip
-        super().__init__(robot, motors, sampling_period)
-        self.params = params
-        self.task = task if task is not None else Task(robot)
+    params: ComputedVoltageParams
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
         if self.task.kind != "position":
             raise ConfigError("controller.type computed_voltage supports position tasks only")
-        self.errors = TaskErrors(self.task, sampling_period)
-        self.telemetry = task_telemetry(self.task.m, robot.nv)
-        m = motors
+        m = self.motors
         self._Jr, self._Br, self._r = m.J / m.r, m.B / m.r, np.array(m.r)
         self._R, self._L, self._Kb_r, self._Km = np.array(m.R), np.array(m.L), m.Kb / m.r, m.Km
         self.reset()
 
     def reset(self) -> None:
         """Forget the previous task velocity and current reference."""
-        self.errors.reset()
+        super().reset()
         self._i_prev: FloatArray | None = None
 
-    def step(
-        self, t: float, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
-        a_d: FloatArray,
+    def law(
+        self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, J: FloatArray,
+        e: FloatArray, ed: FloatArray, a_ref: FloatArray,
     ) -> FloatArray:  # fmt: skip
         """See the module docstring."""
         p = self.params
-        X, J, e, ed, edd, a_ref = self.errors(q, qd, x_d, v_d, a_d)
-        publish(self.telemetry, X, J, e, ed, edd)
-        bias = self.robot.task_bias_acceleration(q, qd)[self.task.rows]
-        qdd_ref = inverse(J, a_ref + p.kd * ed + p.kp * e - bias, p.damping)
         robot = self.robot
+        bias = robot.task_bias_acceleration(q, qd)[self.task.rows]
+        qdd_ref = inverse(J, a_ref + p.kd * ed + p.kp * e - bias, p.damping)
         tau = robot.mass_matrix(q) @ qdd_ref + robot.coriolis(q, qd) + robot.gravity(q)
         current = (self._Jr * qdd_ref + self._Br * qd + self._r * tau) / self._Km
         di = 0.0 if self._i_prev is None else (current - self._i_prev) / self.T

@@ -10,13 +10,13 @@ steps started from the previous tick's solution, ``qd_d = J(q_d)^+ V_d``, and
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from pydantic import Field, PositiveFloat
 
-from voltarm.actuators import MotorBank
-from voltarm.control.base import Controller, ControllerParams, register
-from voltarm.control.common import TaskErrors, inverse, publish, task_telemetry
-from voltarm.robot import Robot, Task
+from voltarm.control.base import ControllerParams, register
+from voltarm.control.common import TaskController, inverse
 
 FloatArray = np.ndarray
 
@@ -31,36 +31,29 @@ class JointPIDParams(ControllerParams):
 
 
 @register("joint_pid", JointPIDParams)
-class JointPIDController(Controller):
+class JointPIDController(TaskController):
     """Joint-space PID voltage control on the inverse kinematics of the path."""
 
-    def __init__(
-        self, robot: Robot, motors: MotorBank, sampling_period: float, params: JointPIDParams,
-        task: Task | None = None,
-    ) -> None:  # fmt: skip
-        super().__init__(robot, motors, sampling_period)
-        self.params = params
-        self.task = task if task is not None else Task(robot)
-        self.errors = TaskErrors(self.task, sampling_period)
-        self.telemetry = task_telemetry(self.task.m, robot.nv)
-        self.telemetry["q_d"] = np.zeros(robot.nv)
-        self._kb_r = motors.Kb / motors.r
+    params: JointPIDParams
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.telemetry["q_d"] = np.zeros(self.robot.nv)
+        self._kb_r = self.motors.Kb / self.motors.r
         self.reset()
 
     def reset(self) -> None:
         """Forget the integral and the inverse-kinematics warm start."""
-        self.errors.reset()
+        super().reset()
         self._q_d: FloatArray | None = None
         self._integral = np.zeros(self.robot.nv)
 
-    def step(
-        self, t: float, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
-        a_d: FloatArray,
+    def law(
+        self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, J: FloatArray,
+        e: FloatArray, ed: FloatArray, a_ref: FloatArray,
     ) -> FloatArray:  # fmt: skip
         """See the module docstring."""
         p = self.params
-        X, J, e, ed, edd, _ = self.errors(q, qd, x_d, v_d, a_d)
-        publish(self.telemetry, X, J, e, ed, edd)
         start = np.array(q) if self._q_d is None else self._q_d
         q_d, _ = self.task.solve(x_d, start, tol=1e-12, max_iter=5, damping=p.damping)
         self._q_d = q_d

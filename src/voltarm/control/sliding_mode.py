@@ -12,13 +12,13 @@ whose chattering then shows in the voltages).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from pydantic import Field, PositiveFloat
 
-from voltarm.actuators import MotorBank
-from voltarm.control.base import Controller, ControllerParams, register
-from voltarm.control.common import TaskErrors, inverse, publish, task_telemetry
-from voltarm.robot import Robot, Task
+from voltarm.control.base import ControllerParams, register
+from voltarm.control.common import TaskController, inverse
 
 FloatArray = np.ndarray
 
@@ -34,32 +34,21 @@ class SlidingModeParams(ControllerParams):
 
 
 @register("sliding_mode", SlidingModeParams)
-class SlidingModeController(Controller):
+class SlidingModeController(TaskController):
     """Discrete sliding-mode voltage control with an uncertainty bound and a boundary layer."""
 
-    def __init__(
-        self, robot: Robot, motors: MotorBank, sampling_period: float, params: SlidingModeParams,
-        task: Task | None = None,
-    ) -> None:  # fmt: skip
-        super().__init__(robot, motors, sampling_period)
-        self.params = params
-        self.task = task if task is not None else Task(robot)
-        self.errors = TaskErrors(self.task, sampling_period)
-        self.telemetry = task_telemetry(self.task.m, robot.nv)
-        self.telemetry["s"] = np.zeros(robot.nv)
+    params: SlidingModeParams
 
-    def reset(self) -> None:
-        """Forget the previous task velocity."""
-        self.errors.reset()
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.telemetry["s"] = np.zeros(self.robot.nv)
 
-    def step(
-        self, t: float, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
-        a_d: FloatArray,
+    def law(
+        self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, J: FloatArray,
+        e: FloatArray, ed: FloatArray, a_ref: FloatArray,
     ) -> FloatArray:  # fmt: skip
         """See the module docstring."""
         p = self.params
-        X, J, e, ed, edd, a_ref = self.errors(q, qd, x_d, v_d, a_d)
-        publish(self.telemetry, X, J, e, ed, edd)
         rhs = np.stack([a_ref + p.lam * ed, ed + p.lam * e], axis=1)
         sol = inverse(p.jacobian_scale * J, rhs, p.damping)
         s = sol[:, 1]
