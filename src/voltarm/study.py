@@ -304,7 +304,7 @@ def sweep(
         if scheduler is None:
             n = workers or os.cpu_count() or 1
             cluster = LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0"
             )
         client = Client(scheduler or cluster)
         try:
