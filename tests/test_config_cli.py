@@ -17,9 +17,7 @@ from voltarm.errors import ConfigError
 from voltarm.experiment import Experiment
 from voltarm.runs import load_run
 
-SHIPPED = sorted(
-    p for p in CONFIGS.glob("*.yaml") if not p.stem.startswith(("compare_", "sweep_"))
-)
+SHIPPED = sorted(p for p in CONFIGS.glob("*.yaml") if not p.stem.startswith(("compare_", "sweep_")))
 STUDIES = sorted(p for p in CONFIGS.glob("*.yaml") if p.stem.startswith(("compare_", "sweep_")))
 
 
