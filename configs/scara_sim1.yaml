@@ -1,5 +1,6 @@
 # Simulation 1 of the paper (scara.md §4): the circle of eq. 33 on the electrically driven SCARA,
 # kinematic uncertainty Jh = 0.8 J, no disturbance. 12 s = two laps at T = 1 ms.
+# Measured (voltarm run): RMS error 2nd half 0.162 mm, max 0.197 mm, max voltage after 0.1 s 8.6 V.
 name: scara_sim1
 description: "Paper Simulation 1: circle tracking, Jh = 0.8 J, no disturbance"
 seed: 0

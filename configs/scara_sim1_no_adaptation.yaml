@@ -1,5 +1,6 @@
 # Simulation 1 with adaptation switched off (alpha = 0): the law (16) with f = ybar(0) = 0, i.e.
 # task-space PD through Jh^-1 only. The paper expects far larger error than Simulation 1.
+# Measured (voltarm run): RMS error 2nd half 5.95 mm (37 times Simulation 1), max 6.01 mm.
 name: scara_sim1_no_adaptation
 description: "Simulation 1 without adaptation (alpha = 0)"
 seed: 0

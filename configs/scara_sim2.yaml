@@ -1,5 +1,6 @@
 # Simulation 2 of the paper (scara.md §4): Simulation 1 with a pulse-train disturbance on every
 # motor (period 2 s, 2 V, delay 0.7 s, width 30 %), alpha, kd, kp as in the paper. 12 s, T = 1 ms.
+# Measured (voltarm run): RMS error 2nd half 0.300 mm, max 0.719 mm, max voltage after 0.1 s 11.0 V.
 name: scara_sim2
 description: "Paper Simulation 2: circle tracking under a pulse-train disturbance voltage"
 seed: 0

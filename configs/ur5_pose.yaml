@@ -1,6 +1,8 @@
 # The paper's controller on the UR5 of example-robot-data with a 6-D task: the tool follows the
 # circle of eq. 33 in size and speed (placed where it starts) and keeps its initial orientation
 # (orientation error from the SO(3) log). Square 6 x 6 Jacobian: exact inverse, task premise.
+# Measured (voltarm run, 12 s): position RMS error 2nd half 2.27 mm (max 2.75 mm), orientation
+# RMS 0.37 mrad (max 0.53 mrad), max voltage after 0.1 s 11.8 V, no saturation.
 name: ur5_pose
 description: "UR5, full pose task (6 of 6 DOF), relative circle, fixed orientation"
 robot:
