@@ -299,7 +299,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-figures", action="store_true", help="skip the figures")
     run.add_argument("--no-playback", action="store_true", help="skip playback.html")
     run.add_argument("--live", action="store_true", help="stream the run to a meshcat server")
-    run.add_argument("--live-fps", type=float, default=20.0, help="live frames per wall second")
+    run.add_argument("--live-fps", type=float, default=15.0, help="live frames per wall second")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_cmd_run)
 

@@ -323,7 +323,7 @@ class LiveView:
         robot: Robot,
         desired: FloatArray,
         vis: meshcat.Visualizer | None = None,
-        fps: float = 20.0,
+        fps: float = 15.0,
         geometry: str = "visual",
         q0: FloatArray | None = None,
         trace_every: int = 5,
