@@ -196,7 +196,8 @@ def compare(
     for scen_name, scen in spec.scenarios.items():
         results[scen_name] = {}
         for var_name, updates in spec.variants.items():
-            merged = {**spec.common, **scen.set, **_flatten(updates)}
+            # a variant's keys are dotted paths or whole sections (like --set controller={...})
+            merged = {**spec.common, **scen.set, **updates}
             progress(f"compare: {scen_name} / {var_name}")
             exp = Experiment.build(load_config(base / scen.config, updates=merged))
             try:
@@ -222,12 +223,6 @@ def compare(
                 result.save(folder / f"{scen_name}__{var_name}.npz")
 
     return StudyResult(write_folder(out, spec.name, fill), rows)
-
-
-def _flatten(updates: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """``{"controller": {"type": "x"}}`` stays a whole-section update; dotted keys stay as they
-    are. (A variant replaces whole sections it names, like ``--set controller={...}``.)"""
-    return {f"{prefix}{k}": v for k, v in updates.items()}
 
 
 # --- sweep -----------------------------------------------------------------------------------
