@@ -449,18 +449,13 @@ class Robot:
         Raises:
             InverseKinematicsError: If the target is not reached within the joint limits.
         """
+        from voltarm.robot.task import Task  # the one damped-Newton solver, on the position
+
         target = self._check("target", target, 3)
-        q = self.neutral() if q0 is None else self._check("q0", q0, self.nq).copy()
-        lo, hi = self.lower_limits, self.upper_limits
-        err = np.inf
-        for _ in range(max_iter):
-            x, J = self.task_kinematics(q)
-            dx = target - x
-            err = float(np.linalg.norm(dx))
-            if err < tol:
-                return q
-            JJt = J @ J.T + damping**2 * np.eye(3)
-            q = np.clip(q + J.T @ np.linalg.solve(JJt, dx), lo, hi)
+        start = self.neutral() if q0 is None else self._check("q0", q0, self.nq)
+        q, err = Task(self).solve(target, start, tol=tol, max_iter=max_iter, damping=damping)
+        if err < tol:
+            return q
         raise InverseKinematicsError(
             f"inverse kinematics of frame {self.end_effector!r} did not reach "
             f"{np.round(target, 6).tolist()} m within the joint limits "
