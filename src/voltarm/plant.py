@@ -20,11 +20,12 @@ from voltarm.actuators import MotorBank
 from voltarm.errors import MotorParameterError, NonFiniteStateError, StateError
 from voltarm.kernels.rigid_body import (
     FRICTION_EPS,
+    Circuit,
     KinematicTree,
+    Tree,
     electric_advance,
     electric_derivative,
     electric_rk4,
-    spatial_inertias,
 )
 from voltarm.robot import Robot
 
@@ -90,17 +91,23 @@ class ElectricArm:
         if backend not in ("compiled", "pinocchio"):
             raise ValueError(f"backend must be 'compiled' or 'pinocchio', got {backend!r}")
         self.backend = backend
+        self.kernel_model: tuple[Tree, Circuit] | None = None
         if backend == "compiled":
             try:
-                tree = KinematicTree.from_pinocchio(model)
+                tree = KinematicTree.from_pinocchio(model).kernel()
             except ValueError:  # a joint the kernels do not know: stay with Pinocchio
-                self.backend = backend = "pinocchio"
-        if backend == "compiled":
-            self._kernel_args = (
-                self._km_r, self._b_r2, self._kb_r, self._R, self._inv_L, self.viscous,
-                self.coulomb, np.array(model.armature, dtype=float), tree.parent, tree.jtype,
-                tree.axis, tree.rot, tree.pos, spatial_inertias(tree), tree.gravity,
-            )  # fmt: skip
+                self.backend = "pinocchio"
+            else:
+                circuit = Circuit(
+                    self._km_r,
+                    self._b_r2,
+                    self._kb_r,
+                    self._R,
+                    self._inv_L,
+                    self.viscous,
+                    self.coulomb,
+                )
+                self.kernel_model = (tree, circuit)
 
     # --- state --------------------------------------------------------------------------------
 
@@ -173,9 +180,9 @@ class ElectricArm:
         Returns:
             The derivative, length ``3 n``.
         """
-        if self.backend == "compiled":
+        if self.kernel_model is not None:
             return electric_derivative(
-                np.asarray(x, dtype=float), np.asarray(v - phi, dtype=float), *self._kernel_args
+                np.asarray(x, dtype=float), np.asarray(v - phi, dtype=float), *self.kernel_model
             )
         return self._derivative(x, v - phi)
 
@@ -219,8 +226,8 @@ class ElectricArm:
         """
         u = self.motors.saturate(v) - phi
         h = dt / substeps
-        if self.backend == "compiled":
-            x = electric_rk4(x, u, h, substeps, *self._kernel_args)
+        if self.kernel_model is not None:
+            x = electric_rk4(np.asarray(x, dtype=float), u, h, substeps, *self.kernel_model)
         else:
             half = 0.5 * h
             sixth = h / 6.0
@@ -250,9 +257,9 @@ class ElectricArm:
         It raises nothing; the loop turns the status into an error with its context."""
         lo = self._lower if check_limits else self._no_lower
         hi = self._upper if check_limits else self._no_upper
-        if self.backend == "compiled":
+        if self.kernel_model is not None:
             x_new, status = electric_advance(
-                x, v, phi, self._v_max, lo, hi, dt / substeps, substeps, *self._kernel_args
+                x, v, phi, self._v_max, lo, hi, dt / substeps, substeps, *self.kernel_model
             )
             return x_new, int(status)
         try:

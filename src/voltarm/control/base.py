@@ -21,6 +21,7 @@ from pydantic import BaseModel, ConfigDict
 
 from voltarm.actuators import MotorBank
 from voltarm.errors import ConfigError
+from voltarm.kernels.loop import ControllerKernel
 from voltarm.robot import Robot, Task
 
 FloatArray = np.ndarray
@@ -77,6 +78,12 @@ class Controller(ABC):
         Returns:
             Commanded motor voltages [V], before the amplifier's saturation.
         """
+
+    def compiled_tick(self, record: dict[str, FloatArray]) -> ControllerKernel | None:
+        """The controller's tick as a compiled kernel for :mod:`voltarm.kernels.loop`, bound
+        to the run's ``record`` (``v_cmd`` and the telemetry, one row per tick), or None: the
+        default, which runs the Python loop. Called after :meth:`reset`."""
+        return None
 
 
 P = TypeVar("P", bound=ControllerParams)

@@ -32,8 +32,9 @@ from voltarm.actuators import MotorBank
 from voltarm.control.base import Controller, ControllerParams, register
 from voltarm.control.fuzzy import AdaptiveFuzzyEstimator
 from voltarm.errors import ConfigError
-from voltarm.kernels.fuzzy import fuzzy_position_tick
-from voltarm.kernels.rigid_body import KinematicTree
+from voltarm.kernels.fuzzy import FuzzyLog, FuzzyParams, FuzzyState, fuzzy_position_tick
+from voltarm.kernels.loop import ControllerKernel
+from voltarm.kernels.rigid_body import KinematicTree, Tree
 from voltarm.robot import Robot, Task, damped_solve
 
 FloatArray = np.ndarray
@@ -168,40 +169,60 @@ class FuzzyTaskSpaceController(Controller):
         self._rhs = np.empty((m, 5 if self._joint_premise else 2))
         self._premise = np.empty((n, 3))
         self._eye_n = np.eye(n)
+        # One tick's record; the telemetry is a view of its row 0 (the voltage is the output).
+        self._log1 = self._new_log(1)
         self.telemetry = {
-            "X": np.zeros(3),
-            "e": np.zeros(m),
-            "ed": np.zeros(m),
-            "edd": np.zeros(m),
-            "s": np.zeros(n),
-            "f": np.zeros(n),
-            "ybar": np.zeros_like(self.estimator.ybar),  # the consequents used at this tick
-            "sigma_min": np.zeros(()),
+            name: arr.reshape(arr.shape[1:])
+            for name, arr in self._log1._asdict().items()
+            if name != "v_cmd"
         }
-        self._kernel: tuple[Any, ...] | None = None
+        self._tree: Tree | None = None
+        self._params: FuzzyParams | None = None
         if compiled and self.task.kind == "position":
-            self._kernel = self._kernel_arguments()
+            self._kernel_setup()
         self.reset()
 
-    def _kernel_arguments(self) -> tuple[Any, ...] | None:  # (model arrays, fuzzy arrays)
-        """Model and parameter arrays of :func:`voltarm.kernels.fuzzy.fuzzy_position_tick`."""
+    def _new_log(self, ticks: int) -> FuzzyLog:
+        n, m = self.n, self.m
+        return FuzzyLog(
+            np.zeros((ticks, n)), np.zeros((ticks, 3)), np.zeros((ticks, m)),
+            np.zeros((ticks, m)), np.zeros((ticks, m)), np.zeros((ticks, n)),
+            np.zeros((ticks, n)), np.zeros((ticks, *self.estimator.ybar.shape)), np.zeros(ticks),
+        )  # fmt: skip
+
+    def _kernel_setup(self) -> None:
+        """Model and parameters of :func:`voltarm.kernels.fuzzy.fuzzy_position_tick`; left
+        unset (Python path) for joints the kernels do not know."""
         try:
-            tree = KinematicTree.from_pinocchio(self.robot.model)
+            self._tree = KinematicTree.from_pinocchio(self.robot.model).kernel()
         except ValueError:
-            return None
+            return
+        p = self.params
         frame = self.robot.model.frames[self.robot.frame_id]
         est = self.estimator
-        return (
-            np.array(self.task.rows, dtype=np.int64),
-            int(frame.parentJoint) - 1,
-            np.array(frame.placement.rotation),
-            np.array(frame.placement.translation),
-            tree.parent,
-            tree.jtype,
-            tree.axis,
-            tree.rot,
-            tree.pos,
-        ), (est.centers, 1.0 / est.widths, np.ascontiguousarray(est.rule_bits.T))
+        self._params = FuzzyParams(
+            rows=np.array(self.task.rows, dtype=np.int64),
+            frame_joint=int(frame.parentJoint) - 1,
+            frame_rot=np.array(frame.placement.rotation),
+            frame_pos=np.array(frame.placement.translation),
+            T=self.T,
+            kp=float(p.kp),
+            kd=float(p.kd),
+            scale=float(p.jacobian_scale),
+            exact=self.inverse == "exact",
+            damping=float(p.damping),
+            joint_premise=self._joint_premise,
+            centers=np.array(est.centers, dtype=float),
+            inv_sigma=1.0 / np.asarray(est.widths, dtype=float),
+            bits=np.ascontiguousarray(est.rule_bits.T, dtype=float),
+            alpha=float(est.alpha),
+            k_null=self._k_null,
+        )
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the tick runs in the compiled kernel."""
+        return self._params is not None
 
     def reset(self) -> None:
         """Zero the previous task velocity and restore ``ybar(0)``."""
@@ -209,11 +230,19 @@ class FuzzyTaskSpaceController(Controller):
         self._v_prev = np.zeros(self.m)
         self._first = True
         self._q_null: FloatArray | None = self._posture
-        self._state = np.array([1.0, 1.0 if self._posture is None else 0.0])
-        self._q_null_buf = (
-            np.zeros(self.n) if self._posture is None else np.array(self._posture, dtype=float)
+        self._state = FuzzyState(
+            flags=np.array([1.0, 1.0 if self._posture is None else 0.0]),
+            v_prev=self._v_prev,
+            ybar=self.estimator.ybar,
+            q_null=np.zeros(self.n) if self._posture is None else self._posture.copy(),
         )
-        self._v_out = np.zeros(self.n)
+
+    def compiled_tick(self, record: dict[str, FloatArray]) -> ControllerKernel | None:
+        """The compiled tick, writing into the run's record (``v_cmd`` and the telemetry)."""
+        if self._tree is None or self._params is None:
+            return None
+        log = FuzzyLog(**{name: record[name] for name in FuzzyLog._fields})
+        return ControllerKernel(self._tree, self._params, self._state, log)
 
     def _inverse(self, Jh: FloatArray, rhs: FloatArray) -> FloatArray:
         if self.inverse == "exact":
@@ -230,7 +259,7 @@ class FuzzyTaskSpaceController(Controller):
         a_d: FloatArray,
     ) -> FloatArray:
         """Eq. 16 with the estimator, then the update of eq. 29. See the module docstring."""
-        if self._kernel is not None:
+        if self._params is not None:
             return self._compiled_step(q, qd, x_d, v_d, a_d)
         p = self.params
         X, R, J = self.task.kinematics(q)
@@ -284,16 +313,8 @@ class FuzzyTaskSpaceController(Controller):
     def _compiled_step(
         self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, a_d: FloatArray
     ) -> FloatArray:
-        p = self.params
-        model_args, fuzzy_args = self._kernel  # type: ignore[misc]
-        tel = self.telemetry
+        x = np.concatenate((q, qd))
+        path = [np.asarray(a, dtype=float).reshape(1, 3) for a in (x_d, v_d, a_d)]
         tick: Any = fuzzy_position_tick
-        sigma = tick(
-            q, qd, x_d, v_d, a_d, *model_args, self._state, self._v_prev, self.T, p.kp, p.kd,
-            p.jacobian_scale, self.inverse == "exact", p.damping, self._joint_premise,
-            *fuzzy_args, self.estimator.ybar, self.estimator.alpha, self._k_null,
-            self._q_null_buf, self._v_out, tel["X"], tel["e"], tel["ed"], tel["edd"], tel["s"],
-            tel["f"], tel["ybar"],
-        )  # fmt: skip
-        tel["sigma_min"][...] = sigma
-        return self._v_out.copy()
+        tick(0, x, *path, self._tree, self._params, self._state, self._log1)
+        return self._log1.v_cmd[0].copy()

@@ -3,15 +3,99 @@
 :class:`voltarm.control.FuzzyTaskSpaceController` calls :func:`fuzzy_position_tick` when its task
 is a position task (all or some of x, y, z); it computes exactly what the controller's Python
 path computes (eqs. 16, 23, 24, 29, the damped least-squares inverse and the null-space term), in
-one compiled call. The tests compare the two paths.
+one compiled call. The compiled closed loop (:mod:`voltarm.kernels.loop`) calls the same
+function at every tick. The tests compare it with the Python path.
+
+The parameters, the controller's state and the per-tick record travel as named tuples
+(:class:`FuzzyParams`, :class:`FuzzyState`, :class:`FuzzyLog`); the tick writes row k of every
+array of the record.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
-from voltarm.kernels.rigid_body import frame_kinematics
+from voltarm.kernels.rigid_body import Tree, frame_kinematics
+
+
+class FuzzyParams(NamedTuple):
+    """Constant parameters of the tick.
+
+    Attributes:
+        rows: The task rows of the 6-row frame Jacobian (linear rows 0-2), (m,) int.
+        frame_joint: Kernel index of the joint that carries the task frame (-1: the world).
+        frame_rot: Rotation of the task frame in its joint frame, (3, 3).
+        frame_pos: Position of the task frame in its joint frame, (3,) [m].
+        T: Sampling period [s].
+        kp: Position gain [1/s^2].
+        kd: Velocity gain [1/s].
+        scale: ``jacobian_scale`` (``Jh = scale J``).
+        exact: Exact inverse of a square Jh (else damped least squares).
+        damping: lambda of the damped least-squares inverse.
+        joint_premise: The fuzzy premise is ``Jh^-1 (e, ed, edd)`` (else ``(e, ed, edd)``).
+        centers: Membership centers of the three inputs, (3,).
+        inv_sigma: Inverse membership widths, (3,).
+        bits: Rule table, 1 where rule l uses the P set of input j, (3, rules).
+        alpha: Adaptation gain of eq. 29.
+        k_null: Null-space posture gain [V/rad] (0: off).
+    """
+
+    rows: np.ndarray
+    frame_joint: int
+    frame_rot: np.ndarray
+    frame_pos: np.ndarray
+    T: float
+    kp: float
+    kd: float
+    scale: float
+    exact: bool
+    damping: float
+    joint_premise: bool
+    centers: np.ndarray
+    inv_sigma: np.ndarray
+    bits: np.ndarray
+    alpha: float
+    k_null: float
+
+
+class FuzzyState(NamedTuple):
+    """What the controller carries from tick to tick (updated in place).
+
+    Attributes:
+        flags: ``[first tick pending, posture still to take from q]`` as 1.0 / 0.0, (2,).
+        v_prev: The previous task velocity, (m,) [m/s].
+        ybar: The consequents ``ybar_i^l`` [V], (n, rules).
+        q_null: The null-space posture, (n,) [rad].
+    """
+
+    flags: np.ndarray
+    v_prev: np.ndarray
+    ybar: np.ndarray
+    q_null: np.ndarray
+
+
+class FuzzyLog(NamedTuple):
+    """The per-tick record; the tick writes row k of each array.
+
+    Attributes:
+        v_cmd: Commanded voltage [V], (N, n). X: Task position [m], (N, 3).
+        e, ed, edd: Task errors, (N, m). s: Sliding variable, (N, n).
+        f: Estimator output [V], (N, n). ybar: Consequents used at the tick [V], (N, n, rules).
+        sigma_min: Smallest singular value of the task Jacobian, (N,).
+    """
+
+    v_cmd: np.ndarray
+    X: np.ndarray
+    e: np.ndarray
+    ed: np.ndarray
+    edd: np.ndarray
+    s: np.ndarray
+    f: np.ndarray
+    ybar: np.ndarray
+    sigma_min: np.ndarray
 
 
 @njit(cache=True, error_model="numpy")
@@ -52,6 +136,41 @@ def _solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:  # pragma: no cover - co
 
 
 @njit(cache=True, error_model="numpy")
+def _gram(A: np.ndarray, rows: bool, damping2: float) -> np.ndarray:  # pragma: no cover
+    """``A A^T + damping2 I`` (rows) or ``A^T A + damping2 I``, with plain loops."""
+    m, n = A.shape
+    k = m if rows else n
+    G = np.empty((k, k))
+    for i in range(k):
+        for j in range(i, k):
+            acc = 0.0
+            if rows:
+                for c in range(n):
+                    acc += A[i, c] * A[j, c]
+            else:
+                for r in range(m):
+                    acc += A[r, i] * A[r, j]
+            G[i, j] = acc
+            G[j, i] = acc
+        G[i, i] += damping2
+    return G
+
+
+@njit(cache=True, error_model="numpy")
+def _transpose_apply(A: np.ndarray, B: np.ndarray) -> np.ndarray:  # pragma: no cover
+    """``A^T B`` with plain loops."""
+    m, n = A.shape
+    k = B.shape[1]
+    C = np.zeros((n, k))
+    for r in range(m):
+        for i in range(n):
+            a = A[r, i]
+            for j in range(k):
+                C[i, j] += a * B[r, j]
+    return C
+
+
+@njit(cache=True, error_model="numpy")
 def _inverse_apply(
     Jh: np.ndarray, rhs: np.ndarray, exact: bool, damping: float
 ) -> np.ndarray:  # pragma: no cover - compiled
@@ -61,144 +180,171 @@ def _inverse_apply(
         return _solve(Jh, rhs)
     lam2 = damping * damping
     if m <= n:
-        G = Jh @ Jh.T
-        for i in range(m):
-            G[i, i] += lam2
-        return Jh.T @ _solve(G, rhs)
-    G = Jh.T @ Jh
-    for i in range(n):
-        G[i, i] += lam2
-    return _solve(G, Jh.T @ rhs)
+        return _transpose_apply(Jh, _solve(_gram(Jh, True, lam2), rhs))
+    return _solve(_gram(Jh, False, lam2), _transpose_apply(Jh, rhs))
+
+
+@njit(cache=True, error_model="numpy")
+def smallest_singular_value(J: np.ndarray) -> float:  # pragma: no cover - compiled
+    """The smallest of the ``min(m, n)`` singular values of J, by one-sided Jacobi.
+
+    The rows (or, for a tall J, the columns) are rotated in pairs until they are orthogonal
+    (Hestenes); the singular values are then their norms, to full relative accuracy. For the
+    small Jacobians here this costs a fraction of LAPACK's SVD called from compiled code.
+    """
+    m, n = J.shape
+    k, length = (m, n) if m <= n else (n, m)
+    A = np.empty((k, length))
+    for i in range(k):
+        for c in range(length):
+            A[i, c] = J[i, c] if m <= n else J[c, i]
+    for _ in range(60):
+        rotated = False
+        for p in range(k - 1):
+            for q in range(p + 1, k):
+                alpha = 0.0
+                beta = 0.0
+                gamma = 0.0
+                for c in range(length):
+                    alpha += A[p, c] * A[p, c]
+                    beta += A[q, c] * A[q, c]
+                    gamma += A[p, c] * A[q, c]
+                if gamma == 0.0 or abs(gamma) <= 1e-15 * np.sqrt(alpha * beta):
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)
+                t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
+                cs = 1.0 / np.sqrt(1.0 + t * t)
+                sn = cs * t
+                for c in range(length):
+                    ap = A[p, c]
+                    A[p, c] = cs * ap - sn * A[q, c]
+                    A[q, c] = sn * ap + cs * A[q, c]
+        if not rotated:
+            break
+    smallest = np.inf
+    for i in range(k):
+        norm2 = 0.0
+        for c in range(length):
+            norm2 += A[i, c] * A[i, c]
+        smallest = min(smallest, norm2)
+    return np.sqrt(smallest)
 
 
 @njit(cache=True, error_model="numpy")
 def fuzzy_position_tick(
-    q: np.ndarray,
-    qd: np.ndarray,
-    x_d: np.ndarray,
-    v_d: np.ndarray,
-    a_d: np.ndarray,
-    rows: np.ndarray,
-    frame_joint: int,
-    frame_rot: np.ndarray,
-    frame_pos: np.ndarray,
-    parent: np.ndarray,
-    jtype: np.ndarray,
-    axis: np.ndarray,
-    rot: np.ndarray,
-    pos: np.ndarray,
-    state: np.ndarray,
-    v_prev: np.ndarray,
-    T: float,
-    kp: float,
-    kd: float,
-    scale: float,
-    exact: bool,
-    damping: float,
-    joint_premise: bool,
-    centers: np.ndarray,
-    inv_sigma: np.ndarray,
-    bits: np.ndarray,
-    ybar: np.ndarray,
-    alpha: float,
-    k_null: float,
-    q_null: np.ndarray,
-    v_out: np.ndarray,
-    X_out: np.ndarray,
-    e_out: np.ndarray,
-    ed_out: np.ndarray,
-    edd_out: np.ndarray,
-    s_out: np.ndarray,
-    f_out: np.ndarray,
-    ybar_out: np.ndarray,
-) -> float:  # pragma: no cover - compiled
-    """One tick of eq. 16 with the estimator and the update of eq. 29; returns the smallest
-    singular value of the task Jacobian. ``state[0]`` is 1 before the first tick."""
-    n = q.shape[0]
+    k: int,
+    x: np.ndarray,
+    X_d: np.ndarray,
+    V_d: np.ndarray,
+    A_d: np.ndarray,
+    tree: Tree,
+    prm: FuzzyParams,
+    st: FuzzyState,
+    log: FuzzyLog,
+) -> None:  # pragma: no cover - compiled
+    """Tick k: eq. 16 with the estimator, then the update of eq. 29, into row k of ``log``.
+
+    Args:
+        k: The tick; the desired path is read from row k of ``X_d, V_d, A_d`` (3 columns).
+        x: The measured state ``[q, qd, ...]``.
+        tree: The controller's kinematic model (its inertias are not used).
+        prm: The parameters.
+        st: The state, updated.
+        log: The record; row k of each array is written.
+    """
+    n = tree.parent.shape[0]
+    rows = prm.rows
     m = rows.shape[0]
-    pf, _, J6 = frame_kinematics(
-        q, frame_joint, frame_rot, frame_pos, parent, jtype, axis, rot, pos
-    )
+    q = x[:n]
+    pf, _, J6 = frame_kinematics(q, prm.frame_joint, prm.frame_rot, prm.frame_pos, tree)
+    first = st.flags[0] > 0.5
+    n_rhs = 5 if prm.joint_premise else 2
     J = np.empty((m, n))
-    for i in range(m):
-        J[i] = J6[rows[i]]
-    V = J @ qd
-    first = state[0] > 0.5
-    e = np.empty(m)
-    ed = np.empty(m)
-    edd = np.empty(m)
-    rhs = np.empty((m, 5 if joint_premise else 2))
+    Jh = np.empty((m, n))
+    rhs = np.empty((m, n_rhs))
+    kp, kd = prm.kp, prm.kd
     for i in range(m):
         r = rows[i]
-        A = 0.0 if first else (V[i] - v_prev[i]) / T
-        e[i] = x_d[r] - pf[r]
-        ed[i] = v_d[r] - V[i]
-        edd[i] = a_d[r] - A
-        pd = kd * ed[i] + kp * e[i]
-        rhs[i, 0] = a_d[r] + pd
-        rhs[i, 1] = edd[i] + pd
-        if joint_premise:
-            rhs[i, 2] = e[i]
-            rhs[i, 3] = ed[i]
-            rhs[i, 4] = edd[i]
-        v_prev[i] = V[i]
+        V = 0.0
+        for c in range(n):
+            J[i, c] = J6[r, c]
+            Jh[i, c] = prm.scale * J6[r, c]
+            V += J6[r, c] * x[n + c]
+        A = 0.0 if first else (V - st.v_prev[i]) / prm.T
+        st.v_prev[i] = V
+        e = X_d[k, r] - pf[r]
+        ed = V_d[k, r] - V
+        edd = A_d[k, r] - A
+        log.e[k, i] = e
+        log.ed[k, i] = ed
+        log.edd[k, i] = edd
+        pd = kd * ed + kp * e
+        rhs[i, 0] = A_d[k, r] + pd
+        rhs[i, 1] = edd + pd
+        if prm.joint_premise:
+            rhs[i, 2] = e
+            rhs[i, 3] = ed
+            rhs[i, 4] = edd
     if first:
-        state[0] = 0.0
-        if k_null > 0.0 and state[1] > 0.5:
-            q_null[:] = q
-            state[1] = 0.0
-    Jh = scale * J
-    sol = _inverse_apply(Jh, rhs, exact, damping)
+        st.flags[0] = 0.0
+        if prm.k_null > 0.0 and st.flags[1] > 0.5:
+            st.q_null[:] = q
+            st.flags[1] = 0.0
+    sol = _inverse_apply(Jh, rhs, prm.exact, prm.damping)
+    centers, inv_sigma, bits, ybar = prm.centers, prm.inv_sigma, prm.bits, st.ybar
     n_rules = bits.shape[1]
+    weights = np.empty(n_rules)
     for i in range(n):
-        if joint_premise:
-            u0, u1, u2 = sol[i, 2], sol[i, 3], sol[i, 4]
-        else:
-            u0, u1, u2 = e[i], ed[i], edd[i]
-        un = np.array([u0, u1, u2])
         base = 0.0
-        diff = np.empty(3)
+        d0 = d1 = d2 = 0.0
         for j in range(3):
-            ln = -(((un[j] + centers[j]) * inv_sigma[j]) ** 2)
-            lp = -(((un[j] - centers[j]) * inv_sigma[j]) ** 2)
+            if prm.joint_premise:
+                u = sol[i, 2 + j]
+            elif j == 0:
+                u = log.e[k, i]
+            elif j == 1:
+                u = log.ed[k, i]
+            else:
+                u = log.edd[k, i]
+            ln = -(((u + centers[j]) * inv_sigma[j]) ** 2)
+            lp = -(((u - centers[j]) * inv_sigma[j]) ** 2)
             base += ln
-            diff[j] = lp - ln
-        lz = np.empty(n_rules)
+            if j == 0:
+                d0 = lp - ln
+            elif j == 1:
+                d1 = lp - ln
+            else:
+                d2 = lp - ln
         top = -np.inf
         for rule in range(n_rules):
-            val = base
-            for j in range(3):
-                val += diff[j] * bits[j, rule]
-            lz[rule] = val
-            if val > top:
-                top = val
+            val = base + d0 * bits[0, rule] + d1 * bits[1, rule] + d2 * bits[2, rule]
+            weights[rule] = val
+            top = max(top, val)
         total = 0.0
         for rule in range(n_rules):
-            lz[rule] = np.exp(lz[rule] - top)
-            total += lz[rule]
+            weights[rule] = np.exp(weights[rule] - top)
+            total += weights[rule]
         f = 0.0
         for rule in range(n_rules):
-            lz[rule] /= total
-            f += ybar[i, rule] * lz[rule]
-            ybar_out[i, rule] = ybar[i, rule]
+            weights[rule] /= total
+            f += ybar[i, rule] * weights[rule]
+            log.ybar[k, i, rule] = ybar[i, rule]
         s = sol[i, 1]
-        if alpha != 0.0:
+        if prm.alpha != 0.0:
             for rule in range(n_rules):
-                ybar[i, rule] += alpha * s * lz[rule]
-        v_out[i] = sol[i, 0] + f
-        s_out[i] = s
-        f_out[i] = f
-    if k_null > 0.0:
-        P = _inverse_apply(Jh, Jh, False, damping)
+                ybar[i, rule] += prm.alpha * s * weights[rule]
+        log.v_cmd[k, i] = sol[i, 0] + f
+        log.s[k, i] = s
+        log.f[k, i] = f
+    if prm.k_null > 0.0:
+        P = _inverse_apply(Jh, Jh, False, prm.damping)
         for i in range(n):
             acc = 0.0
-            for k in range(n):
-                nk = (1.0 if i == k else 0.0) - P[i, k]
-                acc += nk * k_null * (q_null[k] - q[k])
-            v_out[i] += acc
-    X_out[:] = pf
-    e_out[:] = e
-    ed_out[:] = ed
-    edd_out[:] = edd
-    sv = np.linalg.svd(J)[1]
-    return sv[sv.shape[0] - 1]
+            for c in range(n):
+                nk = (1.0 if i == c else 0.0) - P[i, c]
+                acc += nk * prm.k_null * (st.q_null[c] - q[c])
+            log.v_cmd[k, i] += acc
+    for a in range(3):
+        log.X[k, a] = pf[a]
+    log.sigma_min[k] = smallest_singular_value(J)

@@ -9,6 +9,12 @@ axes, placements, inertias, armature) and compute, without leaving compiled code
 - :func:`frame_kinematics`: the world pose of a frame and its world-aligned Jacobian;
 - :func:`electric_rk4`: RK4 steps of the electrically driven arm (scara.md §1).
 
+The model travels as named tuples of arrays (:class:`Tree`, :class:`Circuit`) and the scratch
+memory as a :class:`Workspace` allocated once per run, so the inner loops neither allocate nor
+unpack long argument lists. The ABA keeps each joint's placement as a rotation and a translation
+and transforms the articulated inertias to the parent in 3 x 3 blocks (``X^T I X`` with
+``X = [[E, 0], [-E [p]x, E]]``), about a third of the flops of the 6 x 6 products.
+
 They are checked against Pinocchio's ``aba``, ``getFrameJacobian`` and frame placements in the
 tests. Spatial vectors here are ordered (angular, linear), as in Featherstone's book.
 """
@@ -16,10 +22,12 @@ tests. Spatial vectors here are ordered (angular, linear), as in Featherstone's 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 from numba import njit
+from numba.core.cpu import CPUTargetOptions
 
 REVOLUTE = 0
 PRISMATIC = 1
@@ -27,6 +35,81 @@ PRISMATIC = 1
 FRICTION_EPS = 1e-3
 
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
+
+
+class Tree(NamedTuple):
+    """The kernels' view of a rigid-body model (index i = joint i + 1 of Pinocchio).
+
+    Attributes:
+        parent: Parent index (-1 for the root), (n,) int.
+        jtype: ``REVOLUTE`` or ``PRISMATIC``, (n,) int.
+        axis: Unit joint axis in the joint frame, (n, 3).
+        rot: Rotation of the joint frame in its parent at q = 0, (n, 3, 3).
+        pos: Position of the joint frame in its parent, (n, 3) [m].
+        inertia6: Spatial inertia of each body at its joint frame, (n, 6, 6).
+        armature: Added diagonal inertia (reflected rotor inertia), (n,) [kg m^2 or kg].
+        gravity: Gravity in the world frame, (3,) [m/s^2].
+    """
+
+    parent: np.ndarray
+    jtype: np.ndarray
+    axis: np.ndarray
+    rot: np.ndarray
+    pos: np.ndarray
+    inertia6: np.ndarray
+    armature: np.ndarray
+    gravity: np.ndarray
+
+
+class Circuit(NamedTuple):
+    """Per-joint coefficients of the motor circuits and joint friction (scara.md §1).
+
+    Attributes:
+        km_r: ``Km / r`` [N m/A]. b_r2: ``B / r^2`` [N m s/rad]. kb_r: ``Kb / r`` [V s/rad].
+        res: ``R`` [ohm]. inv_l: ``1 / L`` [1/H]. fv: viscous friction [N m s/rad].
+        fc: Coulomb friction [N m], smoothed with :data:`FRICTION_EPS`.
+    """
+
+    km_r: np.ndarray
+    b_r2: np.ndarray
+    kb_r: np.ndarray
+    res: np.ndarray
+    inv_l: np.ndarray
+    fv: np.ndarray
+    fc: np.ndarray
+
+
+class Workspace(NamedTuple):
+    """Scratch arrays of the ABA and RK4 kernels for n joints (see :func:`workspace`)."""
+
+    R: np.ndarray  # (n, 3, 3) joint rotation in the parent
+    p: np.ndarray  # (n, 3) joint origin in the parent
+    v: np.ndarray  # (n + 1, 6) body velocities; row n: the base
+    c: np.ndarray  # (n, 6) velocity-product accelerations
+    IA: np.ndarray  # (n, 6, 6) articulated inertias
+    pA: np.ndarray  # (n, 6) articulated bias forces  # noqa: N815 (Featherstone's name)
+    U: np.ndarray  # (n, 6) IA S
+    D: np.ndarray  # (n,) S^T IA S + armature
+    u: np.ndarray  # (n,) tau - S^T pA
+    a: np.ndarray  # (n + 1, 6) body accelerations; row n: the base (-gravity)
+    Ia: np.ndarray  # (6, 6) articulated inertia passed to the parent
+    f6: np.ndarray  # (6,) spatial scratch
+    blk: np.ndarray  # (6, 3, 3) 3 x 3 scratch blocks
+    tau: np.ndarray  # (n,) joint torques
+    u_in: np.ndarray  # (n,) circuit input v - phi
+    stage: np.ndarray  # (3 n,) RK4 stage state
+    k: np.ndarray  # (4, 3 n) RK4 slopes
+
+
+@njit(cache=True)
+def workspace(n: int) -> Workspace:  # pragma: no cover - compiled
+    """Allocate the scratch arrays for n joints (once per run; the kernels reuse them)."""
+    return Workspace(
+        np.zeros((n, 3, 3)), np.zeros((n, 3)), np.zeros((n + 1, 6)), np.zeros((n, 6)),
+        np.zeros((n, 6, 6)), np.zeros((n, 6)), np.zeros((n, 6)), np.zeros(n), np.zeros(n),
+        np.zeros((n + 1, 6)), np.zeros((6, 6)), np.zeros(6), np.zeros((6, 3, 3)),
+        np.zeros(n), np.zeros(n), np.zeros(3 * n), np.zeros((4, 3 * n)),
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -43,6 +126,7 @@ class KinematicTree:
         com: Body centers of mass in the joint frame, (n, 3).
         inertia: Rotational inertia about the COM in the joint frame, (n, 3, 3).
         gravity: Gravity vector in the world [m/s^2], (3,).
+        armature: Pinocchio's ``model.armature``, (n,).
     """
 
     parent: np.ndarray
@@ -54,6 +138,7 @@ class KinematicTree:
     com: np.ndarray
     inertia: np.ndarray
     gravity: np.ndarray
+    armature: np.ndarray
 
     @classmethod
     def from_pinocchio(cls, model: pin.Model) -> KinematicTree:
@@ -97,221 +182,15 @@ class KinematicTree:
             com[i] = body.lever
             inertia[i] = body.inertia
         gravity = np.array(model.gravity.linear)
-        return cls(parent, jtype, axis, rot, pos, mass, com, inertia, gravity)
+        armature = np.array(model.armature, dtype=float)
+        return cls(parent, jtype, axis, rot, pos, mass, com, inertia, gravity, armature)
 
-
-@njit(cache=True, error_model="numpy")
-def _mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
-    """Small matrix product with plain loops (numba's ``@`` calls BLAS, slow at this size)."""
-    n, k = A.shape
-    m = B.shape[1]
-    C = np.zeros((n, m))
-    for i in range(n):
-        for r in range(k):
-            a = A[i, r]
-            if a != 0.0:
-                for j in range(m):
-                    C[i, j] += a * B[r, j]
-    return C
-
-
-@njit(cache=True, error_model="numpy")
-def _mtm(A: np.ndarray, B: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
-    """``A^T B`` with plain loops."""
-    k, n = A.shape
-    m = B.shape[1]
-    C = np.zeros((n, m))
-    for r in range(k):
-        for i in range(n):
-            a = A[r, i]
-            if a != 0.0:
-                for j in range(m):
-                    C[i, j] += a * B[r, j]
-    return C
-
-
-@njit(cache=True, error_model="numpy")
-def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
-    """``A x`` with plain loops."""
-    n, k = A.shape
-    y = np.zeros(n)
-    for i in range(n):
-        acc = 0.0
-        for j in range(k):
-            acc += A[i, j] * x[j]
-        y[i] = acc
-    return y
-
-
-@njit(cache=True, error_model="numpy")
-def _mtv(A: np.ndarray, x: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
-    """``A^T x`` with plain loops."""
-    k, n = A.shape
-    y = np.zeros(n)
-    for r in range(k):
-        xr = x[r]
-        for i in range(n):
-            y[i] += A[r, i] * xr
-    return y
-
-
-@njit(cache=True, error_model="numpy")
-def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:  # pragma: no cover - compiled
-    """Rodrigues: rotation by ``angle`` about the unit ``axis``."""
-    x, y, z = axis[0], axis[1], axis[2]
-    c, s = np.cos(angle), np.sin(angle)
-    t = 1.0 - c
-    R = np.empty((3, 3))
-    R[0, 0] = c + x * x * t
-    R[0, 1] = x * y * t - z * s
-    R[0, 2] = x * z * t + y * s
-    R[1, 0] = y * x * t + z * s
-    R[1, 1] = c + y * y * t
-    R[1, 2] = y * z * t - x * s
-    R[2, 0] = z * x * t - y * s
-    R[2, 1] = z * y * t + x * s
-    R[2, 2] = c + z * z * t
-    return R
-
-
-@njit(cache=True, error_model="numpy")
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
-    out = np.empty(3)
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-    return out
-
-
-@njit(cache=True, error_model="numpy")
-def _skew(a: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
-    S = np.zeros((3, 3))
-    S[0, 1], S[0, 2] = -a[2], a[1]
-    S[1, 0], S[1, 2] = a[2], -a[0]
-    S[2, 0], S[2, 1] = -a[1], a[0]
-    return S
-
-
-@njit(cache=True, error_model="numpy")
-def _local_placement(
-    i: int, q: float, jtype: np.ndarray, axis: np.ndarray, rot: np.ndarray, pos: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
-    """Placement (R, p) of joint frame i in its parent at joint position q."""
-    if jtype[i] == REVOLUTE:
-        return _mm(rot[i], _rotation(axis[i], q)), pos[i].copy()
-    return rot[i].copy(), pos[i] + _mv(rot[i], axis[i] * q)
-
-
-@njit(cache=True, error_model="numpy")
-def _motion_transform(R: np.ndarray, p: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
-    """Plucker transform of motion vectors from the parent frame to the child frame whose
-    placement in the parent is (R, p): ``[[E, 0], [-E [p]x, E]]`` with ``E = R^T``."""
-    E = R.T
-    X = np.zeros((6, 6))
-    X[:3, :3] = E
-    X[3:, 3:] = E
-    X[3:, :3] = -_mm(E, _skew(p))
-    return X
-
-
-@njit(cache=True, error_model="numpy")
-def _spatial_inertia(m: float, c: np.ndarray, Ic: np.ndarray) -> np.ndarray:  # pragma: no cover
-    """6 x 6 spatial inertia at the body origin from mass, COM and inertia about the COM."""
-    C = _skew(c)
-    M = np.zeros((6, 6))
-    M[:3, :3] = Ic - m * _mm(C, C)
-    M[:3, 3:] = m * C
-    M[3:, :3] = -m * C
-    for k in range(3):
-        M[3 + k, 3 + k] = m
-    return M
-
-
-@njit(cache=True, error_model="numpy")
-def _crm(v: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
-    """Spatial cross product for motion vectors, ``v x``."""
-    X = np.zeros((6, 6))
-    W = _skew(v[:3])
-    X[:3, :3] = W
-    X[3:, 3:] = W
-    X[3:, :3] = _skew(v[3:])
-    return X
-
-
-@njit(cache=True, error_model="numpy")
-def _cross_m(v: np.ndarray, m: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
-    """``out = v x m`` for spatial motion vectors (angular, linear)."""
-    w0, w1, w2, l0, l1, l2 = v[0], v[1], v[2], v[3], v[4], v[5]
-    a0, a1, a2, b0, b1, b2 = m[0], m[1], m[2], m[3], m[4], m[5]
-    out[0] = w1 * a2 - w2 * a1
-    out[1] = w2 * a0 - w0 * a2
-    out[2] = w0 * a1 - w1 * a0
-    out[3] = l1 * a2 - l2 * a1 + w1 * b2 - w2 * b1
-    out[4] = l2 * a0 - l0 * a2 + w2 * b0 - w0 * b2
-    out[5] = l0 * a1 - l1 * a0 + w0 * b1 - w1 * b0
-
-
-@njit(cache=True, error_model="numpy")
-def _cross_f(v: np.ndarray, f: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
-    """``out = v x* f`` for a spatial force f (moment, force)."""
-    w0, w1, w2, l0, l1, l2 = v[0], v[1], v[2], v[3], v[4], v[5]
-    n0, n1, n2, f0, f1, f2 = f[0], f[1], f[2], f[3], f[4], f[5]
-    out[0] = w1 * n2 - w2 * n1 + l1 * f2 - l2 * f1
-    out[1] = w2 * n0 - w0 * n2 + l2 * f0 - l0 * f2
-    out[2] = w0 * n1 - w1 * n0 + l0 * f1 - l1 * f0
-    out[3] = w1 * f2 - w2 * f1
-    out[4] = w2 * f0 - w0 * f2
-    out[5] = w0 * f1 - w1 * f0
-
-
-@njit(cache=True, error_model="numpy")
-def _placement_into(
-    i: int,
-    q: float,
-    jtype: np.ndarray,
-    axis: np.ndarray,
-    rot: np.ndarray,
-    pos: np.ndarray,
-    R: np.ndarray,
-    p: np.ndarray,
-) -> None:  # pragma: no cover - compiled
-    """(R, p) = placement of joint frame i in its parent at joint position q, in place."""
-    if jtype[i] == REVOLUTE:
-        x, y, z = axis[i, 0], axis[i, 1], axis[i, 2]
-        c, s = np.cos(q), np.sin(q)
-        t = 1.0 - c
-        J00, J01, J02 = c + x * x * t, x * y * t - z * s, x * z * t + y * s
-        J10, J11, J12 = y * x * t + z * s, c + y * y * t, y * z * t - x * s
-        J20, J21, J22 = z * x * t - y * s, z * y * t + x * s, c + z * z * t
-        for a in range(3):
-            r0, r1, r2 = rot[i, a, 0], rot[i, a, 1], rot[i, a, 2]
-            R[a, 0] = r0 * J00 + r1 * J10 + r2 * J20
-            R[a, 1] = r0 * J01 + r1 * J11 + r2 * J21
-            R[a, 2] = r0 * J02 + r1 * J12 + r2 * J22
-            p[a] = pos[i, a]
-    else:
-        for a in range(3):
-            R[a, 0], R[a, 1], R[a, 2] = rot[i, a, 0], rot[i, a, 1], rot[i, a, 2]
-            p[a] = pos[i, a] + q * (
-                rot[i, a, 0] * axis[i, 0] + rot[i, a, 1] * axis[i, 1] + rot[i, a, 2] * axis[i, 2]
-            )
-
-
-@njit(cache=True, error_model="numpy")
-def _motion_transform_into(R: np.ndarray, p: np.ndarray, X: np.ndarray) -> None:  # pragma: no cover
-    """X = Plucker transform parent -> child for a child at (R, p): [[E, 0], [-E [p]x, E]]."""
-    for a in range(3):
-        for b in range(3):
-            e = R[b, a]  # E = R^T
-            X[a, b] = e
-            X[3 + a, 3 + b] = e
-            X[a, 3 + b] = 0.0
-    # -E [p]x, with [p]x = [[0, -p2, p1], [p2, 0, -p0], [-p1, p0, 0]]
-    for a in range(3):
-        e0, e1, e2 = R[0, a], R[1, a], R[2, a]
-        X[3 + a, 0] = -(e1 * p[2] - e2 * p[1])
-        X[3 + a, 1] = -(-e0 * p[2] + e2 * p[0])
-        X[3 + a, 2] = -(e0 * p[1] - e1 * p[0])
+    def kernel(self) -> Tree:
+        """The arrays the kernels take."""
+        return Tree(
+            self.parent, self.jtype, self.axis, self.rot, self.pos, spatial_inertias(self),
+            self.armature, self.gravity,
+        )  # fmt: skip
 
 
 def spatial_inertias(tree: KinematicTree) -> np.ndarray:
@@ -328,250 +207,415 @@ def spatial_inertias(tree: KinematicTree) -> np.ndarray:
     return out
 
 
-@njit(cache=True, error_model="numpy")
-def aba(
-    q: np.ndarray,
-    qd: np.ndarray,
-    tau: np.ndarray,
-    armature: np.ndarray,
-    parent: np.ndarray,
-    jtype: np.ndarray,
-    axis: np.ndarray,
-    rot: np.ndarray,
-    pos: np.ndarray,
-    inertia6: np.ndarray,
-    gravity: np.ndarray,
-) -> np.ndarray:  # pragma: no cover - compiled
-    """Joint accelerations of ``(D(q) + diag(armature)) qdd + C qd + G = tau`` (Featherstone's
-    articulated-body algorithm; ``inertia6`` from :func:`spatial_inertias`)."""
-    n = q.shape[0]
-    qdd = np.empty(n)
-    _aba_into(q, qd, tau, armature, parent, jtype, axis, rot, pos, inertia6, gravity,
-              _workspace(n), qdd)  # fmt: skip
-    return qdd
+# The kernels of the inner loop allocate nothing, so they are compiled without numba's reference
+# counting (``_nrt=False``): with it, every array argument and every view costs an atomic
+# increment and decrement, which took about half of the ABA's time (measured with perf on the
+# SCARA: 2.2 us per ABA with it, 1.1 us without). They take whole arrays and row indices, not
+# views. ``_nrt`` is an option of numba's CPU target since 2015, not of its public signature;
+# if a numba release drops it, the kernels are compiled with reference counting, just slower.
+_NO_REFCOUNT = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
+_no_alloc = njit(cache=True, error_model="numpy", **_NO_REFCOUNT)  # type: ignore[call-overload]
 
 
-@njit(cache=True, error_model="numpy")
-def _workspace(n: int) -> tuple:
-    """Scratch arrays of :func:`_aba_into` for n joints (allocated once, reused)."""
-    return (
-        np.empty((n, 6, 6)), np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6)),
-        np.empty((n, 6, 6)), np.zeros((n, 6)), np.zeros((n, 6)), np.empty(n), np.empty(n),
-        np.zeros((n, 6)), np.empty((3, 3)), np.empty(3), np.zeros(6), np.zeros(6),
-        np.empty((6, 6)), np.empty((6, 6)), np.empty(6), np.empty(6), np.zeros(6),
-    )  # fmt: skip
-
-
-@njit(cache=True, error_model="numpy")
-def _aba_into(
-    q: np.ndarray,
-    qd: np.ndarray,
-    tau: np.ndarray,
-    armature: np.ndarray,
-    parent: np.ndarray,
-    jtype: np.ndarray,
-    axis: np.ndarray,
-    rot: np.ndarray,
-    pos: np.ndarray,
-    inertia6: np.ndarray,
-    gravity: np.ndarray,
-    ws: tuple,
-    qdd: np.ndarray,
+@_no_alloc
+def _placement_into(
+    i: int, q: float, tree: Tree, R: np.ndarray, p: np.ndarray
 ) -> None:  # pragma: no cover - compiled
-    """:func:`aba` writing into ``qdd`` with the scratch arrays ``ws`` of :func:`_workspace`."""
-    n = q.shape[0]
-    X, S, v, c, IA, pA, U, D, u, a, R, p, vj, tmp, Ia, IaX, pa, ap, a0 = ws
-    IA[:] = inertia6
-    S[:] = 0.0
-    for k in range(3):
-        a0[3 + k] = -gravity[k]
-    for i in range(n):
-        _placement_into(i, q[i], jtype, axis, rot, pos, R, p)
-        Xi = X[i]
-        _motion_transform_into(R, p, Xi)
-        off = 0 if jtype[i] == REVOLUTE else 3
+    """``(R[i], p[i])`` = placement of joint frame i in its parent at joint position q."""
+    axis, rot, pos = tree.axis, tree.rot, tree.pos
+    if tree.jtype[i] == REVOLUTE:
+        x, y, z = axis[i, 0], axis[i, 1], axis[i, 2]
+        c, s = np.cos(q), np.sin(q)
+        t = 1.0 - c
+        J00, J01, J02 = c + x * x * t, x * y * t - z * s, x * z * t + y * s
+        J10, J11, J12 = y * x * t + z * s, c + y * y * t, y * z * t - x * s
+        J20, J21, J22 = z * x * t - y * s, z * y * t + x * s, c + z * z * t
+        for a in range(3):
+            r0, r1, r2 = rot[i, a, 0], rot[i, a, 1], rot[i, a, 2]
+            R[i, a, 0] = r0 * J00 + r1 * J10 + r2 * J20
+            R[i, a, 1] = r0 * J01 + r1 * J11 + r2 * J21
+            R[i, a, 2] = r0 * J02 + r1 * J12 + r2 * J22
+            p[i, a] = pos[i, a]
+    else:
+        for a in range(3):
+            R[i, a, 0], R[i, a, 1], R[i, a, 2] = rot[i, a, 0], rot[i, a, 1], rot[i, a, 2]
+            p[i, a] = pos[i, a] + q * (
+                rot[i, a, 0] * axis[i, 0] + rot[i, a, 1] * axis[i, 1] + rot[i, a, 2] * axis[i, 2]
+            )
+
+
+@_no_alloc
+def _motion_to_child(
+    R: np.ndarray, p: np.ndarray, i: int, m: np.ndarray, j: int, out: np.ndarray, o: int
+) -> None:  # pragma: no cover - compiled
+    """``out[o] = X_i m[j]`` for a motion vector of the parent, ``X_i`` the transform to child
+    i at ``(R[i], p[i])``: angular ``R^T w``, linear ``R^T (l - p x w)``."""
+    w0, w1, w2 = m[j, 0], m[j, 1], m[j, 2]
+    p0, p1, p2 = p[i, 0], p[i, 1], p[i, 2]
+    t0 = m[j, 3] - (p1 * w2 - p2 * w1)
+    t1 = m[j, 4] - (p2 * w0 - p0 * w2)
+    t2 = m[j, 5] - (p0 * w1 - p1 * w0)
+    for a in range(3):
+        out[o, a] = R[i, 0, a] * w0 + R[i, 1, a] * w1 + R[i, 2, a] * w2
+        out[o, 3 + a] = R[i, 0, a] * t0 + R[i, 1, a] * t1 + R[i, 2, a] * t2
+
+
+@_no_alloc
+def _force_to_parent_add(
+    R: np.ndarray, p: np.ndarray, i: int, f: np.ndarray, out: np.ndarray, j: int
+) -> None:  # pragma: no cover - compiled
+    """``out[j] += X_i^T f`` for a force (moment, force) of child i: ``[R n + p x R f, R f]``."""
+    n0 = R[i, 0, 0] * f[0] + R[i, 0, 1] * f[1] + R[i, 0, 2] * f[2]
+    n1 = R[i, 1, 0] * f[0] + R[i, 1, 1] * f[1] + R[i, 1, 2] * f[2]
+    n2 = R[i, 2, 0] * f[0] + R[i, 2, 1] * f[1] + R[i, 2, 2] * f[2]
+    g0 = R[i, 0, 0] * f[3] + R[i, 0, 1] * f[4] + R[i, 0, 2] * f[5]
+    g1 = R[i, 1, 0] * f[3] + R[i, 1, 1] * f[4] + R[i, 1, 2] * f[5]
+    g2 = R[i, 2, 0] * f[3] + R[i, 2, 1] * f[4] + R[i, 2, 2] * f[5]
+    p0, p1, p2 = p[i, 0], p[i, 1], p[i, 2]
+    out[j, 0] += n0 + p1 * g2 - p2 * g1
+    out[j, 1] += n1 + p2 * g0 - p0 * g2
+    out[j, 2] += n2 + p0 * g1 - p1 * g0
+    out[j, 3] += g0
+    out[j, 4] += g1
+    out[j, 5] += g2
+
+
+@_no_alloc
+def _sandwich(
+    R: np.ndarray, i: int, M: np.ndarray, r0: int, c0: int, blk: np.ndarray, o: int
+) -> None:  # pragma: no cover - compiled
+    """``blk[o] = R[i] M[r0:r0+3, c0:c0+3] R[i]^T`` (``blk[0]`` is scratch)."""
+    for a in range(3):
+        for b in range(3):
+            blk[0, a, b] = (
+                R[i, a, 0] * M[r0, c0 + b]
+                + R[i, a, 1] * M[r0 + 1, c0 + b]
+                + R[i, a, 2] * M[r0 + 2, c0 + b]
+            )
+    for a in range(3):
+        for b in range(3):
+            blk[o, a, b] = (
+                blk[0, a, 0] * R[i, b, 0] + blk[0, a, 1] * R[i, b, 1] + blk[0, a, 2] * R[i, b, 2]
+            )
+
+
+@_no_alloc
+def _inertia_to_parent_add(
+    R: np.ndarray,
+    p: np.ndarray,
+    i: int,
+    Ia: np.ndarray,
+    blk: np.ndarray,
+    out: np.ndarray,
+    j: int,
+) -> None:  # pragma: no cover - compiled
+    """``out[j] += X_i^T Ia X_i`` for a symmetric 6 x 6 inertia Ia of child i.
+
+    With ``Ia = [[A, B], [B^T, C]]`` rotated to the parent's axes (``a = R A R^T`` and so on)
+    and ``P = [p]x``: ``C' = c``, ``B' = b + P c``, ``A' = a + P b^T + (P b^T)^T - P c P``.
+    Blocks: ``blk[1] = a``, ``blk[2] = b``, ``blk[3] = c``, ``blk[4] = P c``,
+    ``blk[5] = P b^T``.
+    """
+    _sandwich(R, i, Ia, 0, 0, blk, 1)
+    _sandwich(R, i, Ia, 0, 3, blk, 2)
+    _sandwich(R, i, Ia, 3, 3, blk, 3)
+    p0, p1, p2 = p[i, 0], p[i, 1], p[i, 2]
+    for k in range(3):  # columns: P c[:, k] = p x c[:, k]; P b^T[:, k] = p x b[k, :]
+        blk[4, 0, k] = p1 * blk[3, 2, k] - p2 * blk[3, 1, k]
+        blk[4, 1, k] = p2 * blk[3, 0, k] - p0 * blk[3, 2, k]
+        blk[4, 2, k] = p0 * blk[3, 1, k] - p1 * blk[3, 0, k]
+        blk[5, 0, k] = p1 * blk[2, k, 2] - p2 * blk[2, k, 1]
+        blk[5, 1, k] = p2 * blk[2, k, 0] - p0 * blk[2, k, 2]
+        blk[5, 2, k] = p0 * blk[2, k, 1] - p1 * blk[2, k, 0]
+    for r in range(3):
+        # row r of (P c) P = (row r of P c) x p
+        x0, x1, x2 = blk[4, r, 0], blk[4, r, 1], blk[4, r, 2]
+        pcp0 = x1 * p2 - x2 * p1
+        pcp1 = x2 * p0 - x0 * p2
+        pcp2 = x0 * p1 - x1 * p0
+        out[j, r, 0] += blk[1, r, 0] + blk[5, r, 0] + blk[5, 0, r] - pcp0
+        out[j, r, 1] += blk[1, r, 1] + blk[5, r, 1] + blk[5, 1, r] - pcp1
+        out[j, r, 2] += blk[1, r, 2] + blk[5, r, 2] + blk[5, 2, r] - pcp2
         for k in range(3):
-            S[i, off + k] = axis[i, k]
-        for k in range(6):
-            vj[k] = S[i, k] * qd[i]
-        j = parent[i]
-        for r in range(6):
-            acc = vj[r]
-            if j >= 0:
-                for k in range(6):
-                    acc += Xi[r, k] * v[j, k]
-            v[i, r] = acc
-        _cross_m(v[i], vj, c[i])
-        for r in range(6):  # tmp = I v
-            acc = 0.0
+            bk = blk[2, r, k] + blk[4, r, k]
+            out[j, r, 3 + k] += bk
+            out[j, 3 + k, r] += bk
+            out[j, 3 + r, 3 + k] += blk[3, r, k]
+
+
+@_no_alloc
+def _aba_into(
+    x: np.ndarray, tau: np.ndarray, tree: Tree, ws: Workspace, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """Joint accelerations of ``(D(q) + diag(armature)) qdd + C qd + G = tau`` for the state
+    ``x = [q, qd, ...]``, written into ``out[n:2n]`` (Featherstone's articulated-body
+    algorithm in the joint frames). Row n of ``ws.v`` and ``ws.a`` is the fixed base."""
+    n = tree.parent.shape[0]
+    parent, jtype, axis = tree.parent, tree.jtype, tree.axis
+    R, p, v, c, IA, pA, U = ws.R, ws.p, ws.v, ws.c, ws.IA, ws.pA, ws.U
+    D, u, acc, Ia, f6, blk = ws.D, ws.u, ws.a, ws.Ia, ws.f6, ws.blk
+    I6 = tree.inertia6
+    for k in range(6):
+        v[n, k] = 0.0
+        acc[n, k] = 0.0 if k < 3 else -tree.gravity[k - 3]
+    for i in range(n):  # velocities, bias accelerations and forces, root to leaves
+        _placement_into(i, x[i], tree, R, p)
+        j = parent[i] if parent[i] >= 0 else n
+        _motion_to_child(R, p, i, v, j, v, i)
+        w = x[n + i]
+        off = 0 if jtype[i] == REVOLUTE else 3
+        s0, s1, s2 = axis[i, 0] * w, axis[i, 1] * w, axis[i, 2] * w
+        v[i, off] += s0
+        v[i, off + 1] += s1
+        v[i, off + 2] += s2
+        # c = v x (S qd): S qd is angular (revolute) or linear (prismatic)
+        w0, w1, w2, l0, l1, l2 = v[i, 0], v[i, 1], v[i, 2], v[i, 3], v[i, 4], v[i, 5]
+        if off == 0:
+            c[i, 0] = w1 * s2 - w2 * s1
+            c[i, 1] = w2 * s0 - w0 * s2
+            c[i, 2] = w0 * s1 - w1 * s0
+            c[i, 3] = l1 * s2 - l2 * s1
+            c[i, 4] = l2 * s0 - l0 * s2
+            c[i, 5] = l0 * s1 - l1 * s0
+        else:
+            c[i, 0] = 0.0
+            c[i, 1] = 0.0
+            c[i, 2] = 0.0
+            c[i, 3] = w1 * s2 - w2 * s1
+            c[i, 4] = w2 * s0 - w0 * s2
+            c[i, 5] = w0 * s1 - w1 * s0
+        for r in range(6):  # f6 = I v ; IA = I
+            s = 0.0
             for k in range(6):
-                acc += IA[i, r, k] * v[i, k]
-            tmp[r] = acc
-        _cross_f(v[i], tmp, pA[i])
-    for i in range(n - 1, -1, -1):
+                e = I6[i, r, k]
+                IA[i, r, k] = e
+                s += e * v[i, k]
+            f6[r] = s
+        n0, n1, n2, g0, g1, g2 = f6[0], f6[1], f6[2], f6[3], f6[4], f6[5]
+        pA[i, 0] = w1 * n2 - w2 * n1 + l1 * g2 - l2 * g1  # v x* (I v)
+        pA[i, 1] = w2 * n0 - w0 * n2 + l2 * g0 - l0 * g2
+        pA[i, 2] = w0 * n1 - w1 * n0 + l0 * g1 - l1 * g0
+        pA[i, 3] = w1 * g2 - w2 * g1
+        pA[i, 4] = w2 * g0 - w0 * g2
+        pA[i, 5] = w0 * g1 - w1 * g0
+    for i in range(n - 1, -1, -1):  # articulated inertias, leaves to root
+        off = 0 if jtype[i] == REVOLUTE else 3
+        a0, a1, a2 = axis[i, 0], axis[i, 1], axis[i, 2]
         for r in range(6):
-            acc = 0.0
-            for k in range(6):
-                acc += IA[i, r, k] * S[i, k]
-            U[i, r] = acc
-        d = armature[i]
-        uu = tau[i]
-        for k in range(6):
-            d += S[i, k] * U[i, k]
-            uu -= S[i, k] * pA[i, k]
+            U[i, r] = IA[i, r, off] * a0 + IA[i, r, off + 1] * a1 + IA[i, r, off + 2] * a2
+        d = tree.armature[i] + U[i, off] * a0 + U[i, off + 1] * a1 + U[i, off + 2] * a2
+        uu = tau[i] - (pA[i, off] * a0 + pA[i, off + 1] * a1 + pA[i, off + 2] * a2)
         D[i] = d
         u[i] = uu
         j = parent[i]
         if j >= 0:
-            Xi = X[i]
+            inv_d = 1.0 / d
             for r in range(6):
+                ur = U[i, r] * inv_d
                 for k in range(6):
-                    Ia[r, k] = IA[i, r, k] - U[i, r] * U[i, k] / d
+                    Ia[r, k] = IA[i, r, k] - ur * U[i, k]
             for r in range(6):
-                acc = pA[i, r] + U[i, r] * (uu / d)
+                s = pA[i, r] + U[i, r] * (uu * inv_d)
                 for k in range(6):
-                    acc += Ia[r, k] * c[i, k]
-                pa[r] = acc
-            for r in range(6):  # IaX = Ia X
-                for k in range(6):
-                    acc = 0.0
-                    for m in range(6):
-                        acc += Ia[r, m] * Xi[m, k]
-                    IaX[r, k] = acc
-            for r in range(6):  # IA[j] += X^T IaX ; pA[j] += X^T pa
-                accp = 0.0
-                for m in range(6):
-                    accp += Xi[m, r] * pa[m]
-                pA[j, r] += accp
-                for k in range(6):
-                    acc = 0.0
-                    for m in range(6):
-                        acc += Xi[m, r] * IaX[m, k]
-                    IA[j, r, k] += acc
-    for i in range(n):
-        j = parent[i]
-        Xi = X[i]
-        for r in range(6):
-            acc = c[i, r]
-            for k in range(6):
-                acc += Xi[r, k] * (a[j, k] if j >= 0 else a0[k])
-            ap[r] = acc
-        acc = u[i]
+                    s += Ia[r, k] * c[i, k]
+                f6[r] = s
+            _force_to_parent_add(R, p, i, f6, pA, j)
+            _inertia_to_parent_add(R, p, i, Ia, blk, IA, j)
+    for i in range(n):  # accelerations, root to leaves
+        j = parent[i] if parent[i] >= 0 else n
+        _motion_to_child(R, p, i, acc, j, acc, i)
+        s = u[i]
         for k in range(6):
-            acc -= U[i, k] * ap[k]
-        qdd[i] = acc / D[i]
-        for k in range(6):
-            a[i, k] = ap[k] + S[i, k] * qdd[i]
+            acc[i, k] += c[i, k]
+            s -= U[i, k] * acc[i, k]
+        qdd = s / D[i]
+        out[n + i] = qdd
+        off = 0 if jtype[i] == REVOLUTE else 3
+        acc[i, off] += axis[i, 0] * qdd
+        acc[i, off + 1] += axis[i, 1] * qdd
+        acc[i, off + 2] += axis[i, 2] * qdd
+
+
+@njit(cache=True, error_model="numpy")
+def aba(
+    q: np.ndarray, qd: np.ndarray, tau: np.ndarray, tree: Tree
+) -> np.ndarray:  # pragma: no cover - compiled
+    """Joint accelerations of ``(D(q) + diag(armature)) qdd + C qd + G = tau``."""
+    n = q.shape[0]
+    x = np.empty(2 * n)
+    x[:n] = q
+    x[n:] = qd
+    out = np.empty(2 * n)
+    _aba_into(x, tau, tree, workspace(n), out)
+    return out[n:].copy()
 
 
 @njit(cache=True, error_model="numpy")
 def frame_kinematics(
-    q: np.ndarray,
-    frame_joint: int,
-    frame_rot: np.ndarray,
-    frame_pos: np.ndarray,
-    parent: np.ndarray,
-    jtype: np.ndarray,
-    axis: np.ndarray,
-    rot: np.ndarray,
-    pos: np.ndarray,
+    q: np.ndarray, frame_joint: int, frame_rot: np.ndarray, frame_pos: np.ndarray, tree: Tree
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
     """World position (3), rotation (3 x 3) and world-aligned Jacobian (6 x n, linear rows
     first, as Pinocchio's LOCAL_WORLD_ALIGNED) of a frame attached to ``frame_joint`` (index
     into the kernel's joints, -1 for the world) with placement (frame_rot, frame_pos)."""
     n = q.shape[0]
+    parent, jtype, axis = tree.parent, tree.jtype, tree.axis
     Rw = np.empty((n, 3, 3))
     pw = np.empty((n, 3))
+    R = np.empty((n, 3, 3))
+    p = np.empty((n, 3))
     for i in range(n):
-        R, p = _local_placement(i, q[i], jtype, axis, rot, pos)
+        _placement_into(i, q[i], tree, R, p)
         j = parent[i]
-        if j >= 0:
-            Rw[i] = _mm(Rw[j], R)
-            pw[i] = pw[j] + _mv(Rw[j], p)
-        else:
-            Rw[i] = R
-            pw[i] = p
+        for a in range(3):
+            if j < 0:
+                pw[i, a] = p[i, a]
+                for b in range(3):
+                    Rw[i, a, b] = R[i, a, b]
+                continue
+            pw[i, a] = (
+                pw[j, a] + Rw[j, a, 0] * p[i, 0] + Rw[j, a, 1] * p[i, 1] + Rw[j, a, 2] * p[i, 2]
+            )
+            for b in range(3):
+                Rw[i, a, b] = (
+                    Rw[j, a, 0] * R[i, 0, b] + Rw[j, a, 1] * R[i, 1, b] + Rw[j, a, 2] * R[i, 2, b]
+                )
+    Rf = np.empty((3, 3))
+    pf = np.empty(3)
     if frame_joint >= 0:
-        Rf = _mm(Rw[frame_joint], frame_rot)
-        pf = pw[frame_joint] + _mv(Rw[frame_joint], frame_pos)
+        f = frame_joint
+        for a in range(3):
+            pf[a] = pw[f, a]
+            for b in range(3):
+                pf[a] += Rw[f, a, b] * frame_pos[b]
+                Rf[a, b] = (
+                    Rw[f, a, 0] * frame_rot[0, b]
+                    + Rw[f, a, 1] * frame_rot[1, b]
+                    + Rw[f, a, 2] * frame_rot[2, b]
+                )
     else:
-        Rf = frame_rot.copy()
-        pf = frame_pos.copy()
+        Rf[:] = frame_rot
+        pf[:] = frame_pos
     J = np.zeros((6, n))
     k = frame_joint
     while k >= 0:
-        a = _mv(Rw[k], axis[k])
+        ax0 = Rw[k, 0, 0] * axis[k, 0] + Rw[k, 0, 1] * axis[k, 1] + Rw[k, 0, 2] * axis[k, 2]
+        ax1 = Rw[k, 1, 0] * axis[k, 0] + Rw[k, 1, 1] * axis[k, 1] + Rw[k, 1, 2] * axis[k, 2]
+        ax2 = Rw[k, 2, 0] * axis[k, 0] + Rw[k, 2, 1] * axis[k, 1] + Rw[k, 2, 2] * axis[k, 2]
         if jtype[k] == REVOLUTE:
-            J[:3, k] = _cross(a, pf - pw[k])
-            J[3:, k] = a
+            d0, d1, d2 = pf[0] - pw[k, 0], pf[1] - pw[k, 1], pf[2] - pw[k, 2]
+            J[0, k] = ax1 * d2 - ax2 * d1
+            J[1, k] = ax2 * d0 - ax0 * d2
+            J[2, k] = ax0 * d1 - ax1 * d0
+            J[3, k], J[4, k], J[5, k] = ax0, ax1, ax2
         else:
-            J[:3, k] = a
+            J[0, k], J[1, k], J[2, k] = ax0, ax1, ax2
         k = parent[k]
     return pf, Rf, J
 
 
-@njit(cache=True, error_model="numpy")
+@_no_alloc
 def _electric_derivative_into(
-    x: np.ndarray,
-    u: np.ndarray,
-    km_r: np.ndarray,
-    b_r2: np.ndarray,
-    kb_r: np.ndarray,
-    res: np.ndarray,
-    inv_l: np.ndarray,
-    fv: np.ndarray,
-    fc: np.ndarray,
-    armature: np.ndarray,
-    parent: np.ndarray,
-    jtype: np.ndarray,
-    axis: np.ndarray,
-    rot: np.ndarray,
-    pos: np.ndarray,
-    inertia6: np.ndarray,
-    gravity: np.ndarray,
-    ws: tuple,
-    tau: np.ndarray,
-    out: np.ndarray,
+    x: np.ndarray, u: np.ndarray, tree: Tree, circuit: Circuit, ws: Workspace, out: np.ndarray
 ) -> None:  # pragma: no cover - compiled
-    n = km_r.shape[0]
+    """``out = xdot`` of the electric arm for the circuit input ``u = v - phi`` (scara.md §1)."""
+    n = u.shape[0]
+    tau = ws.tau
     for k in range(n):
         w = x[n + k]
-        friction = fv[k] * w + fc[k] * np.tanh(w / FRICTION_EPS)
-        tau[k] = km_r[k] * x[2 * n + k] - b_r2[k] * w - friction
-        out[k] = x[n + k]
-        out[2 * n + k] = (u[k] - res[k] * x[2 * n + k] - kb_r[k] * x[n + k]) * inv_l[k]
-    _aba_into(x[:n], x[n : 2 * n], tau, armature, parent, jtype, axis, rot, pos, inertia6,
-              gravity, ws, out[n : 2 * n])  # fmt: skip
+        current = x[2 * n + k]
+        friction = circuit.fv[k] * w + circuit.fc[k] * np.tanh(w / FRICTION_EPS)
+        tau[k] = circuit.km_r[k] * current - circuit.b_r2[k] * w - friction
+        out[k] = w
+        out[2 * n + k] = (u[k] - circuit.res[k] * current - circuit.kb_r[k] * w) * circuit.inv_l[k]
+    _aba_into(x, tau, tree, ws, out)
 
 
 @njit(cache=True, error_model="numpy")
 def electric_derivative(
-    x: np.ndarray,
-    u: np.ndarray,
-    km_r: np.ndarray,
-    b_r2: np.ndarray,
-    kb_r: np.ndarray,
-    res: np.ndarray,
-    inv_l: np.ndarray,
-    fv: np.ndarray,
-    fc: np.ndarray,
-    armature: np.ndarray,
-    parent: np.ndarray,
-    jtype: np.ndarray,
-    axis: np.ndarray,
-    rot: np.ndarray,
-    pos: np.ndarray,
-    inertia6: np.ndarray,
-    gravity: np.ndarray,
+    x: np.ndarray, u: np.ndarray, tree: Tree, circuit: Circuit
 ) -> np.ndarray:  # pragma: no cover - compiled
     """``xdot`` of the electric arm for the circuit input ``u = v - phi`` (scara.md §1)."""
-    n = km_r.shape[0]
-    out = np.empty(3 * n)
-    ws = _workspace(n)
-    args = (km_r, b_r2, kb_r, res, inv_l, fv, fc, armature, parent, jtype, axis, rot, pos,
-            inertia6, gravity)  # fmt: skip
-    _electric_derivative_into(x, u, *args, ws, np.empty(n), out)
+    out = np.empty(x.shape[0])
+    _electric_derivative_into(x, u, tree, circuit, workspace(u.shape[0]), out)
     return out
+
+
+@_no_alloc
+def rk4_into(
+    y: np.ndarray,
+    u: np.ndarray,
+    h: float,
+    substeps: int,
+    tree: Tree,
+    circuit: Circuit,
+    ws: Workspace,
+) -> None:  # pragma: no cover - compiled
+    """Advance y in place by ``substeps`` classic RK4 steps of length h, u held."""
+    m = y.shape[0]
+    stage = ws.stage
+    k1, k2, k3, k4 = ws.k[0], ws.k[1], ws.k[2], ws.k[3]
+    half = 0.5 * h
+    sixth = h / 6.0
+    for _ in range(substeps):
+        _electric_derivative_into(y, u, tree, circuit, ws, k1)
+        for i in range(m):
+            stage[i] = y[i] + half * k1[i]
+        _electric_derivative_into(stage, u, tree, circuit, ws, k2)
+        for i in range(m):
+            stage[i] = y[i] + half * k2[i]
+        _electric_derivative_into(stage, u, tree, circuit, ws, k3)
+        for i in range(m):
+            stage[i] = y[i] + h * k3[i]
+        _electric_derivative_into(stage, u, tree, circuit, ws, k4)
+        for i in range(m):
+            y[i] += sixth * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+
+
+@njit(cache=True, error_model="numpy")
+def electric_rk4(
+    x: np.ndarray, u: np.ndarray, h: float, substeps: int, tree: Tree, circuit: Circuit
+) -> np.ndarray:  # pragma: no cover - compiled
+    """``substeps`` classic RK4 steps of length h from x with the circuit input u held."""
+    y = x.copy()
+    rk4_into(y, u, h, substeps, tree, circuit, workspace(u.shape[0]))
+    return y
+
+
+@_no_alloc
+def period_into(
+    y: np.ndarray,
+    v: np.ndarray,
+    phi: np.ndarray,
+    v_max: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    h: float,
+    substeps: int,
+    tree: Tree,
+    circuit: Circuit,
+    ws: Workspace,
+    v_applied: np.ndarray,
+) -> int:  # pragma: no cover - compiled
+    """One sampling period, in place: the amplifier clips ``v`` to ``±v_max`` (into
+    ``v_applied``), the circuit sees ``v - phi``, RK4 advances y; then y is checked.
+
+    Returns:
+        0 fine, 1 non-finite, 2 a joint outside ``[lower, upper]`` (by more than 1e-9).
+    """
+    n = v.shape[0]
+    u = ws.u_in
+    for k in range(n):
+        vk = min(max(v[k], -v_max[k]), v_max[k])
+        v_applied[k] = vk
+        u[k] = vk - phi[k]
+    rk4_into(y, u, h, substeps, tree, circuit, ws)
+    for k in range(y.shape[0]):
+        if not np.isfinite(y[k]):
+            return 1
+    for k in range(n):
+        if y[k] < lower[k] - 1e-9 or y[k] > upper[k] + 1e-9:
+            return 2
+    return 0
 
 
 @njit(cache=True, error_model="numpy")
@@ -584,91 +628,12 @@ def electric_advance(
     upper: np.ndarray,
     h: float,
     substeps: int,
-    km_r: np.ndarray,
-    b_r2: np.ndarray,
-    kb_r: np.ndarray,
-    res: np.ndarray,
-    inv_l: np.ndarray,
-    fv: np.ndarray,
-    fc: np.ndarray,
-    armature: np.ndarray,
-    parent: np.ndarray,
-    jtype: np.ndarray,
-    axis: np.ndarray,
-    rot: np.ndarray,
-    pos: np.ndarray,
-    inertia6: np.ndarray,
-    gravity: np.ndarray,
+    tree: Tree,
+    circuit: Circuit,
 ) -> tuple[np.ndarray, int]:  # pragma: no cover - compiled
-    """One sampling period of the loop: the amplifier clips ``v`` to ``±v_max``, the circuit
-    sees ``v - phi``, RK4 advances the state; then the state is checked.
-
-    Returns:
-        The new state and a status: 0 fine, 1 non-finite, 2 a joint outside
-        ``[lower, upper]`` (by more than 1e-9).
-    """
-    n = km_r.shape[0]
-    u = np.empty(n)
-    for k in range(n):
-        vk = min(max(v[k], -v_max[k]), v_max[k])
-        u[k] = vk - phi[k]
-    y = electric_rk4(x, u, h, substeps, km_r, b_r2, kb_r, res, inv_l, fv, fc, armature, parent,
-                     jtype, axis, rot, pos, inertia6, gravity)  # fmt: skip
-    for k in range(3 * n):
-        if not np.isfinite(y[k]):
-            return y, 1
-    for k in range(n):
-        if y[k] < lower[k] - 1e-9 or y[k] > upper[k] + 1e-9:
-            return y, 2
-    return y, 0
-
-
-@njit(cache=True, error_model="numpy")
-def electric_rk4(
-    x: np.ndarray,
-    u: np.ndarray,
-    h: float,
-    substeps: int,
-    km_r: np.ndarray,
-    b_r2: np.ndarray,
-    kb_r: np.ndarray,
-    res: np.ndarray,
-    inv_l: np.ndarray,
-    fv: np.ndarray,
-    fc: np.ndarray,
-    armature: np.ndarray,
-    parent: np.ndarray,
-    jtype: np.ndarray,
-    axis: np.ndarray,
-    rot: np.ndarray,
-    pos: np.ndarray,
-    inertia6: np.ndarray,
-    gravity: np.ndarray,
-) -> np.ndarray:  # pragma: no cover - compiled
-    """``substeps`` classic RK4 steps of length h with the circuit input u held."""
-    n = km_r.shape[0]
-    m = 3 * n
-    ws = _workspace(n)
-    tau = np.empty(n)
+    """:func:`period_into` on a copy of x: the new state and the status."""
+    n = v.shape[0]
     y = x.copy()
-    ytmp = np.empty(m)
-    k1 = np.empty(m)
-    k2 = np.empty(m)
-    k3 = np.empty(m)
-    k4 = np.empty(m)
-    args = (km_r, b_r2, kb_r, res, inv_l, fv, fc, armature, parent, jtype, axis, rot, pos,
-            inertia6, gravity)  # fmt: skip
-    for _ in range(substeps):
-        _electric_derivative_into(y, u, *args, ws, tau, k1)
-        for k in range(m):
-            ytmp[k] = y[k] + 0.5 * h * k1[k]
-        _electric_derivative_into(ytmp, u, *args, ws, tau, k2)
-        for k in range(m):
-            ytmp[k] = y[k] + 0.5 * h * k2[k]
-        _electric_derivative_into(ytmp, u, *args, ws, tau, k3)
-        for k in range(m):
-            ytmp[k] = y[k] + h * k3[k]
-        _electric_derivative_into(ytmp, u, *args, ws, tau, k4)
-        for k in range(m):
-            y[k] += (h / 6.0) * (k1[k] + 2.0 * (k2[k] + k3[k]) + k4[k])
-    return y
+    status = period_into(y, v, phi, v_max, lower, upper, h, substeps, tree, circuit,
+                         workspace(n), np.empty(n))  # fmt: skip
+    return y, status

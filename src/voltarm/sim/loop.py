@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -24,6 +25,8 @@ from voltarm.errors import (
     SingularityError,
     TimingError,
 )
+from voltarm.kernels import loop as compiled_loop
+from voltarm.kernels.rigid_body import workspace
 from voltarm.plant import ElectricArm
 from voltarm.sim.result import SimResult
 from voltarm.trajectories import Trajectory
@@ -95,6 +98,17 @@ def compute_ticks(duration: float, sampling_period: float) -> int:
     return int(n)
 
 
+def _voltage_error(t: float) -> NonFiniteStateError:
+    return NonFiniteStateError(f"the controller's voltage became non-finite at t = {t:.6g} s")
+
+
+def _singularity_error(t: float, sigma: float, limit: float) -> SingularityError:
+    return SingularityError(
+        f"the arm came too close to a singularity at t = {t:.6g} s: smallest singular value "
+        f"of the task Jacobian {sigma:.3g} < {limit:g} (monitor.singular_value_min)"
+    )
+
+
 def _raise_state_error(
     status: int,
     x: FloatArray,
@@ -116,6 +130,72 @@ def _raise_state_error(
     )
 
 
+@dataclass
+class _Cursor:
+    """Where a run is: the tick being computed, and the state that stopped it (if any)."""
+
+    k: int = 0
+    x: FloatArray | None = None
+
+
+def _compiled_ticks(
+    cursor: _Cursor,
+    arm: ElectricArm,
+    kernel: compiled_loop.ControllerKernel,
+    x: FloatArray,
+    path: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+    state_log: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+    T: float,
+    substeps: int,
+    check_joint_limits: bool,
+    singular_value_min: float,
+    progress: ProgressFn | None,
+    progress_every: int,
+    on_tick: TickFn | None,
+    on_tick_every: int,
+) -> FloatArray:
+    """All ticks in :func:`voltarm.kernels.loop.closed_loop`, in chunks between the callbacks.
+
+    ``on_tick`` is called after every ``on_tick_every`` ticks (and after the last), for the
+    last tick done, and ``progress`` every ``progress_every`` ticks. Raises the Python loop's
+    errors, with ``cursor`` at the failing tick; returns the final state.
+    """
+    n = arm.n
+    N = path[0].shape[0]
+    lo, hi = arm.robot.lower_limits, arm.robot.upper_limits
+    tree, circuit = arm.kernel_model  # type: ignore[misc]
+    plant = compiled_loop.PlantKernel(
+        tree, circuit, np.array(arm.motors.v_max, dtype=float),
+        np.array(lo, dtype=float) if check_joint_limits else np.full(n, -np.inf),
+        np.array(hi, dtype=float) if check_joint_limits else np.full(n, np.inf),
+        T / substeps, substeps, float(singular_value_min),
+    )  # fmt: skip
+    refs = compiled_loop.Path(*(np.ascontiguousarray(a, dtype=float) for a in path))
+    record = compiled_loop.StateLog(*state_log)
+    ws = workspace(n)
+    periods = [every for every, fn in ((progress_every, progress), (on_tick_every, on_tick))
+               if fn is not None]  # fmt: skip
+    k = 0
+    while k < N:
+        k_end = min([N] + [(k // every + 1) * every for every in periods])
+        k_stop, status = compiled_loop.closed_loop(k, k_end, x, refs, plant, ws, kernel, record)
+        cursor.k = k_stop
+        if status == compiled_loop.NON_FINITE_VOLTAGE:
+            raise _voltage_error(k_stop * T)
+        if status == compiled_loop.SINGULAR:
+            sigma = float(kernel.log.sigma_min[k_stop])
+            raise _singularity_error(k_stop * T, sigma, singular_value_min)
+        if status:
+            cursor.x = x
+            _raise_state_error(status, x, n, lo, hi, arm.robot.joint_names, (k_stop + 1) * T, arm)
+        if on_tick is not None and (k_end % on_tick_every == 0 or k_end == N):
+            on_tick(k_end - 1, (k_end - 1) * T, x[:n], refs.X_d[k_end - 1])
+        if progress is not None and k_end % progress_every == 0:
+            progress(k_end, N)
+        k = k_end
+    return x
+
+
 def simulate(
     arm: ElectricArm,
     controller: Controller,
@@ -134,8 +214,14 @@ def simulate(
     on_tick: TickFn | None = None,
     on_tick_every: int = 1,
     meta: dict[str, Any] | None = None,
+    compiled: bool = True,
 ) -> SimResult:
     """Run the closed loop and record every signal at every tick.
+
+    When the plant has the compiled backend, the sensor is ideal and the controller offers a
+    compiled tick (:meth:`Controller.compiled_tick`, the paper's controller on position tasks),
+    the ticks run in :func:`voltarm.kernels.loop.closed_loop`, in chunks between the callbacks;
+    otherwise in Python. Both give the same record (the tests compare them).
 
     Args:
         arm: The plant.
@@ -152,8 +238,11 @@ def simulate(
         singular_value_min: Stop when the controller's ``sigma_min`` telemetry (the smallest
             singular value of its task Jacobian) falls below this [m/rad].
         progress: Called as ``progress(ticks_done, ticks_total)`` every ``progress_every`` ticks.
-        on_tick: Called as ``on_tick(k, t, q, X_d)`` every ``on_tick_every`` ticks (live view).
+        on_tick: Called as ``on_tick(k, t, q, X_d)`` every ``on_tick_every`` ticks (live view),
+            with q after tick k. The compiled loop calls it after each chunk of
+            ``on_tick_every`` ticks, for the chunk's last tick.
         meta: Extra metadata to store in the result.
+        compiled: Use the compiled loop where it applies (False: always the Python loop).
 
     Returns:
         The full record.
@@ -227,10 +316,24 @@ def simulate(
             info["error"] = message
         return SimResult(t[:k_done].copy(), signals, x.copy(), info)
 
+    kernel = None
+    if compiled and measure is None and arm.kernel_model is not None:
+        kernel = controller.compiled_tick({**logs, **tel_logs})
+    base_meta["loop"] = "python" if kernel is None else "compiled"
+    cursor = _Cursor()
+
     start = time.perf_counter()
-    k = 0
     try:
-        for k in range(N):
+        if kernel is not None:
+            x = _compiled_ticks(
+                cursor, arm, kernel, x, (X_d, V_d, A_d, phi), (q_log, qd_log, i_log, v_log), T,
+                substeps, check_joint_limits, singular_value_min, progress, progress_every,
+                on_tick, on_tick_every,
+            )  # fmt: skip
+            for name, arr in tel.items():  # as after the last tick of the Python loop
+                arr[...] = tel_logs[name][N - 1]
+        for k in range(N if kernel is not None else 0, N):
+            cursor.k = k
             q = x[:n]
             qd = x[n : 2 * n]
             q_log[k] = q
@@ -242,23 +345,17 @@ def simulate(
             else:
                 v_cmd = ctrl_step(k * T, q, qd, X_d[k], V_d[k], A_d[k])
             vc_log[k] = v_cmd
+            v_log[k] = saturate(v_cmd)
             for log, arr in tel_pairs:
                 log[k] = arr
             if not np.isfinite(v_cmd).all():
-                raise NonFiniteStateError(
-                    f"the controller's voltage became non-finite at t = {k * T:.6g} s"
-                )
+                raise _voltage_error(k * T)
             if sigma is not None and sigma < singular_value_min:
-                raise SingularityError(
-                    f"the arm came too close to a singularity at t = {k * T:.6g} s: smallest "
-                    f"singular value of the task Jacobian {float(sigma):.3g} < "
-                    f"{singular_value_min:g} (monitor.singular_value_min)"
-                )
-            v_log[k] = saturate(v_cmd)
+                raise _singularity_error(k * T, float(sigma), singular_value_min)
             x_new, status = advance(x, v_cmd, phi[k], T, substeps, check_joint_limits)
             if status:
-                x = x_new
-                _raise_state_error(status, x, n, lo, hi, names, (k + 1) * T, arm)
+                cursor.x = x_new
+                _raise_state_error(status, x_new, n, lo, hi, names, (k + 1) * T, arm)
             x = x_new
             if on_tick is not None and k % on_tick_every == 0:
                 on_tick(k, k * T, x[:n], X_d[k])
@@ -266,7 +363,9 @@ def simulate(
                 progress(k + 1, N)
     except SimulationError as exc:
         wall = time.perf_counter() - start
-        exc.result = record(k + 1, "failed", str(exc), wall)
+        if cursor.x is not None:
+            x = cursor.x
+        exc.result = record(cursor.k + 1, "failed", str(exc), wall)
         raise
     wall = time.perf_counter() - start
     if progress is not None:

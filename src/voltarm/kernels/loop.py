@@ -1,0 +1,122 @@
+"""The closed loop of the paper's controller on the compiled plant, in one numba call.
+
+:func:`voltarm.sim.simulate` uses it when the plant has the compiled backend, the controller
+offers a compiled tick (:meth:`voltarm.control.Controller.compiled_tick`) and the sensor is
+ideal. It does at each tick exactly what the Python loop does (record the state, tick the
+controller, check the voltage and the Jacobian, clip, RK4, check the state), writing into the
+run's preallocated record, and stops at the first problem with a status code that the Python
+side turns into the same exception as the Python loop. The tests compare the two loops.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from voltarm.kernels.fuzzy import FuzzyLog, FuzzyParams, FuzzyState, fuzzy_position_tick
+from voltarm.kernels.rigid_body import Circuit, Tree, Workspace, period_into
+
+OK = 0
+#: The plant state became non-finite.
+NON_FINITE_STATE = 1
+#: A joint left its position limits.
+JOINT_LIMIT = 2
+#: The controller's voltage became non-finite.
+NON_FINITE_VOLTAGE = 3
+#: The smallest singular value of the task Jacobian fell below the monitor's limit.
+SINGULAR = 4
+
+
+class ControllerKernel(NamedTuple):
+    """The compiled tick's model, parameters, state and record (see :mod:`.fuzzy`)."""
+
+    tree: Tree
+    params: FuzzyParams
+    state: FuzzyState
+    log: FuzzyLog
+
+
+class PlantKernel(NamedTuple):
+    """The plant and its checks for one run.
+
+    Attributes:
+        tree, circuit: The plant's model (:attr:`voltarm.ElectricArm.kernel_model`).
+        v_max: Amplifier limits [V], (n,).
+        lower, upper: Joint limits checked after every period (``∓inf`` when not checked).
+        h: RK4 step [s]. substeps: RK4 steps per period.
+        sigma_limit: Stop when ``sigma_min`` falls below this (0: never).
+    """
+
+    tree: Tree
+    circuit: Circuit
+    v_max: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    h: float
+    substeps: int
+    sigma_limit: float
+
+
+class Path(NamedTuple):
+    """Desired task position, velocity, acceleration (N, 3) and disturbance voltage (N, n)."""
+
+    X_d: np.ndarray
+    V_d: np.ndarray
+    A_d: np.ndarray
+    phi: np.ndarray
+
+
+class StateLog(NamedTuple):
+    """The plant side of the record, (N, n) each: ``q, qd, I`` at the tick and the voltage
+    ``v`` the amplifier applied over the period."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    current: np.ndarray
+    v: np.ndarray
+
+
+@njit(cache=True, error_model="numpy")
+def closed_loop(
+    k0: int,
+    k1: int,
+    x: np.ndarray,
+    path: Path,
+    plant: PlantKernel,
+    ws: Workspace,
+    ctrl: ControllerKernel,
+    record: StateLog,
+) -> tuple[int, int]:  # pragma: no cover - compiled
+    """Ticks ``k0 .. k1 - 1``; x is advanced in place.
+
+    Returns:
+        ``(k, status)``: the tick reached (``k1`` when all went well) and :data:`OK` or the
+        code of the problem at tick k. After a plant problem x is the offending state.
+    """
+    n = plant.v_max.shape[0]
+    log = ctrl.log
+    for k in range(k0, k1):
+        for i in range(n):
+            record.q[k, i] = x[i]
+            record.qd[k, i] = x[n + i]
+            record.current[k, i] = x[2 * n + i]
+        fuzzy_position_tick(k, x, path.X_d, path.V_d, path.A_d, ctrl.tree, ctrl.params,
+                            ctrl.state, log)  # fmt: skip
+        finite = True
+        for i in range(n):
+            v = log.v_cmd[k, i]
+            finite = finite and np.isfinite(v)
+            record.v[k, i] = min(max(v, -plant.v_max[i]), plant.v_max[i])
+        if not finite:
+            return k, NON_FINITE_VOLTAGE
+        if log.sigma_min[k] < plant.sigma_limit:
+            return k, SINGULAR
+        status = period_into(
+            x, log.v_cmd[k], path.phi[k], plant.v_max, plant.lower, plant.upper, plant.h,
+            plant.substeps, plant.tree, plant.circuit, ws, record.v[k],
+        )  # fmt: skip
+        if status != OK:
+            return k, status
+    return k1, OK
