@@ -3,13 +3,18 @@
 For the SCARA of Simulation 1 (12 s at T = 1 ms, RK4 with 4 substeps) and the 7-joint Panda
 (configs/panda_circle.yaml), prints:
 
-- the plant alone: microseconds per control period (``arm.step``) and per ``arm.derivative``;
-- the controller alone: microseconds per tick;
-- the whole closed loop as ``voltarm run`` does it (no figures, no playback): wall time and
-  real-time factor;
+- the plant alone: microseconds per control period (``arm.step`` from Python, and the RK4
+  kernel inside compiled code) and per ``arm.derivative``; MuJoCo's ``mj_step`` x substeps from
+  Python and inside its C loop (``nstep``);
+- the controller alone: microseconds per tick, from Python and inside compiled code;
+- the whole closed loop as ``voltarm run`` does it (the compiled loop; no figures, no playback):
+  wall time and real-time factor; and the same voltarm plant and controller through the Python
+  loop, for comparison;
 - the same loop with MuJoCo's dcmotor arm as the plant (an MJCF written from the same model and
-  motor table, RK4 at the same step), driven by voltarm's controller through voltarm's loop:
-  wall time, and the ratio voltarm / MuJoCo, alternating, several repetitions, medians;
+  motor table, RK4 at the same step), driven by voltarm's controller through voltarm's loop
+  (MuJoCo has no compiled model for voltarm's compiled loop, so this is the Python loop):
+  wall time, and the ratios, alternating, several repetitions, medians; and MuJoCo's floor, the
+  C time of its plant plus the compiled controller tick, which no loop around MuJoCo can beat;
 - the agreement of the two plants on a 2 s open-loop voltage run (max joint difference);
 - peak memory of the process.
 
@@ -25,14 +30,19 @@ import sys
 import time
 import timeit
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from numba import njit
+
 from mujoco_plant import MujocoArm
 from voltarm.config import load_config
 from voltarm.experiment import Experiment
+from voltarm.kernels.fuzzy import fuzzy_position_tick
+from voltarm.kernels.rigid_body import rk4_into, workspace
 from voltarm.sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,17 +52,76 @@ def _us(fn: object, number: int, repeat: int = 5) -> float:
     return statistics.median(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6  # type: ignore[arg-type]
 
 
-def _loop(exp: Experiment, plant: object) -> float:
+def _loop(exp: Experiment, plant: object, compiled: bool = True) -> float:
     cfg = exp.loaded.config
     start = time.perf_counter()
-    simulate(
+    res = simulate(
         plant,  # type: ignore[arg-type]
         exp.controller, exp.trajectory, exp.disturbances, duration=cfg.duration,
         sampling_period=cfg.sampling_period, substeps=exp.substeps, x0=exp.x0,
         check_joint_limits=cfg.monitor.joint_limits,
-        singular_value_min=cfg.monitor.singular_value_min,
+        singular_value_min=cfg.monitor.singular_value_min, compiled=compiled,
     )  # fmt: skip
-    return time.perf_counter() - start
+    wall = time.perf_counter() - start
+    assert res.meta["loop"] == ("compiled" if compiled and plant is exp.arm else "python")
+    return wall
+
+
+@njit
+def _rk4_periods(x: np.ndarray, u: np.ndarray, h: float, sub: int, tree: Any, circuit: Any,
+                 count: int) -> float:  # fmt: skip
+    ws = workspace(u.shape[0])
+    y = x.copy()
+    for _ in range(count):
+        y[:] = x
+        rk4_into(y, u, h, sub, tree, circuit, ws)
+    return y[0]
+
+
+@njit
+def _ticks(x: np.ndarray, path: Any, kernel: Any, count: int) -> None:
+    for k in range(count):
+        fuzzy_position_tick(k, x, path[0], path[1], path[2], kernel.tree, kernel.params,
+                            kernel.state, kernel.log)  # fmt: skip
+
+
+def _compiled_costs(exp: Experiment, x: np.ndarray, v: np.ndarray) -> tuple[float, float]:
+    """Microseconds per RK4 period and per controller tick, inside compiled code."""
+    cfg = exp.loaded.config
+    T, sub = cfg.sampling_period, exp.substeps
+    tree, circuit = exp.arm.kernel_model  # type: ignore[misc]
+    count = 2000
+    _rk4_periods(x, v, T / sub, sub, tree, circuit, 2)
+    start = time.perf_counter()
+    _rk4_periods(x, v, T / sub, sub, tree, circuit, count)
+    plant = (time.perf_counter() - start) / count * 1e6
+    ctrl = exp.controller
+    ctrl.reset()
+    t = np.arange(count) * T
+    path = tuple(np.ascontiguousarray(a) for a in exp.trajectory.evaluate(t))
+    names = ("v_cmd", "X", "e", "ed", "edd", "s", "f", "ybar", "sigma_min")
+    log1 = ctrl._new_log(count)  # type: ignore[attr-defined]
+    kernel = ctrl.compiled_tick(dict(zip(names, log1, strict=True)))
+    assert kernel is not None
+    _ticks(x, path, kernel, 2)
+    ctrl.reset()
+    start = time.perf_counter()
+    _ticks(x, path, kernel, count)
+    tick = (time.perf_counter() - start) / count * 1e6
+    ctrl.reset()
+    return plant, tick
+
+
+def _mujoco_c_period(mj: MujocoArm, x: np.ndarray, v: np.ndarray, sub: int) -> float:
+    """Microseconds per period of ``mj_step`` inside MuJoCo's own C loop (``nstep``)."""
+    import mujoco
+
+    mj.check_state(x)
+    mj.data.ctrl[:] = v
+    periods = 2000
+    start = time.perf_counter()
+    mujoco.mj_step(mj.model, mj.data, periods * sub)
+    return (time.perf_counter() - start) / periods * 1e6
 
 
 def _acceleration_agreement(exp: Experiment, mj: MujocoArm) -> float:
@@ -111,26 +180,43 @@ def bench(config: str, repeat: int) -> None:
     print(f"\n== {config}: {exp.robot.name}, {n} joints, {cfg.duration:g} s at T = {T:g} s, "
           f"RK4 x {sub} ({exp.ticks} ticks)")  # fmt: skip
     mj.check_state(x)
+    rk4_us, tick_us = _compiled_costs(exp, x, v)
+    mj_c_us = _mujoco_c_period(mj, x, v, sub)
     rows = [
-        ("plant   arm.derivative", _us(lambda: arm.derivative(x, v, phi), 5000)),
-        ("plant   arm.step (1 period)", _us(lambda: arm.step(x, v, phi, T, sub), 2000)),
-        (f"plant   MuJoCo mj_step x {sub} (1 period)",
+        ("plant   arm.derivative (from Python)", _us(lambda: arm.derivative(x, v, phi), 5000)),
+        ("plant   arm.step, 1 period (from Python)",
+         _us(lambda: arm.step(x, v, phi, T, sub), 2000)),
+        ("plant   RK4 period inside compiled code", rk4_us),
+        (f"plant   MuJoCo mj_step x {sub} (from Python)",
          _us(lambda: mj.advance(x, v, phi, T, sub, False), 2000)),
-        ("control controller.step (1 tick)",
+        (f"plant   MuJoCo mj_step x {sub} (in its C loop)", mj_c_us),
+        ("control controller.step (from Python)",
          _us(lambda: ctrl.step(0.001, q, qd, xd, vd, ad), 2000)),
+        ("control tick inside compiled code", tick_us),
     ]  # fmt: skip
     for label, us in rows:
-        print(f"  {label:<38}{us:9.2f} us")
-    times: dict[str, list[float]] = {"voltarm": [], "mujoco": []}
+        print(f"  {label:<44}{us:9.2f} us")
+    times: dict[str, list[float]] = {"compiled": [], "python": [], "mujoco": []}
     for _ in range(repeat):  # alternate, same process
-        times["voltarm"].append(_loop(exp, arm))
+        times["compiled"].append(_loop(exp, arm))
+        times["python"].append(_loop(exp, arm, compiled=False))
         times["mujoco"].append(_loop(exp, MujocoArm(exp.robot, exp.motors, T, sub)))
-    tv, tm = statistics.median(times["voltarm"]), statistics.median(times["mujoco"])
-    print(f"  loop    voltarm plant: {tv:7.3f} s  ({cfg.duration / tv:5.1f} x real time)"
-          f"   [{', '.join(f'{t:.3f}' for t in times['voltarm'])}]")  # fmt: skip
-    print(f"  loop    MuJoCo plant:  {tm:7.3f} s  ({cfg.duration / tm:5.1f} x real time)"
-          f"   [{', '.join(f'{t:.3f}' for t in times['mujoco'])}]")  # fmt: skip
-    print(f"  ratio   voltarm / MuJoCo = {tv / tm:.2f} (median of {repeat})")
+    med = {name: statistics.median(values) for name, values in times.items()}
+    labels = {
+        "compiled": "voltarm, compiled loop (voltarm run)",
+        "python": "voltarm plant, Python loop",
+        "mujoco": "MuJoCo plant, Python loop",
+    }
+    for name, label in labels.items():
+        print(f"  loop    {label:<37}{med[name]:7.3f} s  ({cfg.duration / med[name]:5.1f} x real "
+              f"time)   [{', '.join(f'{t:.3f}' for t in times[name])}]")  # fmt: skip
+    floor = exp.ticks * (mj_c_us + tick_us) * 1e-6
+    print(f"  floor   MuJoCo C plant + compiled tick, no loop: {floor:7.3f} s")
+    print(
+        f"  ratio   voltarm run / MuJoCo-plant loop = {med['compiled'] / med['mujoco']:.2f}; "
+        f"same Python loop: {med['python'] / med['mujoco']:.2f}; "
+        f"voltarm run / MuJoCo floor: {med['compiled'] / floor:.2f} (medians of {repeat})"
+    )
     print(f"  agree   derivative (qdd, dI/dt) at 50 random states: max rel. diff "
           f"{_acceleration_agreement(exp, mj):.2e}")  # fmt: skip
     print(f"  agree   open loop, 2 s: max |q_voltarm - q_mujoco| = {_agreement(exp, mj):.2e} rad")

@@ -78,7 +78,10 @@ def mjcf(robot: Robot, motors: MotorBank, timestep: float) -> str:
 
 
 class MujocoArm:
-    """The plant interface :func:`voltarm.sim.simulate` uses, backed by MuJoCo."""
+    """The plant interface :func:`voltarm.sim.simulate` uses, backed by MuJoCo (in the Python
+    loop: there is no compiled model for voltarm's compiled loop)."""
+
+    kernel_model = None
 
     def __init__(self, robot: Robot, motors: MotorBank, sampling_period: float, substeps: int):
         self.robot = robot

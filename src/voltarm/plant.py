@@ -108,6 +108,7 @@ class ElectricArm:
                     self.coulomb,
                 )
                 self.kernel_model = (tree, circuit)
+                self._kernel_tuples = (tuple(tree), tuple(circuit))
 
     # --- state --------------------------------------------------------------------------------
 
@@ -182,7 +183,7 @@ class ElectricArm:
         """
         if self.kernel_model is not None:
             return electric_derivative(
-                np.asarray(x, dtype=float), np.asarray(v - phi, dtype=float), *self.kernel_model
+                np.asarray(x, dtype=float), np.asarray(v - phi, dtype=float), *self._kernel_tuples
             )
         return self._derivative(x, v - phi)
 
@@ -227,7 +228,7 @@ class ElectricArm:
         u = self.motors.saturate(v) - phi
         h = dt / substeps
         if self.kernel_model is not None:
-            x = electric_rk4(np.asarray(x, dtype=float), u, h, substeps, *self.kernel_model)
+            x = electric_rk4(np.asarray(x, dtype=float), u, h, substeps, *self._kernel_tuples)
         else:
             half = 0.5 * h
             sixth = h / 6.0
@@ -259,7 +260,7 @@ class ElectricArm:
         hi = self._upper if check_limits else self._no_upper
         if self.kernel_model is not None:
             x_new, status = electric_advance(
-                x, v, phi, self._v_max, lo, hi, dt / substeps, substeps, *self.kernel_model
+                x, v, phi, self._v_max, lo, hi, dt / substeps, substeps, *self._kernel_tuples
             )
             return x_new, int(status)
         try:

@@ -32,7 +32,7 @@ from voltarm.actuators import MotorBank
 from voltarm.control.base import Controller, ControllerParams, register
 from voltarm.control.fuzzy import AdaptiveFuzzyEstimator
 from voltarm.errors import ConfigError
-from voltarm.kernels.fuzzy import FuzzyLog, FuzzyParams, FuzzyState, fuzzy_position_tick
+from voltarm.kernels.fuzzy import FuzzyLog, FuzzyParams, FuzzyState, fuzzy_step
 from voltarm.kernels.loop import ControllerKernel
 from voltarm.kernels.rigid_body import KinematicTree, Tree
 from voltarm.robot import Robot, Task, damped_solve
@@ -178,6 +178,8 @@ class FuzzyTaskSpaceController(Controller):
         }
         self._tree: Tree | None = None
         self._params: FuzzyParams | None = None
+        self._x1 = np.zeros(2 * n)  # the tick's inputs from step()
+        self._path1 = np.zeros((3, 1, 3))
         if compiled and self.task.kind == "position":
             self._kernel_setup()
         self.reset()
@@ -236,6 +238,8 @@ class FuzzyTaskSpaceController(Controller):
             ybar=self.estimator.ybar,
             q_null=np.zeros(self.n) if self._posture is None else self._posture.copy(),
         )
+        if self._tree is not None and self._params is not None:
+            self._tuples = tuple(map(tuple, (self._tree, self._params, self._state, self._log1)))
 
     def compiled_tick(self, record: dict[str, FloatArray]) -> ControllerKernel | None:
         """The compiled tick, writing into the run's record (``v_cmd`` and the telemetry)."""
@@ -313,8 +317,13 @@ class FuzzyTaskSpaceController(Controller):
     def _compiled_step(
         self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, a_d: FloatArray
     ) -> FloatArray:
-        x = np.concatenate((q, qd))
-        path = [np.asarray(a, dtype=float).reshape(1, 3) for a in (x_d, v_d, a_d)]
-        tick: Any = fuzzy_position_tick
-        tick(0, x, *path, self._tree, self._params, self._state, self._log1)
+        n = self.n
+        x, path = self._x1, self._path1
+        x[:n] = q
+        x[n:] = qd
+        path[0, 0] = x_d
+        path[1, 0] = v_d
+        path[2, 0] = a_d
+        step: Any = fuzzy_step
+        step(x, path, *self._tuples)
         return self._log1.v_cmd[0].copy()

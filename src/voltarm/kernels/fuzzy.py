@@ -348,3 +348,13 @@ def fuzzy_position_tick(
     for a in range(3):
         log.X[k, a] = pf[a]
     log.sigma_min[k] = smallest_singular_value(J)
+
+
+@njit(cache=True, error_model="numpy")
+def fuzzy_step(
+    x: np.ndarray, path: np.ndarray, tree: tuple, prm: tuple, st: tuple, log: tuple
+) -> None:  # pragma: no cover - compiled
+    """:func:`fuzzy_position_tick` at row 0, for a call from Python: the named tuples come as
+    plain tuples (cheaper to pass) and ``path`` stacks ``X_d, V_d, A_d`` as (3, 1, 3)."""
+    fuzzy_position_tick(0, x, path[0], path[1], path[2], Tree(*tree), FuzzyParams(*prm),
+                        FuzzyState(*st), FuzzyLog(*log))  # fmt: skip

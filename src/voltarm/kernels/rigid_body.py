@@ -94,7 +94,6 @@ class Workspace(NamedTuple):
     a: np.ndarray  # (n + 1, 6) body accelerations; row n: the base (-gravity)
     Ia: np.ndarray  # (6, 6) articulated inertia passed to the parent
     f6: np.ndarray  # (6,) spatial scratch
-    blk: np.ndarray  # (6, 3, 3) 3 x 3 scratch blocks
     tau: np.ndarray  # (n,) joint torques
     u_in: np.ndarray  # (n,) circuit input v - phi
     stage: np.ndarray  # (3 n,) RK4 stage state
@@ -107,7 +106,7 @@ def workspace(n: int) -> Workspace:  # pragma: no cover - compiled
     return Workspace(
         np.zeros((n, 3, 3)), np.zeros((n, 3)), np.zeros((n + 1, 6)), np.zeros((n, 6)),
         np.zeros((n, 6, 6)), np.zeros((n, 6)), np.zeros((n, 6)), np.zeros(n), np.zeros(n),
-        np.zeros((n + 1, 6)), np.zeros((6, 6)), np.zeros(6), np.zeros((6, 3, 3)),
+        np.zeros((n + 1, 6)), np.zeros((6, 6)), np.zeros(6),
         np.zeros(n), np.zeros(n), np.zeros(3 * n), np.zeros((4, 3 * n)),
     )  # fmt: skip
 
@@ -282,65 +281,109 @@ def _force_to_parent_add(
 
 @_no_alloc
 def _sandwich(
-    R: np.ndarray, i: int, M: np.ndarray, r0: int, c0: int, blk: np.ndarray, o: int
-) -> None:  # pragma: no cover - compiled
-    """``blk[o] = R[i] M[r0:r0+3, c0:c0+3] R[i]^T`` (``blk[0]`` is scratch)."""
-    for a in range(3):
-        for b in range(3):
-            blk[0, a, b] = (
-                R[i, a, 0] * M[r0, c0 + b]
-                + R[i, a, 1] * M[r0 + 1, c0 + b]
-                + R[i, a, 2] * M[r0 + 2, c0 + b]
-            )
-    for a in range(3):
-        for b in range(3):
-            blk[o, a, b] = (
-                blk[0, a, 0] * R[i, b, 0] + blk[0, a, 1] * R[i, b, 1] + blk[0, a, 2] * R[i, b, 2]
-            )
+    R: np.ndarray, i: int, M: np.ndarray, r0: int, c0: int
+) -> tuple[float, float, float, float, float, float, float, float, float]:  # pragma: no cover
+    """``R[i] M[r0:r0+3, c0:c0+3] R[i]^T``, row-major, as scalars (kept in registers)."""
+    r00, r01, r02 = R[i, 0, 0], R[i, 0, 1], R[i, 0, 2]
+    r10, r11, r12 = R[i, 1, 0], R[i, 1, 1], R[i, 1, 2]
+    r20, r21, r22 = R[i, 2, 0], R[i, 2, 1], R[i, 2, 2]
+    m00, m01, m02 = M[r0, c0], M[r0, c0 + 1], M[r0, c0 + 2]
+    m10, m11, m12 = M[r0 + 1, c0], M[r0 + 1, c0 + 1], M[r0 + 1, c0 + 2]
+    m20, m21, m22 = M[r0 + 2, c0], M[r0 + 2, c0 + 1], M[r0 + 2, c0 + 2]
+    # T = R M
+    t00 = r00 * m00 + r01 * m10 + r02 * m20
+    t01 = r00 * m01 + r01 * m11 + r02 * m21
+    t02 = r00 * m02 + r01 * m12 + r02 * m22
+    t10 = r10 * m00 + r11 * m10 + r12 * m20
+    t11 = r10 * m01 + r11 * m11 + r12 * m21
+    t12 = r10 * m02 + r11 * m12 + r12 * m22
+    t20 = r20 * m00 + r21 * m10 + r22 * m20
+    t21 = r20 * m01 + r21 * m11 + r22 * m21
+    t22 = r20 * m02 + r21 * m12 + r22 * m22
+    # T R^T
+    return (
+        t00 * r00 + t01 * r01 + t02 * r02,
+        t00 * r10 + t01 * r11 + t02 * r12,
+        t00 * r20 + t01 * r21 + t02 * r22,
+        t10 * r00 + t11 * r01 + t12 * r02,
+        t10 * r10 + t11 * r11 + t12 * r12,
+        t10 * r20 + t11 * r21 + t12 * r22,
+        t20 * r00 + t21 * r01 + t22 * r02,
+        t20 * r10 + t21 * r11 + t22 * r12,
+        t20 * r20 + t21 * r21 + t22 * r22,
+    )
 
 
 @_no_alloc
 def _inertia_to_parent_add(
-    R: np.ndarray,
-    p: np.ndarray,
-    i: int,
-    Ia: np.ndarray,
-    blk: np.ndarray,
-    out: np.ndarray,
-    j: int,
+    R: np.ndarray, p: np.ndarray, i: int, Ia: np.ndarray, out: np.ndarray, j: int
 ) -> None:  # pragma: no cover - compiled
     """``out[j] += X_i^T Ia X_i`` for a symmetric 6 x 6 inertia Ia of child i.
 
     With ``Ia = [[A, B], [B^T, C]]`` rotated to the parent's axes (``a = R A R^T`` and so on)
     and ``P = [p]x``: ``C' = c``, ``B' = b + P c``, ``A' = a + P b^T + (P b^T)^T - P c P``.
-    Blocks: ``blk[1] = a``, ``blk[2] = b``, ``blk[3] = c``, ``blk[4] = P c``,
-    ``blk[5] = P b^T``.
     """
-    _sandwich(R, i, Ia, 0, 0, blk, 1)
-    _sandwich(R, i, Ia, 0, 3, blk, 2)
-    _sandwich(R, i, Ia, 3, 3, blk, 3)
+    a00, a01, a02, _, a11, a12, _, _, a22 = _sandwich(R, i, Ia, 0, 0)  # symmetric
+    b00, b01, b02, b10, b11, b12, b20, b21, b22 = _sandwich(R, i, Ia, 0, 3)
+    c00, c01, c02, c10, c11, c12, c20, c21, c22 = _sandwich(R, i, Ia, 3, 3)
     p0, p1, p2 = p[i, 0], p[i, 1], p[i, 2]
-    for k in range(3):  # columns: P c[:, k] = p x c[:, k]; P b^T[:, k] = p x b[k, :]
-        blk[4, 0, k] = p1 * blk[3, 2, k] - p2 * blk[3, 1, k]
-        blk[4, 1, k] = p2 * blk[3, 0, k] - p0 * blk[3, 2, k]
-        blk[4, 2, k] = p0 * blk[3, 1, k] - p1 * blk[3, 0, k]
-        blk[5, 0, k] = p1 * blk[2, k, 2] - p2 * blk[2, k, 1]
-        blk[5, 1, k] = p2 * blk[2, k, 0] - p0 * blk[2, k, 2]
-        blk[5, 2, k] = p0 * blk[2, k, 1] - p1 * blk[2, k, 0]
-    for r in range(3):
-        # row r of (P c) P = (row r of P c) x p
-        x0, x1, x2 = blk[4, r, 0], blk[4, r, 1], blk[4, r, 2]
-        pcp0 = x1 * p2 - x2 * p1
-        pcp1 = x2 * p0 - x0 * p2
-        pcp2 = x0 * p1 - x1 * p0
-        out[j, r, 0] += blk[1, r, 0] + blk[5, r, 0] + blk[5, 0, r] - pcp0
-        out[j, r, 1] += blk[1, r, 1] + blk[5, r, 1] + blk[5, 1, r] - pcp1
-        out[j, r, 2] += blk[1, r, 2] + blk[5, r, 2] + blk[5, 2, r] - pcp2
-        for k in range(3):
-            bk = blk[2, r, k] + blk[4, r, k]
-            out[j, r, 3 + k] += bk
-            out[j, 3 + k, r] += bk
-            out[j, 3 + r, 3 + k] += blk[3, r, k]
+    # P c: column k is p x c[:, k]
+    q00, q10, q20 = p1 * c20 - p2 * c10, p2 * c00 - p0 * c20, p0 * c10 - p1 * c00
+    q01, q11, q21 = p1 * c21 - p2 * c11, p2 * c01 - p0 * c21, p0 * c11 - p1 * c01
+    q02, q12, q22 = p1 * c22 - p2 * c12, p2 * c02 - p0 * c22, p0 * c12 - p1 * c02
+    # P b^T: column k is p x b[k, :]
+    s00, s10, s20 = p1 * b02 - p2 * b01, p2 * b00 - p0 * b02, p0 * b01 - p1 * b00
+    s01, s11, s21 = p1 * b12 - p2 * b11, p2 * b10 - p0 * b12, p0 * b11 - p1 * b10
+    s02, s12, s22 = p1 * b22 - p2 * b21, p2 * b20 - p0 * b22, p0 * b21 - p1 * b20
+    # (P c) P: row r is (row r of P c) x p
+    w00, w01, w02 = q01 * p2 - q02 * p1, q02 * p0 - q00 * p2, q00 * p1 - q01 * p0
+    w11, w12 = q12 * p0 - q10 * p2, q10 * p1 - q11 * p0
+    w22 = q20 * p1 - q21 * p0
+    A00 = a00 + 2.0 * s00 - w00
+    A11 = a11 + 2.0 * s11 - w11
+    A22 = a22 + 2.0 * s22 - w22
+    A01 = a01 + s01 + s10 - w01
+    A02 = a02 + s02 + s20 - w02
+    A12 = a12 + s12 + s21 - w12
+    out[j, 0, 0] += A00
+    out[j, 1, 1] += A11
+    out[j, 2, 2] += A22
+    out[j, 0, 1] += A01
+    out[j, 1, 0] += A01
+    out[j, 0, 2] += A02
+    out[j, 2, 0] += A02
+    out[j, 1, 2] += A12
+    out[j, 2, 1] += A12
+    B00, B01, B02 = b00 + q00, b01 + q01, b02 + q02
+    B10, B11, B12 = b10 + q10, b11 + q11, b12 + q12
+    B20, B21, B22 = b20 + q20, b21 + q21, b22 + q22
+    out[j, 0, 3] += B00
+    out[j, 0, 4] += B01
+    out[j, 0, 5] += B02
+    out[j, 1, 3] += B10
+    out[j, 1, 4] += B11
+    out[j, 1, 5] += B12
+    out[j, 2, 3] += B20
+    out[j, 2, 4] += B21
+    out[j, 2, 5] += B22
+    out[j, 3, 0] += B00
+    out[j, 4, 0] += B01
+    out[j, 5, 0] += B02
+    out[j, 3, 1] += B10
+    out[j, 4, 1] += B11
+    out[j, 5, 1] += B12
+    out[j, 3, 2] += B20
+    out[j, 4, 2] += B21
+    out[j, 5, 2] += B22
+    out[j, 3, 3] += c00
+    out[j, 3, 4] += c01
+    out[j, 3, 5] += c02
+    out[j, 4, 3] += c10
+    out[j, 4, 4] += c11
+    out[j, 4, 5] += c12
+    out[j, 5, 3] += c20
+    out[j, 5, 4] += c21
+    out[j, 5, 5] += c22
 
 
 @_no_alloc
@@ -353,7 +396,7 @@ def _aba_into(
     n = tree.parent.shape[0]
     parent, jtype, axis = tree.parent, tree.jtype, tree.axis
     R, p, v, c, IA, pA, U = ws.R, ws.p, ws.v, ws.c, ws.IA, ws.pA, ws.U
-    D, u, acc, Ia, f6, blk = ws.D, ws.u, ws.a, ws.Ia, ws.f6, ws.blk
+    D, u, acc, Ia, f6 = ws.D, ws.u, ws.a, ws.Ia, ws.f6
     I6 = tree.inertia6
     for k in range(6):
         v[n, k] = 0.0
@@ -420,7 +463,7 @@ def _aba_into(
                     s += Ia[r, k] * c[i, k]
                 f6[r] = s
             _force_to_parent_add(R, p, i, f6, pA, j)
-            _inertia_to_parent_add(R, p, i, Ia, blk, IA, j)
+            _inertia_to_parent_add(R, p, i, Ia, IA, j)
     for i in range(n):  # accelerations, root to leaves
         j = parent[i] if parent[i] >= 0 else n
         _motion_to_child(R, p, i, acc, j, acc, i)
@@ -523,7 +566,9 @@ def _electric_derivative_into(
     for k in range(n):
         w = x[n + k]
         current = x[2 * n + k]
-        friction = circuit.fv[k] * w + circuit.fc[k] * np.tanh(w / FRICTION_EPS)
+        friction = circuit.fv[k] * w
+        if circuit.fc[k] != 0.0:
+            friction += circuit.fc[k] * np.tanh(w / FRICTION_EPS)
         tau[k] = circuit.km_r[k] * current - circuit.b_r2[k] * w - friction
         out[k] = w
         out[2 * n + k] = (u[k] - circuit.res[k] * current - circuit.kb_r[k] * w) * circuit.inv_l[k]
@@ -532,11 +577,16 @@ def _electric_derivative_into(
 
 @njit(cache=True, error_model="numpy")
 def electric_derivative(
-    x: np.ndarray, u: np.ndarray, tree: Tree, circuit: Circuit
+    x: np.ndarray, u: np.ndarray, tree: tuple, circuit: tuple
 ) -> np.ndarray:  # pragma: no cover - compiled
-    """``xdot`` of the electric arm for the circuit input ``u = v - phi`` (scara.md §1)."""
+    """``xdot`` of the electric arm for the circuit input ``u = v - phi`` (scara.md §1).
+
+    The entry points called from Python (this one, :func:`electric_rk4`,
+    :func:`electric_advance`) take the :class:`Tree` and the :class:`Circuit` as plain tuples:
+    numba types a named tuple argument in Python, at about 0.4 us per field and call.
+    """
     out = np.empty(x.shape[0])
-    _electric_derivative_into(x, u, tree, circuit, workspace(u.shape[0]), out)
+    _electric_derivative_into(x, u, Tree(*tree), Circuit(*circuit), workspace(u.shape[0]), out)
     return out
 
 
@@ -573,11 +623,11 @@ def rk4_into(
 
 @njit(cache=True, error_model="numpy")
 def electric_rk4(
-    x: np.ndarray, u: np.ndarray, h: float, substeps: int, tree: Tree, circuit: Circuit
+    x: np.ndarray, u: np.ndarray, h: float, substeps: int, tree: tuple, circuit: tuple
 ) -> np.ndarray:  # pragma: no cover - compiled
     """``substeps`` classic RK4 steps of length h from x with the circuit input u held."""
     y = x.copy()
-    rk4_into(y, u, h, substeps, tree, circuit, workspace(u.shape[0]))
+    rk4_into(y, u, h, substeps, Tree(*tree), Circuit(*circuit), workspace(u.shape[0]))
     return y
 
 
@@ -628,12 +678,12 @@ def electric_advance(
     upper: np.ndarray,
     h: float,
     substeps: int,
-    tree: Tree,
-    circuit: Circuit,
+    tree: tuple,
+    circuit: tuple,
 ) -> tuple[np.ndarray, int]:  # pragma: no cover - compiled
     """:func:`period_into` on a copy of x: the new state and the status."""
     n = v.shape[0]
     y = x.copy()
-    status = period_into(y, v, phi, v_max, lower, upper, h, substeps, tree, circuit,
-                         workspace(n), np.empty(n))  # fmt: skip
+    status = period_into(y, v, phi, v_max, lower, upper, h, substeps, Tree(*tree),
+                         Circuit(*circuit), workspace(n), np.empty(n))  # fmt: skip
     return y, status
