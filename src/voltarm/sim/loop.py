@@ -138,62 +138,86 @@ class _Cursor:
     x: FloatArray | None = None
 
 
-def _compiled_ticks(
-    cursor: _Cursor,
-    arm: ElectricArm,
-    kernel: compiled_loop.ControllerKernel,
-    x: FloatArray,
-    path: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
-    state_log: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
-    T: float,
-    substeps: int,
-    check_joint_limits: bool,
-    singular_value_min: float,
-    progress: ProgressFn | None,
-    progress_every: int,
-    on_tick: TickFn | None,
-    on_tick_every: int,
-) -> FloatArray:
-    """All ticks in :func:`voltarm.kernels.loop.closed_loop`, in chunks between the callbacks.
+class _CompiledRun:
+    """The ticks of one run in :func:`voltarm.kernels.loop.closed_loop`.
 
-    ``on_tick`` is called after every ``on_tick_every`` ticks (and after the last), for the
-    last tick done, and ``progress`` every ``progress_every`` ticks. Raises the Python loop's
-    errors, with ``cursor`` at the failing tick; returns the final state.
+    Building it loads the compiled loop (from numba's cache, or compiling it on a new
+    machine), so that the run's wall time is the simulation's own.
     """
-    n = arm.n
-    N = path[0].shape[0]
-    lo, hi = arm.robot.lower_limits, arm.robot.upper_limits
-    tree, circuit = arm.kernel_model  # type: ignore[misc]
-    plant = compiled_loop.PlantKernel(
-        tree, circuit, np.array(arm.motors.v_max, dtype=float),
-        np.array(lo, dtype=float) if check_joint_limits else np.full(n, -np.inf),
-        np.array(hi, dtype=float) if check_joint_limits else np.full(n, np.inf),
-        T / substeps, substeps, float(singular_value_min),
-    )  # fmt: skip
-    refs = compiled_loop.Path(*(np.ascontiguousarray(a, dtype=float) for a in path))
-    record = compiled_loop.StateLog(*state_log)
-    ws = workspace(n)
-    periods = [every for every, fn in ((progress_every, progress), (on_tick_every, on_tick))
-               if fn is not None]  # fmt: skip
-    k = 0
-    while k < N:
-        k_end = min([N] + [(k // every + 1) * every for every in periods])
-        k_stop, status = compiled_loop.closed_loop(k, k_end, x, refs, plant, ws, kernel, record)
-        cursor.k = k_stop
-        if status == compiled_loop.NON_FINITE_VOLTAGE:
-            raise _voltage_error(k_stop * T)
-        if status == compiled_loop.SINGULAR:
-            sigma = float(kernel.log.sigma_min[k_stop])
-            raise _singularity_error(k_stop * T, sigma, singular_value_min)
-        if status:
-            cursor.x = x
-            _raise_state_error(status, x, n, lo, hi, arm.robot.joint_names, (k_stop + 1) * T, arm)
-        if on_tick is not None and (k_end % on_tick_every == 0 or k_end == N):
-            on_tick(k_end - 1, (k_end - 1) * T, x[:n], refs.X_d[k_end - 1])
-        if progress is not None and k_end % progress_every == 0:
-            progress(k_end, N)
-        k = k_end
-    return x
+
+    def __init__(
+        self,
+        arm: ElectricArm,
+        kernel: compiled_loop.ControllerKernel,
+        x: FloatArray,
+        path: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+        state_log: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+        T: float,
+        substeps: int,
+        check_joint_limits: bool,
+        singular_value_min: float,
+    ) -> None:
+        n = arm.n
+        self.arm, self.kernel, self.x, self.T = arm, kernel, x, T
+        self.singular_value_min = singular_value_min
+        lo, hi = arm.robot.lower_limits, arm.robot.upper_limits
+        tree, circuit = arm.kernel_model  # type: ignore[misc]
+        self.plant = compiled_loop.PlantKernel(
+            tree, circuit, np.array(arm.motors.v_max, dtype=float),
+            np.array(lo, dtype=float) if check_joint_limits else np.full(n, -np.inf),
+            np.array(hi, dtype=float) if check_joint_limits else np.full(n, np.inf),
+            T / substeps, substeps, float(singular_value_min),
+        )  # fmt: skip
+        self.refs = compiled_loop.Path(*(np.ascontiguousarray(a, dtype=float) for a in path))
+        self.record = compiled_loop.StateLog(*state_log)
+        self.ws = workspace(n)
+        self._ticks(0, 0)  # no tick: loads the code
+
+    def _ticks(self, k0: int, k1: int) -> tuple[int, int]:
+        return compiled_loop.closed_loop(
+            k0, k1, self.x, self.refs, self.plant, self.ws, self.kernel, self.record
+        )
+
+    def run(
+        self,
+        cursor: _Cursor,
+        progress: ProgressFn | None,
+        progress_every: int,
+        on_tick: TickFn | None,
+        on_tick_every: int,
+    ) -> FloatArray:
+        """All ticks, in chunks between the callbacks; returns the final state.
+
+        ``on_tick`` is called after every ``on_tick_every`` ticks (and after the last), for
+        the last tick done, and ``progress`` every ``progress_every`` ticks. Raises the Python
+        loop's errors, with ``cursor`` at the failing tick.
+        """
+        arm, x, T = self.arm, self.x, self.T
+        n = arm.n
+        N = self.refs.X_d.shape[0]
+        periods = [every for every, fn in ((progress_every, progress), (on_tick_every, on_tick))
+                   if fn is not None]  # fmt: skip
+        k = 0
+        while k < N:
+            k_end = min([N] + [(k // every + 1) * every for every in periods])
+            k_stop, status = self._ticks(k, k_end)
+            cursor.k = k_stop
+            if status == compiled_loop.NON_FINITE_VOLTAGE:
+                raise _voltage_error(k_stop * T)
+            if status == compiled_loop.SINGULAR:
+                sigma = float(self.kernel.log.sigma_min[k_stop])
+                raise _singularity_error(k_stop * T, sigma, self.singular_value_min)
+            if status:
+                cursor.x = x
+                lo, hi = arm.robot.lower_limits, arm.robot.upper_limits
+                _raise_state_error(status, x, n, lo, hi, arm.robot.joint_names,
+                                   (k_stop + 1) * T, arm)  # fmt: skip
+            if on_tick is not None and (k_end % on_tick_every == 0 or k_end == N):
+                on_tick(k_end - 1, (k_end - 1) * T, x[:n], self.refs.X_d[k_end - 1])
+            if progress is not None and k_end % progress_every == 0:
+                progress(k_end, N)
+            k = k_end
+        return x
 
 
 def simulate(
@@ -322,14 +346,17 @@ def simulate(
     base_meta["loop"] = "python" if kernel is None else "compiled"
     cursor = _Cursor()
 
+    compiled_run = None
+    if kernel is not None:
+        compiled_run = _CompiledRun(
+            arm, kernel, x, (X_d, V_d, A_d, phi), (q_log, qd_log, i_log, v_log), T, substeps,
+            check_joint_limits, singular_value_min,
+        )  # fmt: skip
+
     start = time.perf_counter()
     try:
-        if kernel is not None:
-            x = _compiled_ticks(
-                cursor, arm, kernel, x, (X_d, V_d, A_d, phi), (q_log, qd_log, i_log, v_log), T,
-                substeps, check_joint_limits, singular_value_min, progress, progress_every,
-                on_tick, on_tick_every,
-            )  # fmt: skip
+        if compiled_run is not None:
+            x = compiled_run.run(cursor, progress, progress_every, on_tick, on_tick_every)
             for name, arr in tel.items():  # as after the last tick of the Python loop
                 arr[...] = tel_logs[name][N - 1]
         for k in range(N if kernel is not None else 0, N):
