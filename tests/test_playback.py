@@ -237,3 +237,38 @@ def test_play_one_loop_on_a_meshcat_server(scara_run: Path) -> None:
     res = _cli("play", str(scara_run), "--loops", "1", "--speed", "10", "--fps", "10")
     assert res.returncode == 0, res.stderr
     assert re.search(r"meshcat: http://127\.0\.0\.1:\d+/static/", res.stdout)
+
+
+def test_live_view_paces_the_compiled_run_on_a_meshcat_server() -> None:
+    import time
+
+    from voltarm.config import load_config
+    from voltarm.experiment import Experiment
+    from voltarm.viz import LiveView
+
+    exp = Experiment.build(load_config(CONFIGS / "scara_sim1.yaml", ["duration=1.0"]))
+    desired, _, _ = exp.trajectory.evaluate(np.arange(0, exp.ticks, 10) * 1e-3)
+    live = LiveView(exp.robot, desired, q0=exp.x0[:3], pace=2.0, fps=15.0)  # a real server
+    assert re.match(r"http://127\.0\.0\.1:\d+/static/", live.url)
+    start = time.perf_counter()
+    res = exp.run(on_tick=live.on_tick, on_tick_every=live.TICK_EVERY)
+    wall = time.perf_counter() - start
+    assert res.meta["loop"] == "compiled"
+    # 1 s of simulated time at twice real time: at least 0.5 s of wall time (the unpaced run
+    # takes about 0.02 s), and the frames throttled to 15 per wall second.
+    assert wall >= 0.5 - 0.02
+    assert 4 <= live.frames_sent <= wall * 15.0 + 1
+    with pytest.raises(ValueError, match="pace must be >= 0"):
+        LiveView(exp.robot, desired, vis=live.vis, pace=-1.0)
+
+
+def test_run_with_live_view_from_the_command_line(tmp_path: Path) -> None:
+    res = _cli(
+        "run", str(CONFIGS / "scara_sim1.yaml"), "--set", "duration=0.5", "--live",
+        "--live-pace", "5", "--no-figures", "--no-playback", "--quiet", "--out", str(tmp_path),
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert re.search(r"live view: http://127\.0\.0\.1:\d+/static/", res.stdout)
+    (folder,) = tmp_path.iterdir()
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["wall_time_s"] >= 0.5 / 5 - 0.02

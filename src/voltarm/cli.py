@@ -110,12 +110,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from voltarm.viz import LiveView
 
         desired, _, _ = exp.trajectory.evaluate(np.arange(0, exp.ticks, 10) * cfg.sampling_period)
-        live = LiveView(exp.robot, desired, fps=args.live_fps, q0=exp.x0[: exp.robot.nq])
+        live = LiveView(exp.robot, desired, fps=args.live_fps, q0=exp.x0[: exp.robot.nq],
+                        pace=args.live_pace)  # fmt: skip
         print(f"live view: {live.url}", flush=True)
 
     error: SimulationError | None = None
     try:
-        result = exp.run(progress=progress, on_tick=live.on_tick if live else None)
+        result = exp.run(
+            progress=progress,
+            on_tick=live.on_tick if live else None,
+            on_tick_every=live.TICK_EVERY if live else 1,
+        )
     except SimulationError as exc:
         error = exc
         result = exc.result
@@ -300,6 +305,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-playback", action="store_true", help="skip playback.html")
     run.add_argument("--live", action="store_true", help="stream the run to a meshcat server")
     run.add_argument("--live-fps", type=float, default=15.0, help="live frames per wall second")
+    run.add_argument(
+        "--live-pace", type=float, default=1.0,
+        help="live view: simulated seconds per wall second (1: real time; 0: as fast as it runs)",
+    )  # fmt: skip
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_cmd_run)
 

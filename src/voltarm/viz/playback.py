@@ -308,15 +308,21 @@ def play(
 
 
 class LiveView:
-    """Streams a running simulation to a meshcat server, throttled so that it does not slow the
-    simulation down: use :meth:`on_tick` as the loop's tick callback.
+    """Streams a running simulation to a meshcat server: use :meth:`on_tick` as the loop's
+    tick callback (every few ticks is enough, see :data:`TICK_EVERY`).
 
-    A frame (link poses and the target marker) is sent only when at least ``1 / fps`` wall
-    seconds have passed since the last one; the actual-path trace is re-sent every
-    ``trace_every`` frames. Frames are sent from the simulation's own thread: meshcat's
-    request-reply socket makes a sender thread fight the simulation for the interpreter lock,
-    which costs more than it saves (measured: fewer frames and a slower run).
+    The compiled loop runs Simulation 1 about 50 times faster than real time, too fast to
+    watch, so the view paces the simulation: with ``pace`` = 1 (the default) the simulated
+    time advances no faster than the wall clock (2: twice as fast; 0: no pacing). A frame
+    (link poses and the target marker) is sent only when at least ``1 / fps`` wall seconds have
+    passed since the last one; the actual-path trace is re-sent every ``trace_every`` frames.
+    Frames are sent from the simulation's own thread: meshcat's request-reply socket makes a
+    sender thread fight the simulation for the interpreter lock, which costs more than it
+    saves (measured: fewer frames and a slower run).
     """
+
+    #: Ticks between callbacks that the CLI asks for (10 ms of simulated time at T = 1 ms).
+    TICK_EVERY = 10
 
     def __init__(
         self,
@@ -327,13 +333,21 @@ class LiveView:
         geometry: str = "visual",
         q0: FloatArray | None = None,
         trace_every: int = 5,
+        pace: float = 1.0,
+        clock: Callable[[], float] = time.perf_counter,
+        sleep: Callable[[float], None] = time.sleep,
     ) -> None:
+        if not pace >= 0:
+            raise ValueError(f"pace must be >= 0 (simulated seconds per wall second), got {pace}")
         self.vis = vis if vis is not None else start_server()
         self.visual = robot_visual(robot, geometry)
         self.period = 1.0 / fps
         self.trace_every = int(trace_every)
+        self.pace = float(pace)
         self.frames_sent = 0
+        self._clock, self._sleep = clock, sleep
         self._last = -np.inf
+        self._origin: float | None = None  # wall time at which the simulated time was 0
         self._trace: list[FloatArray] = []
         self._tool = robot.frame_id
         self.vis[ROOT].delete()
@@ -348,8 +362,16 @@ class LiveView:
         return str(self.vis.url())
 
     def on_tick(self, k: int, t: float, q: FloatArray, x_desired: FloatArray) -> None:
-        """Send a frame if one is due (see the class docstring)."""
-        now = time.perf_counter()
+        """Wait until the wall clock catches up with ``t / pace``, then send a frame if one is
+        due (see the class docstring)."""
+        now = self._clock()
+        if self.pace > 0:
+            if self._origin is None:
+                self._origin = now - t / self.pace
+            ahead = self._origin + t / self.pace - now
+            if ahead > 0:
+                self._sleep(ahead)
+                now = self._clock()
         if now - self._last < self.period:
             return
         self._last = now
