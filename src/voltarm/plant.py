@@ -42,12 +42,16 @@ class ElectricArm:
             kernels of :mod:`voltarm.kernels.rigid_body` (the same algorithm as Pinocchio's
             ``aba``, without Python in the loop); ``"pinocchio"``: one ``pinocchio.aba`` call
             per derivative from Python. Both give the same result to rounding.
-
         rigid_body: The plant's own rigid-body model (default ``robot.model``); a perturbed copy
             (payload, mass errors) makes the plant differ from the controller's model.
         viscous: Viscous joint friction [N m s/rad or N s/m], scalar or per joint.
         coulomb: Coulomb joint friction [N m or N], scalar or per joint, smoothed as
             ``F_c tanh(qd / 1e-3)``.
+
+    Attributes:
+        kernel_model: The plant's model for the compiled kernels and the compiled loop
+            (:class:`~voltarm.kernels.rigid_body.Tree`, :class:`~voltarm.kernels.rigid_body.
+            Circuit`), or None with the Pinocchio backend.
 
     Raises:
         MotorParameterError: If the motor count does not match the active joints.
