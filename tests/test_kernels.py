@@ -73,3 +73,38 @@ def test_smallest_singular_value_matches_lapack(shape: tuple[int, int]) -> None:
     # Graded scales: relative accuracy where the Gram matrix would lose it.
     J = np.diag([1.0, 1e-6, 1e-9])
     assert smallest_singular_value(J) == pytest.approx(1e-9, rel=1e-12)
+
+
+def test_aba_on_a_branched_tree_with_every_joint_kind() -> None:
+    """A Y-shaped tree built with Pinocchio's own model API: two branches from one trunk, with
+    revolute and prismatic joints about the principal and unaligned axes, random placements and
+    inertias (the example arms are all chains)."""
+    rng = np.random.default_rng(3)
+
+    def placement() -> pin.SE3:
+        return pin.SE3(pin.exp3(rng.normal(size=3)), rng.normal(size=3) * 0.3)
+
+    def inertia() -> pin.Inertia:
+        A = rng.normal(size=(3, 3))
+        return pin.Inertia(rng.uniform(0.5, 3.0), rng.normal(size=3) * 0.1, A @ A.T + np.eye(3))
+
+    kinds = [
+        pin.JointModelRZ(), pin.JointModelPX(), pin.JointModelRY(),
+        pin.JointModelRevoluteUnaligned(*(rng.normal(size=3) / np.sqrt(3))),
+        pin.JointModelPrismaticUnaligned(*(rng.normal(size=3) / np.sqrt(3))), pin.JointModelRX(),
+    ]  # fmt: skip
+    parents = [0, 1, 2, 2, 1, 5]  # j1 -> j2 -> {j3, j4}; j1 -> j5 -> j6
+    model = pin.Model()
+    for jid, (kind, parent) in enumerate(zip(kinds, parents, strict=True), start=1):
+        if isinstance(kind, pin.JointModelRevoluteUnaligned | pin.JointModelPrismaticUnaligned):
+            kind.axis = kind.axis / np.linalg.norm(kind.axis)
+        model.addJoint(parent, kind, placement(), f"j{jid}")
+        model.appendBodyToJoint(jid, inertia(), pin.SE3.Identity())
+    assert len(set(model.parents[1:])) < model.njoints - 1  # a joint with two children
+    model.armature = rng.uniform(0.0, 1.0, model.nv)
+    data = model.createData()
+    tree = KinematicTree.from_pinocchio(model).kernel()
+    for _ in range(20):
+        q, qd, tau = rng.normal(size=(3, model.nv))
+        expected = pin.aba(model, data, q, qd, tau)
+        np.testing.assert_allclose(aba(q, qd, tau, tree), expected, rtol=1e-10, atol=1e-10)
