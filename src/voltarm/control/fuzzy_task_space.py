@@ -229,12 +229,9 @@ class FuzzyTaskSpaceController(Controller):
     def reset(self) -> None:
         """Zero the previous task velocity and restore ``ybar(0)``."""
         self.estimator.reset()
-        self._v_prev = np.zeros(self.m)
-        self._first = True
-        self._q_null: FloatArray | None = self._posture
         self._state = FuzzyState(
             flags=np.array([1.0, 1.0 if self._posture is None else 0.0]),
-            v_prev=self._v_prev,
+            v_prev=np.zeros(self.m),
             ybar=self.estimator.ybar,
             q_null=np.zeros(self.n) if self._posture is None else self._posture.copy(),
         )
@@ -266,16 +263,18 @@ class FuzzyTaskSpaceController(Controller):
         if self._params is not None:
             return self._compiled_step(q, qd, x_d, v_d, a_d)
         p = self.params
+        st = self._state  # the same state as the compiled tick's
         X, R, J = self.task.kinematics(q)
         V = J @ qd
-        if self._first:
+        if st.flags[0] > 0.5:  # first tick: A_0 = 0, and the posture defaults to q
             A = np.zeros(self.m)
-            self._first = False
-            if self._q_null is None:
-                self._q_null = np.array(q)
+            st.flags[0] = 0.0
+            if st.flags[1] > 0.5:
+                st.q_null[:] = q
+                st.flags[1] = 0.0
         else:
-            A = (V - self._v_prev) / self.T
-        self._v_prev = V
+            A = (V - st.v_prev) / self.T
+        st.v_prev[:] = V
         e, ed, edd = self.task.errors(X, R, V, A, x_d, v_d, a_d)
         a_ref = edd + A
         pd = p.kd * ed + p.kp * e
@@ -298,9 +297,9 @@ class FuzzyTaskSpaceController(Controller):
         w = self.estimator.weights(premise)
         f = self.estimator.output(w)
         v = sol[:, 0] + f
-        if self._k_null > 0.0 and self._q_null is not None:
+        if self._k_null > 0.0:
             projector = self._eye_n - damped_solve(Jh, Jh, p.damping)
-            v = v + projector @ (self._k_null * (self._q_null - q))
+            v = v + projector @ (self._k_null * (st.q_null - q))
         s = sol[:, 1]
         tel = self.telemetry
         tel["ybar"][:] = self.estimator.ybar

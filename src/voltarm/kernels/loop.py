@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from voltarm.kernels.fuzzy import FuzzyLog, FuzzyParams, FuzzyState, fuzzy_position_tick
-from voltarm.kernels.rigid_body import Circuit, Tree, Workspace, period_into
+from voltarm.kernels.rigid_body import Circuit, Tree, Workspace, amplifier_into, period_into
 
 OK = 0
 #: The plant state became non-finite.
@@ -104,18 +104,14 @@ def closed_loop(
             record.current[k, i] = x[2 * n + i]
         fuzzy_position_tick(k, x, path.X_d, path.V_d, path.A_d, ctrl.tree, ctrl.params,
                             ctrl.state, log)  # fmt: skip
-        finite = True
-        for i in range(n):
-            v = log.v_cmd[k, i]
-            finite = finite and np.isfinite(v)
-            record.v[k, i] = min(max(v, -plant.v_max[i]), plant.v_max[i])
-        if not finite:
+        applied = record.v[k]
+        if not amplifier_into(log.v_cmd[k], plant.v_max, applied):
             return k, NON_FINITE_VOLTAGE
         if log.sigma_min[k] < plant.sigma_limit:
             return k, SINGULAR
         status = period_into(
-            x, log.v_cmd[k], path.phi[k], plant.v_max, plant.lower, plant.upper, plant.h,
-            plant.substeps, plant.tree, plant.circuit, ws, record.v[k],
+            x, applied, path.phi[k], plant.lower, plant.upper, plant.h, plant.substeps,
+            plant.tree, plant.circuit, ws,
         )  # fmt: skip
         if status != OK:
             return k, status

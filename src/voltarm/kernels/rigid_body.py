@@ -632,11 +632,21 @@ def electric_rk4(
 
 
 @_no_alloc
+def amplifier_into(v: np.ndarray, v_max: np.ndarray, out: np.ndarray) -> bool:  # pragma: no cover
+    """``out = clip(v, -v_max, v_max)``, the voltage the amplifier applies; False if some
+    ``v`` is not finite."""
+    finite = True
+    for k in range(v.shape[0]):
+        finite = finite and np.isfinite(v[k])
+        out[k] = min(max(v[k], -v_max[k]), v_max[k])
+    return finite
+
+
+@_no_alloc
 def period_into(
     y: np.ndarray,
     v: np.ndarray,
     phi: np.ndarray,
-    v_max: np.ndarray,
     lower: np.ndarray,
     upper: np.ndarray,
     h: float,
@@ -644,10 +654,9 @@ def period_into(
     tree: Tree,
     circuit: Circuit,
     ws: Workspace,
-    v_applied: np.ndarray,
 ) -> int:  # pragma: no cover - compiled
-    """One sampling period, in place: the amplifier clips ``v`` to ``±v_max`` (into
-    ``v_applied``), the circuit sees ``v - phi``, RK4 advances y; then y is checked.
+    """One sampling period, in place: the circuit sees the applied voltage ``v`` (after
+    :func:`amplifier_into`) minus ``phi``, RK4 advances y; then y is checked.
 
     Returns:
         0 fine, 1 non-finite, 2 a joint outside ``[lower, upper]`` (by more than 1e-9).
@@ -655,9 +664,7 @@ def period_into(
     n = v.shape[0]
     u = ws.u_in
     for k in range(n):
-        vk = min(max(v[k], -v_max[k]), v_max[k])
-        v_applied[k] = vk
-        u[k] = vk - phi[k]
+        u[k] = v[k] - phi[k]
     rk4_into(y, u, h, substeps, tree, circuit, ws)
     for k in range(y.shape[0]):
         if not np.isfinite(y[k]):
@@ -681,9 +688,10 @@ def electric_advance(
     tree: tuple,
     circuit: tuple,
 ) -> tuple[np.ndarray, int]:  # pragma: no cover - compiled
-    """:func:`period_into` on a copy of x: the new state and the status."""
-    n = v.shape[0]
+    """The amplifier, then :func:`period_into` on a copy of x: the new state and the status."""
+    applied = np.empty(v.shape[0])
+    amplifier_into(v, v_max, applied)
     y = x.copy()
-    status = period_into(y, v, phi, v_max, lower, upper, h, substeps, Tree(*tree),
-                         Circuit(*circuit), workspace(n), np.empty(n))  # fmt: skip
+    status = period_into(y, applied, phi, lower, upper, h, substeps, Tree(*tree),
+                         Circuit(*circuit), workspace(v.shape[0]))  # fmt: skip
     return y, status

@@ -359,35 +359,36 @@ def simulate(
             x = compiled_run.run(cursor, progress, progress_every, on_tick, on_tick_every)
             for name, arr in tel.items():  # as after the last tick of the Python loop
                 arr[...] = tel_logs[name][N - 1]
-        for k in range(N if kernel is not None else 0, N):
-            cursor.k = k
-            q = x[:n]
-            qd = x[n : 2 * n]
-            q_log[k] = q
-            qd_log[k] = qd
-            i_log[k] = x[2 * n :]
-            if measure is not None:
-                q_m, qd_m = measure(q, qd)
-                v_cmd = ctrl_step(k * T, q_m, qd_m, X_d[k], V_d[k], A_d[k])
-            else:
-                v_cmd = ctrl_step(k * T, q, qd, X_d[k], V_d[k], A_d[k])
-            vc_log[k] = v_cmd
-            v_log[k] = saturate(v_cmd)
-            for log, arr in tel_pairs:
-                log[k] = arr
-            if not np.isfinite(v_cmd).all():
-                raise _voltage_error(k * T)
-            if sigma is not None and sigma < singular_value_min:
-                raise _singularity_error(k * T, float(sigma), singular_value_min)
-            x_new, status = advance(x, v_cmd, phi[k], T, substeps, check_joint_limits)
-            if status:
-                cursor.x = x_new
-                _raise_state_error(status, x_new, n, lo, hi, names, (k + 1) * T, arm)
-            x = x_new
-            if on_tick is not None and k % on_tick_every == 0:
-                on_tick(k, k * T, x[:n], X_d[k])
-            if progress is not None and (k + 1) % progress_every == 0:
-                progress(k + 1, N)
+        else:
+            for k in range(N):
+                cursor.k = k
+                q = x[:n]
+                qd = x[n : 2 * n]
+                q_log[k] = q
+                qd_log[k] = qd
+                i_log[k] = x[2 * n :]
+                if measure is not None:
+                    q_m, qd_m = measure(q, qd)
+                    v_cmd = ctrl_step(k * T, q_m, qd_m, X_d[k], V_d[k], A_d[k])
+                else:
+                    v_cmd = ctrl_step(k * T, q, qd, X_d[k], V_d[k], A_d[k])
+                vc_log[k] = v_cmd
+                v_log[k] = saturate(v_cmd)
+                for log, arr in tel_pairs:
+                    log[k] = arr
+                if not np.isfinite(v_cmd).all():
+                    raise _voltage_error(k * T)
+                if sigma is not None and sigma < singular_value_min:
+                    raise _singularity_error(k * T, float(sigma), singular_value_min)
+                x_new, status = advance(x, v_cmd, phi[k], T, substeps, check_joint_limits)
+                if status:
+                    cursor.x = x_new
+                    _raise_state_error(status, x_new, n, lo, hi, names, (k + 1) * T, arm)
+                x = x_new
+                if on_tick is not None and k % on_tick_every == 0:
+                    on_tick(k, k * T, x[:n], X_d[k])
+                if progress is not None and (k + 1) % progress_every == 0:
+                    progress(k + 1, N)
     except SimulationError as exc:
         wall = time.perf_counter() - start
         if cursor.x is not None:
