@@ -1,7 +1,9 @@
 """The ``voltarm`` command line.
 
 Every error voltarm raises on purpose is printed in one or two lines, without a traceback, and the
-command exits with status 2.
+command exits with status 2 (input refused before the run, or a run stopped early). A run that
+finished its horizon but went unstable (status ``diverged``), ``voltarm check`` predicting an
+unstable loop, and ``voltarm run --strict`` refusing one exit with status 3.
 """
 
 from __future__ import annotations
@@ -15,7 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from voltarm.errors import ConfigError, VoltarmError
+from voltarm.errors import ConfigError, UnstableLoopError, VoltarmError
+
+#: Exit status of a run that diverged, or of a loop predicted unstable.
+EXIT_DIVERGED = 3
 
 
 def _parse_assignments(items: Sequence[str], what: str) -> dict[str, str]:
@@ -70,13 +75,6 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
-def _resolved_config(loaded: Any) -> dict[str, Any]:
-    cfg = loaded.config.model_dump(mode="json")
-    cfg["controller"] = {"type": loaded.config.controller.type}
-    cfg["controller"].update(loaded.controller.model_dump(mode="json"))
-    return dict(cfg)
-
-
 def _cmd_run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -97,6 +95,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"({exp.ticks} ticks, RK4 x {exp.substeps})",
         flush=True,
     )
+    if exp.auto is not None:
+        print(f"gains: auto: {exp.auto.rule}", flush=True)
+    mode = "strict" if args.strict else cfg.monitor.stability_check
+    report = exp.check() if mode != "off" else None
+    if report is not None and not report.stable:
+        if mode == "strict":
+            raise UnstableLoopError(f"refused before the run: {report.reason}")
+        print(f"voltarm: warning: {report.reason}", file=sys.stderr, flush=True)
     bar = tqdm(
         total=exp.ticks, unit="tick", desc=loaded.name, file=sys.stderr,
         disable=args.quiet, mininterval=0.5, leave=False,
@@ -128,6 +134,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         bar.close()
     metrics = summary(result)
     metrics["experiment"] = loaded.name
+    if report is not None:
+        metrics["check"] = report.as_dict()
     if error is not None:
         metrics["error"] = str(error)
 
@@ -140,9 +148,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
             export_html(result, exp.robot, folder / PLAYBACK, fps=cfg.outputs.playback_fps)
 
     folder = write_run(
-        parent, loaded.name, result, _resolved_config(loaded), metrics, extras, error is not None
+        parent, loaded.name, result, exp.resolved_config(), metrics, extras, error is not None
     )
     print(format_table(metrics))
+    print(
+        f"status:     {metrics['status']}"
+        + (f" ({metrics['reason']})" if "reason" in metrics else "")
+    )
     print(f"run folder: {folder}")
     if (folder / PLAYBACK).is_file():
         print(f"playback:   {folder / PLAYBACK}  (open it in a browser)")
@@ -150,7 +162,32 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"voltarm: error: run stopped early: {error}", file=sys.stderr)
         print(f"voltarm: the {len(result)} ticks recorded are kept in {folder}", file=sys.stderr)
         return 2
+    if metrics["status"] == "diverged":
+        print(f"voltarm: error: the run diverged: {metrics['reason']}", file=sys.stderr)
+        return EXIT_DIVERGED
     return 0
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from voltarm.config import load_config
+    from voltarm.experiment import Experiment
+
+    loaded = load_config(args.config, args.set)
+    exp = Experiment.build(loaded)
+    cfg = loaded.config
+    print(
+        f"{loaded.name}: {exp.robot.name} ({exp.robot.nv} joints), controller "
+        f"{exp.controller.name}, T = {cfg.sampling_period:g} s"
+    )
+    if exp.auto is not None:
+        print(f"gains: auto: {exp.auto.rule}")
+    report = exp.check()
+    if report is None:
+        print(f"check: not available for controller {exp.controller.name!r} (only the paper's)")
+        return 0
+    print(report.table())
+    print(f"verdict: {report.verdict}: {report.reason}")
+    return EXIT_DIVERGED if report.verdict == "unstable" else 0
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
@@ -310,7 +347,21 @@ def build_parser() -> argparse.ArgumentParser:
         help="live view: simulated seconds per wall second (1: real time; 0: as fast as it runs)",
     )  # fmt: skip
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument(
+        "--strict", action="store_true",
+        help="refuse the run (exit 3) when the linearised loop is predicted unstable",
+    )  # fmt: skip
     run.set_defaults(func=_cmd_run)
+
+    chk = sub.add_parser(
+        "check", help="predict from the linearised sampled-data loop whether a run will be stable"
+    )
+    chk.add_argument("config", help="experiment YAML (see configs/)")
+    chk.add_argument(
+        "--set", action="append", default=[], metavar="KEY.PATH=VALUE",
+        help="override a config value, e.g. --set controller.gains=auto",
+    )  # fmt: skip
+    chk.set_defaults(func=_cmd_check)
 
     for name, helptext in (
         ("play", "play a saved run on a meshcat server, looping until stopped"),
@@ -341,6 +392,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
+    except UnstableLoopError as exc:
+        print(f"voltarm: error: {exc}", file=sys.stderr)
+        return EXIT_DIVERGED
     except VoltarmError as exc:
         print(f"voltarm: error: {exc}", file=sys.stderr)
         return 2

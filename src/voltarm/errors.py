@@ -144,3 +144,7 @@ class TrajectoryError(VoltarmError):
 
 class RunDirectoryError(VoltarmError):
     """A run folder is missing, incomplete, or cannot be written."""
+
+
+class UnstableLoopError(VoltarmError):
+    """The linearised closed loop is predicted unstable and the run was asked to be strict."""

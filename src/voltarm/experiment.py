@@ -9,6 +9,7 @@ import numpy as np
 import pinocchio as pin
 
 from voltarm.actuators import MotorBank
+from voltarm.analysis.stability import LoopGains, StabilityReport, check_loop
 from voltarm.config import LoadedConfig
 from voltarm.config.schema import (
     CircleSection,
@@ -24,6 +25,8 @@ from voltarm.config.schema import (
     WaypointsSection,
 )
 from voltarm.control import Controller, make_controller
+from voltarm.control.design import AutoGains, resolve_gains
+from voltarm.control.fuzzy_task_space import FuzzyTaskSpaceController, FuzzyTaskSpaceParams
 from voltarm.disturbances import Disturbance, Noise, PulseTrain, Sine, Step
 from voltarm.errors import ConfigError, InverseKinematicsError, TrajectoryError
 from voltarm.plant import ElectricArm
@@ -160,6 +163,18 @@ def build_disturbances(
     return out
 
 
+def _path_indices(check: PathCheck, count: int = 4) -> list[int]:
+    """A few instants along the checked path (not the first)."""
+    n = len(check.times)
+    if n < 2:
+        return []
+    return sorted({round(i) for i in np.linspace(0, n - 1, count + 1)[1:]})
+
+
+def _along(check: PathCheck | None) -> list[FloatArray]:
+    return [] if check is None else [check.q[i] for i in _path_indices(check)]
+
+
 @dataclass
 class Experiment:
     """Everything a run needs, built from a :class:`LoadedConfig`.
@@ -180,6 +195,8 @@ class Experiment:
     task: Task
     path_check: PathCheck | None = None
     sensor: Sensor | None = None
+    controller_params: Any = None
+    auto: AutoGains | None = None
 
     @classmethod
     def build(cls, loaded: LoadedConfig) -> Experiment:
@@ -214,11 +231,43 @@ class Experiment:
             points, _, _ = trajectory.evaluate(times)
             path_check = check_path(task, times, points, q0, cfg.monitor.singular_value_min)
         disturbances = build_disturbances(cfg.disturbance, robot.joint_names, cfg.seed)
-        controller = make_controller(cfg.controller.type, robot, motors, T, loaded.controller, task)
+        params, auto = loaded.controller, None
+        if isinstance(params, FuzzyTaskSpaceParams):
+            params, auto = resolve_gains(params, robot, motors, task, T, q0, _along(path_check))
+        controller = make_controller(cfg.controller.type, robot, motors, T, params, task)
         return cls(
             loaded, robot, motors, arm, controller, trajectory, disturbances,
-            arm.initial_state(q0), substeps, ticks, task, path_check, sensor,
+            arm.initial_state(q0), substeps, ticks, task, path_check, sensor, params, auto,
         )  # fmt: skip
+
+    def check(self) -> StabilityReport | None:
+        """The linearised closed loop at the start and along the path (``voltarm check``), for
+        the paper's controller; None for a controller the check does not cover."""
+        if not isinstance(self.controller, FuzzyTaskSpaceController):
+            return None
+        q0 = self.x0[: self.robot.nq]
+        qs: list[FloatArray] = [q0]
+        times: list[float | None] = [None]
+        if self.path_check is not None:
+            for i in _path_indices(self.path_check):
+                qs.append(self.path_check.q[i])
+                times.append(float(self.path_check.times[i]))
+        return check_loop(
+            self.robot, self.motors, self.task, self.loaded.config.sampling_period, qs,
+            LoopGains.of(self.controller), times,
+        )  # fmt: skip
+
+    def resolved_config(self) -> dict[str, Any]:
+        """The experiment as run: every default filled in, the gains as chosen."""
+        cfg = self.loaded.config.model_dump(mode="json")
+        params = (
+            self.controller_params
+            if self.controller_params is not None
+            else (self.loaded.controller)
+        )
+        cfg["controller"] = {"type": self.loaded.config.controller.type}
+        cfg["controller"].update(params.model_dump(mode="json"))
+        return dict(cfg)
 
     @staticmethod
     def _initial_configuration(
@@ -268,14 +317,20 @@ class Experiment:
             SimulationError: If the run stops early; ``.result`` holds the partial record.
         """
         cfg = self.loaded.config
-        meta = {
+        meta: dict[str, Any] = {
             "experiment": self.loaded.name,
             "config_file": str(self.loaded.path),
             "urdf": str(self.robot.urdf_path),
             "locked_joints": self.robot.locked_joints,
             "seed": cfg.seed,
             "task": {"type": self.task.kind, "axes": self.task.axes, "labels": self.task.labels},
+            "monitor": {
+                key: getattr(cfg.monitor, key)
+                for key in ("saturation_max", "settle_time", "error_max_ratio", "error_min")
+            },
         }
+        if self.auto is not None:
+            meta["gains"] = self.auto.as_dict()
         return simulate(
             self.arm,
             self.controller,

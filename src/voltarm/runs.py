@@ -21,6 +21,7 @@ from typing import Any
 
 import yaml
 
+from voltarm.analysis.metrics import json_safe
 from voltarm.errors import RunDirectoryError
 from voltarm.sim import SimResult
 
@@ -95,7 +96,7 @@ def write_run(
     def fill(tmp: Path) -> None:
         (tmp / CONFIG).write_text(yaml.safe_dump(config, sort_keys=False))
         result.save(tmp / RESULTS)
-        (tmp / SUMMARY).write_text(json.dumps(summary, indent=2) + "\n")
+        (tmp / SUMMARY).write_text(json.dumps(json_safe(summary), indent=2, allow_nan=False) + "\n")
         if extras is not None:
             extras(tmp)
 

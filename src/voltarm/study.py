@@ -44,6 +44,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from voltarm.analysis.metrics import json_safe
 from voltarm.errors import ConfigError, VoltarmError
 
 METRIC_KEYS = (
@@ -314,7 +315,9 @@ def sweep(
                 record = {"point": point, **metrics}
                 target = points_dir / f"{point_id(point)}.json"
                 tmp = target.with_suffix(".partial")
-                tmp.write_text(json.dumps(record, indent=2, default=str))
+                tmp.write_text(
+                    json.dumps(json_safe(record), indent=2, default=str, allow_nan=False)
+                )
                 tmp.replace(target)
                 bar.update(1)
             bar.close()

@@ -46,15 +46,101 @@ def orientation_error_norm(result: SimResult) -> np.ndarray | None:
     return np.linalg.norm(result["e"][:, 3:6], axis=1)
 
 
-def summary(result: SimResult) -> dict[str, Any]:
-    """The metrics of :data:`METRICS` (plus the run's status).
+#: Defaults of the divergence thresholds (``monitor:`` of an experiment).
+DIVERGENCE_DEFAULTS: dict[str, float] = {
+    "saturation_max": 0.2,
+    "settle_time": 0.1,
+    "error_max_ratio": 1.0,
+    "error_min": 0.01,
+}
 
-    The second half is the ticks from ``N // 2`` on. ``energy_j`` integrates the applied voltage
-    (held over each period) times the current, trapezoidal in the current within each period.
+#: The statuses of a run: it ran its horizon and tracked, ran it but went unstable, or stopped.
+STATUSES = ("completed", "diverged", "failed")
+
+
+def path_size(result: SimResult) -> float:
+    """The size of the desired path [m]: the largest distance between two of its points
+    (computed on at most 2000 of them)."""
+    X_d = np.asarray(result["X_d"], dtype=float)
+    if X_d.shape[0] == 0:
+        return 0.0
+    step = max(1, X_d.shape[0] // 2000)
+    pts = X_d[::step]
+    diff = pts[:, None, :] - pts[None, :, :]
+    return float(np.sqrt(np.max(np.sum(diff**2, axis=-1))))
+
+
+def divergence(result: SimResult, metrics: dict[str, Any]) -> str | None:
+    """Why a run that finished its horizon counts as ``diverged``, or None if it does not.
+
+    Thresholds come from ``result.meta["monitor"]`` (the experiment's ``monitor:`` section) or
+    :data:`DIVERGENCE_DEFAULTS`: sustained saturation after the settle time, or an error in the
+    second half far beyond the path's own size, or a non-finite metric.
+    """
+    limits = {**DIVERGENCE_DEFAULTS, **dict(result.meta.get("monitor") or {})}
+    n_ticks = len(result)
+    if n_ticks == 0:
+        return None
+    for key in ("tracking_rms_last_half_m", "tracking_max_last_half_m", "voltage_max_abs_v"):
+        value = metrics.get(key)
+        if value is not None and not np.isfinite(value):
+            return f"{key} is not finite"
+    v_cmd = result["v_cmd"]
+    v_max = np.asarray(result.meta["v_max"], dtype=float)
+    late = result.t >= float(limits["settle_time"])
+    if late.any():
+        share = float(np.mean(np.any(np.abs(v_cmd[late]) >= v_max, axis=1)))
+        if share > float(limits["saturation_max"]):
+            return (
+                f"a motor sat at its voltage limit in {100 * share:.1f} % of the ticks after "
+                f"t = {limits['settle_time']:g} s (monitor.saturation_max = "
+                f"{100 * float(limits['saturation_max']):g} %): the loop chatters or diverges"
+            )
+    size = path_size(result)
+    bound = max(float(limits["error_max_ratio"]) * size, float(limits["error_min"]))
+    worst = metrics.get("tracking_max_last_half_m")
+    if worst is not None and worst > bound:
+        return (
+            f"the task error reached {1e3 * worst:.4g} mm in the second half, beyond "
+            f"{1e3 * bound:.4g} mm (monitor.error_max_ratio = {limits['error_max_ratio']:g} times "
+            f"the path's size of {1e3 * size:.4g} mm, at least monitor.error_min = "
+            f"{1e3 * float(limits['error_min']):g} mm)"
+        )
+    return None
+
+
+def json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by None (JSON has no NaN or infinity),
+    numpy scalars and arrays made plain."""
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
+def summary(result: SimResult) -> dict[str, Any]:
+    """The metrics of :data:`METRICS`, the run's status and, when it is not ``completed``, the
+    reason.
+
+    The status is ``failed`` when the loop stopped the run early, ``diverged`` when it ran the
+    whole horizon but :func:`divergence` finds it went unstable, else ``completed``. The second
+    half is the ticks from ``N // 2`` on. ``energy_j`` integrates the applied voltage (held over
+    each period) times the current, trapezoidal in the current within each period.
     """
     n_ticks = len(result)
     T = result.sampling_period
     out: dict[str, Any] = {"status": result.meta.get("status", "completed")}
+    if "gains" in result.meta:
+        out["gains"] = result.meta["gains"]
+    if "check" in result.meta:
+        out["check"] = result.meta["check"]
     if n_ticks == 0:
         return out | {"steps": 0, "wall_time_s": float(result.meta.get("wall_time_s", 0.0))}
     err = error_norm(result)
@@ -87,6 +173,11 @@ def summary(result: SimResult) -> dict[str, Any]:
         out["orientation_max_last_half_rad"] = float(np.max(late_o))
     if "sigma_min" in result:
         out["sigma_min_min"] = float(np.min(result["sigma_min"]))
+    if out["status"] == "completed":
+        reason = divergence(result, out)
+        if reason is not None:
+            out["status"] = "diverged"
+            out["reason"] = reason
     return out
 
 
@@ -97,7 +188,9 @@ def format_table(metrics: dict[str, Any]) -> str:
         if key not in metrics:
             continue
         value = metrics[key]
-        shown = f"{value:d}" if isinstance(value, int) else f"{value:.4g}"
+        shown = (
+            "-" if value is None else (f"{value:d}" if isinstance(value, int) else f"{value:.4g}")
+        )
         rows.append(f"  {key:<32}{shown:>12}  {unit:<3} {desc}")
     width = max((len(r) for r in rows), default=40)
     line = "-" * width

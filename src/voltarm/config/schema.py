@@ -218,12 +218,26 @@ class MonitorSection(Section):
     instants: every point must be reachable within the joint limits, with the smallest singular
     value of the task Jacobian above ``singular_value_min``. During the run the same singular
     value is recorded at every tick, and the run stops if it falls below the threshold.
+
+    After the run, a run that finished its horizon is ``diverged`` (not ``completed``) when its
+    loop went unstable: when a motor sat at its voltage limit in more than ``saturation_max`` of
+    the ticks after ``settle_time``, or when the largest task error of the second half exceeds
+    ``error_max_ratio`` times the size of the desired path (the largest distance between two of
+    its points), or ``error_min`` if that is larger.
+
+    Before the run, ``voltarm run`` linearises the closed loop (``voltarm check``) and warns when
+    it is predicted unstable; ``stability_check: strict`` refuses such a run, ``off`` skips it.
     """
 
     joint_limits: bool = True
     check_path: bool = True
     path_samples: PositiveInt = 200
     singular_value_min: NonNegativeFloat = 1e-3  # [m/rad]
+    saturation_max: float = Field(default=0.2, ge=0.0, le=1.0)  # share of ticks
+    settle_time: NonNegativeFloat = 0.1  # [s]
+    error_max_ratio: PositiveFloat = 1.0  # times the path's size
+    error_min: PositiveFloat = 0.01  # [m]
+    stability_check: Literal["warn", "strict", "off"] = "warn"
 
 
 class OutputsSection(Section):

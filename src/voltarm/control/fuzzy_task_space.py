@@ -72,14 +72,20 @@ class Memberships(BaseModel):
 class NullSpace(BaseModel):
     """A posture term for redundant arms, acting only in the null space of ``Jh``.
 
+    The term is ``Sigma (I - Jh^+ Jh) (gain (q_posture - q) - damping qd)``, with ``Sigma``
+    the controller's voltage scale (1 V s^2/rad in the paper's law, where ``gain`` is in V/rad).
+
     Attributes:
-        gain: ``k_null`` [V/rad] (0 switches it off).
+        gain: ``k_null`` [1/s^2 times the voltage scale; V/rad with the paper's scale of 1]
+            (0 switches it off).
+        damping: ``d_null`` [1/s times the voltage scale] (0: none, as in the paper's law).
         posture: Joint positions to return to; default the initial configuration.
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     gain: float = Field(default=0.0, ge=0.0)
+    damping: float = Field(default=0.0, ge=0.0)
     posture: list[float] | None = None
 
 
@@ -99,8 +105,19 @@ class FuzzyTaskSpaceParams(ControllerParams):
         null_space: Posture term for redundant arms.
         membership: Centers and widths of the input sets.
         initial_consequents: ``ybar(0)`` [V].
+        voltage_scale: ``Sigma``, the voltage per unit of joint acceleration that turns the
+            law's acceleration terms into volts [V s^2/rad, or V s^2/m for a prismatic joint]:
+            a number (every joint), a list (per joint), or ``"model"``: ``r R (D_ii + J/r^2) /
+            Km`` of the nominal model at the initial configuration (see
+            :mod:`voltarm.control.design`). The paper's law is ``Sigma = 1``.
+        gains: ``"manual"``: the gains as given; ``"auto"``: ``kp``, ``kd``, ``alpha``, the
+            voltage scale and the null-space gains that the configuration does not set are
+            chosen from the nominal model and the sampling period
+            (:func:`voltarm.control.design.auto_gains`).
     """
 
+    gains: Literal["manual", "auto"] = "manual"
+    voltage_scale: PositiveFloat | list[PositiveFloat] | Literal["model"] = 1.0
     kp: PositiveFloat = 388.0
     kd: PositiveFloat = 108.0
     alpha: float = Field(default=0.285, ge=0.0)
@@ -152,11 +169,13 @@ class FuzzyTaskSpaceController(Controller):
         self.inverse = inverse
         ns = params.null_space
         self._k_null = float(ns.gain)
+        self._d_null = float(ns.damping)
         if ns.posture is not None and len(ns.posture) != n:
             raise ConfigError(
                 f"controller.null_space.posture: {len(ns.posture)} values for {n} joints"
             )
         self._posture = None if ns.posture is None else np.array(ns.posture, dtype=float)
+        self.voltage_scale = self._resolve_scale(params.voltage_scale, robot, motors)
         mb = params.membership
         self.estimator = AdaptiveFuzzyEstimator(
             n,
@@ -219,7 +238,28 @@ class FuzzyTaskSpaceController(Controller):
             bits=np.ascontiguousarray(est.rule_bits.T, dtype=float),
             alpha=float(est.alpha),
             k_null=self._k_null,
+            d_null=self._d_null,
+            vscale=self.voltage_scale.copy(),
         )
+
+    def _resolve_scale(
+        self, value: float | list[float] | str, robot: Robot, motors: MotorBank
+    ) -> FloatArray:
+        """The voltage scale per joint [V s^2/rad or V s^2/m]."""
+        n = robot.nv
+        if value == "model":
+            from voltarm.control.design import model_voltage_scale
+
+            q_ref = self._posture if self._posture is not None else robot.neutral()
+            return model_voltage_scale(robot, motors, q_ref)
+        if isinstance(value, list):
+            if len(value) != n:
+                raise ConfigError(
+                    f"controller.voltage_scale: {len(value)} values for {n} joints "
+                    f"({', '.join(robot.joint_names)})"
+                )
+            return np.array(value, dtype=float)
+        return np.full(n, float(value))
 
     @property
     def compiled(self) -> bool:
@@ -296,11 +336,15 @@ class FuzzyTaskSpaceController(Controller):
             premise[:, 2] = edd
         w = self.estimator.weights(premise)
         f = self.estimator.output(w)
-        v = sol[:, 0] + f
+        scale = self.voltage_scale
+        v = scale * sol[:, 0] + f
         if self._k_null > 0.0:
             projector = self._eye_n - damped_solve(Jh, Jh, p.damping)
-            v = v + projector @ (self._k_null * (st.q_null - q))
-        s = sol[:, 1]
+            posture = self._k_null * (st.q_null - q)
+            if self._d_null > 0.0:
+                posture = posture - self._d_null * qd
+            v = v + scale * (projector @ posture)
+        s = scale * sol[:, 1]
         tel = self.telemetry
         tel["ybar"][:] = self.estimator.ybar
         self.estimator.update(w, s)

@@ -40,7 +40,9 @@ class FuzzyParams(NamedTuple):
         inv_sigma: Inverse membership widths, (3,).
         bits: Rule table, 1 where rule l uses the P set of input j, (3, rules).
         alpha: Adaptation gain of eq. 29.
-        k_null: Null-space posture gain [V/rad] (0: off).
+        k_null: Null-space posture gain (0: off).
+        d_null: Null-space damping gain.
+        vscale: The voltage scale ``Sigma`` per joint [V s^2/rad] (1 in the paper's law), (n,).
     """
 
     rows: np.ndarray
@@ -59,6 +61,8 @@ class FuzzyParams(NamedTuple):
     bits: np.ndarray
     alpha: float
     k_null: float
+    d_null: float
+    vscale: np.ndarray
 
 
 class FuzzyState(NamedTuple):
@@ -330,11 +334,11 @@ def fuzzy_position_tick(
             weights[rule] /= total
             f += ybar[i, rule] * weights[rule]
             log.ybar[k, i, rule] = ybar[i, rule]
-        s = sol[i, 1]
+        s = prm.vscale[i] * sol[i, 1]
         if prm.alpha != 0.0:
             for rule in range(n_rules):
                 ybar[i, rule] += prm.alpha * s * weights[rule]
-        log.v_cmd[k, i] = sol[i, 0] + f
+        log.v_cmd[k, i] = prm.vscale[i] * sol[i, 0] + f
         log.s[k, i] = s
         log.f[k, i] = f
     if prm.k_null > 0.0:
@@ -343,8 +347,8 @@ def fuzzy_position_tick(
             acc = 0.0
             for c in range(n):
                 nk = (1.0 if i == c else 0.0) - P[i, c]
-                acc += nk * prm.k_null * (st.q_null[c] - q[c])
-            log.v_cmd[k, i] += acc
+                acc += nk * prm.k_null * (st.q_null[c] - q[c]) - nk * prm.d_null * x[n + c]
+            log.v_cmd[k, i] += prm.vscale[i] * acc
     for a in range(3):
         log.X[k, a] = pf[a]
     log.sigma_min[k] = smallest_singular_value(J)

@@ -1,0 +1,254 @@
+"""Gains from the model: the voltage scale of the generalised law and ``controller.gains: auto``.
+
+**Why the paper's gains do not carry over.** The paper's law (16),
+``v = Jh^-1 (A_d + kd ed + kp e) + f``, adds a joint *acceleration* to a *voltage*: its
+gains carry the SCARA's units. With the current in steady state (``R I = v - Kb qd / r``) joint i
+accelerates by ``Km / (r R (D_ii + J / r^2))`` per volt, so the same ``kd`` makes a voltage loop
+``1 / sigma_i`` times stiffer on a joint whose
+
+    sigma_i = r_i R_i (D_ii(q) + J_i / r_i^2) / Km_i        [V s^2/rad, or V s^2/m]
+
+is small (light gears, a light link), and the same ``alpha`` adapts ``1 / sigma_i`` times faster.
+
+**The generalised law.** voltarm's controller multiplies the law's two solved columns by a
+per-joint voltage scale ``Sigma = diag(sigma_i)``:
+
+    v = Sigma Jh^-1 (A_d + kd ed + kp e) + f,     s = Sigma Jh^-1 (edd + kd ed + kp e)
+
+With ``Sigma`` equal to the nominal ``sigma_i`` the unmodelled rest (back-EMF, gravity, coupling,
+friction) is all the estimator has to learn, and once it has (``s -> 0``) the task error obeys the
+paper's error dynamics (30), ``edd + kd ed + kp e = 0``, on every arm. ``Sigma = 1`` (the
+default) is the paper's law exactly; the shipped SCARA configs keep it.
+
+**The rule of ``gains: auto``** (for a sampling period T and the nominal motors):
+
+1. ``Sigma`` from the nominal model at the initial configuration (``voltage_scale: model``).
+2. The velocity loop's bandwidth is limited by the delay the law does not model: half a sampling
+   period of zero-order hold and the armature's lag ``tau_e = L / R`` (the law treats the voltage
+   as an acceleration). ``kd = KAPPA / (T / 2 + max tau_e)`` keeps the phase lost in that delay at
+   ``KAPPA`` = 0.5 rad at the loop's crossover; ``kp = kd^2 / 4`` makes (30) critically damped.
+3. The estimator is an integrator of ``s`` whose gain per tick is ``alpha sum_l w_l^2`` (eq. 29;
+   ``sum_l w_l^2`` is 1/8 at the centre of the sets, 1 at worst). With ``Sigma`` exact, a change
+   of f comes back in s one to two ticks and ``tau_e`` later, so ``alpha = ALPHA_RATE T / (T +
+   max tau_e)`` keeps the worst-case loop gain well below the 1 at which such a delayed integrator
+   oscillates.
+4. A redundant arm (more joints than task coordinates) gets a critically damped posture in the
+   null space at a tenth of the task bandwidth: ``k_null = (kd / 20)^2``, ``d_null = kd / 10``.
+5. The sampled-data loop linearised at the start and along the path
+   (:mod:`voltarm.analysis.stability`) must decay also in the worst case of the estimator
+   (``sum_l w_l^2 = 1``); while it does not, kd is halved (kp quartered) and alpha halved.
+
+Values that the configuration sets explicitly are kept; the chosen ones are stated in the run's
+``config.yaml`` and ``summary.json``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from voltarm.actuators import MotorBank
+from voltarm.robot import Robot, Task
+
+FloatArray = np.ndarray
+
+#: Phase lost in the unmodelled delay at the velocity loop's crossover [rad] (rule 2).
+KAPPA = 0.5
+#: Worst-case estimator gain per tick relative to ``T / (T + tau_e)`` (rule 3).
+ALPHA_RATE = 0.5
+#: Halvings tried at most when the linearised loop does not decay (rule 5).
+MAX_BACKOFF = 12
+
+
+def model_voltage_scale(robot: Robot, motors: MotorBank, q: FloatArray) -> FloatArray:
+    """``sigma_i = r_i R_i (D_ii(q) + J_i / r_i^2) / Km_i`` [V s^2/rad or V s^2/m], per joint.
+
+    Args:
+        robot: The nominal rigid body.
+        motors: The nominal motors.
+        q: The configuration (the initial one in a run).
+    """
+    D = robot.mass_matrix(np.asarray(q, dtype=float))
+    r = np.asarray(motors.r)
+    inertia = np.diag(D) + np.asarray(motors.J) / r**2
+    return np.asarray(r * np.asarray(motors.R) * inertia / np.asarray(motors.Km), dtype=float)
+
+
+@dataclass(frozen=True)
+class AutoGains:
+    """What ``gains: auto`` chose, and why.
+
+    Attributes:
+        kp, kd, alpha: The gains. voltage_scale: ``Sigma`` per joint.
+        k_null, d_null: Null-space gains (0 for a non-redundant task).
+        backoffs: How many times the linearised check made the rule halve the gains.
+        spectral_radius: The linearised loop's radius (estimator at the centre), worst-case radius.
+        rule: One line that says how they were chosen.
+    """
+
+    kp: float
+    kd: float
+    alpha: float
+    voltage_scale: tuple[float, ...]
+    k_null: float
+    d_null: float
+    backoffs: int
+    spectral_radius: float
+    spectral_radius_worst: float
+    rule: str
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready."""
+        return {
+            "kp": self.kp, "kd": self.kd, "alpha": self.alpha,
+            "voltage_scale": list(self.voltage_scale), "null_space_gain": self.k_null,
+            "null_space_damping": self.d_null, "backoffs": self.backoffs,
+            "spectral_radius": self.spectral_radius,
+            "spectral_radius_worst": self.spectral_radius_worst, "rule": self.rule,
+        }  # fmt: skip
+
+
+def auto_gains(
+    robot: Robot,
+    motors: MotorBank,
+    task: Task,
+    sampling_period: float,
+    q0: FloatArray,
+    *,
+    jacobian_scale: float = 1.0,
+    exact: bool = True,
+    damping: float = 0.0,
+    fixed: dict[str, Any] | None = None,
+    configurations: Sequence[FloatArray] = (),
+) -> AutoGains:
+    """Choose the paper's gains from the nominal model and the sampling period (module rule).
+
+    Args:
+        robot, motors: The controller's nominal model.
+        task: The tracked coordinates.
+        sampling_period: T [s].
+        q0: The initial configuration.
+        jacobian_scale: The controller's ``Jh = jacobian_scale J``.
+        exact, damping: The controller's inverse of Jh.
+        fixed: Values the configuration sets (``kp``, ``kd``, ``alpha``, ``voltage_scale``,
+            ``k_null``, ``d_null``); they are kept.
+        configurations: Further configurations along the path for the check (rule 5).
+
+    Returns:
+        The chosen gains.
+    """
+    from voltarm.analysis.stability import LoopGains, check_at
+
+    fixed = dict(fixed or {})
+    T = float(sampling_period)
+    tau_e = float(np.max(np.asarray(motors.L) / np.asarray(motors.R)))
+    if "voltage_scale" in fixed:
+        sigma = np.broadcast_to(np.asarray(fixed["voltage_scale"], dtype=float), (robot.nv,))
+    else:
+        sigma = model_voltage_scale(robot, motors, q0)
+    kd = float(fixed.get("kd", KAPPA / (T / 2.0 + tau_e)))
+    kp = float(fixed.get("kp", kd * kd / 4.0))
+    alpha = float(fixed.get("alpha", ALPHA_RATE * T / (T + tau_e)))
+    redundant = task.m < robot.nv
+    k_null = float(fixed.get("k_null", (kd / 20.0) ** 2 if redundant else 0.0))
+    d_null = float(fixed.get("d_null", kd / 10.0 if redundant else 0.0))
+    qs = [np.asarray(q0, dtype=float), *[np.asarray(q, dtype=float) for q in configurations]]
+    backoffs = 0
+    rho = rho_worst = float("nan")
+    while True:
+        gains = LoopGains(kp, kd, alpha, jacobian_scale, np.array(sigma), exact, damping,
+                          k_null, d_null)  # fmt: skip
+        checks = [check_at(robot, motors, task, T, q, gains) for q in qs]
+        rho = max(c.rho for c in checks)
+        rho_worst = max(c.rho_worst for c in checks)
+        if (rho_worst < 1.0 and rho < 1.0) or backoffs >= MAX_BACKOFF:
+            break
+        backoffs += 1
+        if "kd" not in fixed:
+            kd /= 2.0
+        if "kp" not in fixed:
+            kp /= 4.0
+        if "alpha" not in fixed:
+            alpha /= 2.0
+        if redundant and "k_null" not in fixed:
+            k_null /= 4.0
+        if redundant and "d_null" not in fixed:
+            d_null /= 2.0
+
+    def said(key: str, text: str, value: float, unit: str) -> str:
+        return f"{key} = {value:.4g}{unit} (" + ("from the config" if key in fixed else text) + ")"
+
+    parts = [
+        "Sigma "
+        + ("from the config" if "voltage_scale" in fixed else "= r R (D_ii + J/r^2)/Km at q0"),
+        said("kd", f"{KAPPA}/(T/2 + L/R)", kd, " 1/s"),
+        said("kp", "kd^2/4", kp, " 1/s^2"),
+        said("alpha", f"{ALPHA_RATE} T/(T + L/R)", alpha, ""),
+    ]
+    if redundant:
+        parts.append(said("k_null", "(kd/20)^2", k_null, " 1/s^2"))
+        parts.append(said("d_null", "kd/10", d_null, " 1/s"))
+    rule = "; ".join(parts) + (
+        f"; the rule's values halved {backoffs} times by the linearised check" if backoffs else ""
+    )
+    return AutoGains(
+        kp, kd, alpha, tuple(float(s) for s in sigma), k_null, d_null, backoffs, rho, rho_worst,
+        rule,
+    )  # fmt: skip
+
+
+def resolve_gains(
+    params: Any,
+    robot: Robot,
+    motors: MotorBank,
+    task: Task,
+    sampling_period: float,
+    q0: FloatArray,
+    configurations: Sequence[FloatArray] = (),
+) -> tuple[Any, AutoGains | None]:
+    """The paper's controller's parameters with ``gains: auto`` and ``voltage_scale: model``
+    resolved to numbers at the initial configuration.
+
+    Args:
+        params: :class:`~voltarm.control.fuzzy_task_space.FuzzyTaskSpaceParams`.
+        robot, motors, task, sampling_period, q0, configurations: As for :func:`auto_gains`.
+
+    Returns:
+        The resolved parameters and, with ``gains: auto``, what was chosen.
+    """
+    if params.gains != "auto":
+        if params.voltage_scale == "model":
+            scale = model_voltage_scale(robot, motors, q0)
+            return params.model_copy(update={"voltage_scale": [float(s) for s in scale]}), None
+        return params, None
+    fixed: dict[str, Any] = {
+        key: getattr(params, key) for key in ("kp", "kd", "alpha") if key in params.model_fields_set
+    }
+    if "voltage_scale" in params.model_fields_set and params.voltage_scale != "model":
+        fixed["voltage_scale"] = params.voltage_scale
+    ns = params.null_space
+    if "null_space" in params.model_fields_set:
+        if "gain" in ns.model_fields_set:
+            fixed["k_null"] = ns.gain
+        if "damping" in ns.model_fields_set:
+            fixed["d_null"] = ns.damping
+    m, n = task.m, robot.nv
+    inverse = params.inverse
+    if inverse == "auto":
+        inverse = "exact" if m == n and params.damping == 0.0 else "dls"
+    chosen = auto_gains(
+        robot, motors, task, sampling_period, q0,
+        jacobian_scale=float(params.jacobian_scale), exact=inverse == "exact",
+        damping=float(params.damping), fixed=fixed, configurations=configurations,
+    )  # fmt: skip
+    null = ns.model_copy(update={"gain": chosen.k_null, "damping": chosen.d_null})
+    resolved = params.model_copy(
+        update={
+            "kp": chosen.kp, "kd": chosen.kd, "alpha": chosen.alpha,
+            "voltage_scale": list(chosen.voltage_scale), "null_space": null,
+        }
+    )  # fmt: skip
+    return resolved, chosen
