@@ -247,8 +247,10 @@ def _law(Jt: FloatArray, gains: LoopGains) -> tuple[FloatArray, FloatArray]:
     else:
         pinv = damped_solve(Jh, np.eye(m), gains.damping)
     sigma = np.asarray(gains.voltage_scale, dtype=float)
+    if sigma.ndim < 2:
+        sigma = np.diag(np.broadcast_to(sigma, (n,)))
     null = np.eye(n) - pinv @ Jh
-    return sigma[:, None] * pinv, sigma[:, None] * null
+    return sigma @ pinv, sigma @ null
 
 
 def closed_loop_matrix(

@@ -33,10 +33,13 @@ default) is the paper's law exactly; the shipped SCARA configs keep it.
    max tau_e)`` keeps the worst-case loop gain well below the 1 at which such a delayed integrator
    oscillates.
 4. A redundant arm (more joints than task coordinates) gets a critically damped posture in the
-   null space at a tenth of the task bandwidth: ``k_null = (kd / 20)^2``, ``d_null = kd / 10``.
+   null space at a fifth of the velocity loop's rate: ``k_null = (kd / 10)^2``, ``d_null = kd /
+   5``.
 5. The sampled-data loop linearised at the start and along the path
-   (:mod:`voltarm.analysis.stability`) must decay also in the worst case of the estimator
-   (``sum_l w_l^2 = 1``); while it does not, kd is halved (kp quartered) and alpha halved.
+   (:mod:`voltarm.analysis.stability`) must decay, also in the worst case of the estimator
+   (``sum_l w_l^2 = 1``). While it does not, the bandwidth is scaled by the next factor of
+   :data:`FACTORS` (1/2, then 2, then smaller): kd, alpha and d_null by the factor, kp and
+   k_null by its square.
 
 Values that the configuration sets explicitly are kept; the chosen ones are stated in the run's
 ``config.yaml`` and ``summary.json``.
@@ -59,12 +62,16 @@ FloatArray = np.ndarray
 KAPPA = 0.5
 #: Worst-case estimator gain per tick relative to ``T / (T + tau_e)`` (rule 3).
 ALPHA_RATE = 0.5
-#: Halvings tried at most when the linearised loop does not decay (rule 5).
-MAX_BACKOFF = 12
+#: Bandwidth factors tried in turn until the linearised loop decays (rule 5): kd, alpha and the
+#: null-space damping scale with the factor, kp and the null-space gain with its square.
+FACTORS = (1.0, 0.5, 2.0, 0.25, 0.125, 0.0625, 0.03125)
 
 
 def model_voltage_scale(robot: Robot, motors: MotorBank, q: FloatArray) -> FloatArray:
-    """``sigma_i = r_i R_i (D_ii(q) + J_i / r_i^2) / Km_i`` [V s^2/rad or V s^2/m], per joint.
+    """``Sigma = diag(r R / Km) (D(q) + diag(J / r^2))`` [V s^2/rad or V s^2/m], n x n.
+
+    The voltages that accelerate the nominal arm at rest by a unit joint acceleration with the
+    current in steady state; its diagonal is ``sigma_i = r_i R_i (D_ii + J_i / r_i^2) / Km_i``.
 
     Args:
         robot: The nominal rigid body.
@@ -73,8 +80,9 @@ def model_voltage_scale(robot: Robot, motors: MotorBank, q: FloatArray) -> Float
     """
     D = robot.mass_matrix(np.asarray(q, dtype=float))
     r = np.asarray(motors.r)
-    inertia = np.diag(D) + np.asarray(motors.J) / r**2
-    return np.asarray(r * np.asarray(motors.R) * inertia / np.asarray(motors.Km), dtype=float)
+    inertia = D + np.diag(np.asarray(motors.J) / r**2)
+    gain = r * np.asarray(motors.R) / np.asarray(motors.Km)
+    return np.asarray(gain[:, None] * inertia, dtype=float)
 
 
 @dataclass(frozen=True)
@@ -84,7 +92,7 @@ class AutoGains:
     Attributes:
         kp, kd, alpha: The gains. voltage_scale: ``Sigma`` per joint.
         k_null, d_null: Null-space gains (0 for a non-redundant task).
-        backoffs: How many times the linearised check made the rule halve the gains.
+        backoffs: How many bandwidth factors the linearised check refused before this one.
         spectral_radius: The linearised loop's radius (estimator at the centre), worst-case radius.
         rule: One line that says how they were chosen.
     """
@@ -92,7 +100,7 @@ class AutoGains:
     kp: float
     kd: float
     alpha: float
-    voltage_scale: tuple[float, ...]
+    voltage_scale: tuple[tuple[float, ...], ...]
     k_null: float
     d_null: float
     backoffs: int
@@ -104,7 +112,8 @@ class AutoGains:
         """JSON-ready."""
         return {
             "kp": self.kp, "kd": self.kd, "alpha": self.alpha,
-            "voltage_scale": list(self.voltage_scale), "null_space_gain": self.k_null,
+            "voltage_scale": [list(row) for row in self.voltage_scale],
+            "null_space_gain": self.k_null,
             "null_space_damping": self.d_null, "backoffs": self.backoffs,
             "spectral_radius": self.spectral_radius,
             "spectral_radius_worst": self.spectral_radius_worst, "rule": self.rule,
@@ -146,37 +155,39 @@ def auto_gains(
     T = float(sampling_period)
     tau_e = float(np.max(np.asarray(motors.L) / np.asarray(motors.R)))
     if "voltage_scale" in fixed:
-        sigma = np.broadcast_to(np.asarray(fixed["voltage_scale"], dtype=float), (robot.nv,))
+        sigma = np.asarray(fixed["voltage_scale"], dtype=float)
+        if sigma.ndim < 2:
+            sigma = np.diag(np.broadcast_to(sigma, (robot.nv,)))
     else:
         sigma = model_voltage_scale(robot, motors, q0)
     kd = float(fixed.get("kd", KAPPA / (T / 2.0 + tau_e)))
     kp = float(fixed.get("kp", kd * kd / 4.0))
     alpha = float(fixed.get("alpha", ALPHA_RATE * T / (T + tau_e)))
     redundant = task.m < robot.nv
-    k_null = float(fixed.get("k_null", (kd / 20.0) ** 2 if redundant else 0.0))
-    d_null = float(fixed.get("d_null", kd / 10.0 if redundant else 0.0))
+    k_null = float(fixed.get("k_null", (kd / 10.0) ** 2 if redundant else 0.0))
+    d_null = float(fixed.get("d_null", kd / 5.0 if redundant else 0.0))
     qs = [np.asarray(q0, dtype=float), *[np.asarray(q, dtype=float) for q in configurations]]
-    backoffs = 0
+    rule_values = (kp, kd, alpha, k_null, d_null)
+    factor = 1.0
     rho = rho_worst = float("nan")
-    while True:
+    for factor in FACTORS:
+        kp, kd, alpha, k_null, d_null = (
+            v if key in fixed else v * factor**power
+            for v, key, power in zip(
+                rule_values,
+                ("kp", "kd", "alpha", "k_null", "d_null"),
+                (2, 1, 1, 2, 1),
+                strict=True,
+            )
+        )
         gains = LoopGains(kp, kd, alpha, jacobian_scale, np.array(sigma), exact, damping,
                           k_null, d_null)  # fmt: skip
         checks = [check_at(robot, motors, task, T, q, gains) for q in qs]
         rho = max(c.rho for c in checks)
         rho_worst = max(c.rho_worst for c in checks)
-        if (rho_worst < 1.0 and rho < 1.0) or backoffs >= MAX_BACKOFF:
+        if rho_worst < 1.0 and rho < 1.0:
             break
-        backoffs += 1
-        if "kd" not in fixed:
-            kd /= 2.0
-        if "kp" not in fixed:
-            kp /= 4.0
-        if "alpha" not in fixed:
-            alpha /= 2.0
-        if redundant and "k_null" not in fixed:
-            k_null /= 4.0
-        if redundant and "d_null" not in fixed:
-            d_null /= 2.0
+    backoffs = FACTORS.index(factor)
 
     def said(key: str, text: str, value: float, unit: str) -> str:
         return f"{key} = {value:.4g}{unit} (" + ("from the config" if key in fixed else text) + ")"
@@ -189,13 +200,16 @@ def auto_gains(
         said("alpha", f"{ALPHA_RATE} T/(T + L/R)", alpha, ""),
     ]
     if redundant:
-        parts.append(said("k_null", "(kd/20)^2", k_null, " 1/s^2"))
-        parts.append(said("d_null", "kd/10", d_null, " 1/s"))
+        parts.append(said("k_null", "(kd/10)^2", k_null, " 1/s^2"))
+        parts.append(said("d_null", "kd/5", d_null, " 1/s"))
     rule = "; ".join(parts) + (
-        f"; the rule's values halved {backoffs} times by the linearised check" if backoffs else ""
+        f"; the rule's bandwidth scaled by {factor:g} for the linearised check to decay"
+        if factor != 1.0
+        else ""
     )
     return AutoGains(
-        kp, kd, alpha, tuple(float(s) for s in sigma), k_null, d_null, backoffs, rho, rho_worst,
+        kp, kd, alpha, tuple(tuple(float(v) for v in row) for row in sigma), k_null, d_null,
+        backoffs, rho, rho_worst,
         rule,
     )  # fmt: skip
 
@@ -222,7 +236,7 @@ def resolve_gains(
     if params.gains != "auto":
         if params.voltage_scale == "model":
             scale = model_voltage_scale(robot, motors, q0)
-            return params.model_copy(update={"voltage_scale": [float(s) for s in scale]}), None
+            return params.model_copy(update={"voltage_scale": scale.tolist()}), None
         return params, None
     fixed: dict[str, Any] = {
         key: getattr(params, key) for key in ("kp", "kd", "alpha") if key in params.model_fields_set
@@ -248,7 +262,7 @@ def resolve_gains(
     resolved = params.model_copy(
         update={
             "kp": chosen.kp, "kd": chosen.kd, "alpha": chosen.alpha,
-            "voltage_scale": list(chosen.voltage_scale), "null_space": null,
+            "voltage_scale": [list(row) for row in chosen.voltage_scale], "null_space": null,
         }
     )  # fmt: skip
     return resolved, chosen

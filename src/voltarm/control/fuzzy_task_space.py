@@ -105,11 +105,11 @@ class FuzzyTaskSpaceParams(ControllerParams):
         null_space: Posture term for redundant arms.
         membership: Centers and widths of the input sets.
         initial_consequents: ``ybar(0)`` [V].
-        voltage_scale: ``Sigma``, the voltage per unit of joint acceleration that turns the
+        voltage_scale: ``Sigma``, the voltages per unit of joint acceleration that turn the
             law's acceleration terms into volts [V s^2/rad, or V s^2/m for a prismatic joint]:
-            a number (every joint), a list (per joint), or ``"model"``: ``r R (D_ii + J/r^2) /
-            Km`` of the nominal model at the initial configuration (see
-            :mod:`voltarm.control.design`). The paper's law is ``Sigma = 1``.
+            a number (``Sigma = c I``), a list (a diagonal), an n x n matrix, or ``"model"``:
+            ``diag(r R / Km) (D(q) + diag(J / r^2))`` of the nominal model at the initial
+            configuration (see :mod:`voltarm.control.design`). The paper's law is ``Sigma = I``.
         gains: ``"manual"``: the gains as given; ``"auto"``: ``kp``, ``kd``, ``alpha``, the
             voltage scale and the null-space gains that the configuration does not set are
             chosen from the nominal model and the sampling period
@@ -117,7 +117,7 @@ class FuzzyTaskSpaceParams(ControllerParams):
     """
 
     gains: Literal["manual", "auto"] = "manual"
-    voltage_scale: PositiveFloat | list[PositiveFloat] | Literal["model"] = 1.0
+    voltage_scale: PositiveFloat | list[PositiveFloat] | list[list[float]] | Literal["model"] = 1.0
     kp: PositiveFloat = 388.0
     kd: PositiveFloat = 108.0
     alpha: float = Field(default=0.285, ge=0.0)
@@ -242,24 +242,25 @@ class FuzzyTaskSpaceController(Controller):
             vscale=self.voltage_scale.copy(),
         )
 
-    def _resolve_scale(
-        self, value: float | list[float] | str, robot: Robot, motors: MotorBank
-    ) -> FloatArray:
-        """The voltage scale per joint [V s^2/rad or V s^2/m]."""
+    def _resolve_scale(self, value: Any, robot: Robot, motors: MotorBank) -> FloatArray:
+        """The voltage scale ``Sigma`` as an n x n matrix [V s^2/rad or V s^2/m]."""
         n = robot.nv
-        if value == "model":
+        if isinstance(value, str):  # "model" (an experiment resolves it at the initial q)
             from voltarm.control.design import model_voltage_scale
 
             q_ref = self._posture if self._posture is not None else robot.neutral()
             return model_voltage_scale(robot, motors, q_ref)
-        if isinstance(value, list):
-            if len(value) != n:
-                raise ConfigError(
-                    f"controller.voltage_scale: {len(value)} values for {n} joints "
-                    f"({', '.join(robot.joint_names)})"
-                )
-            return np.array(value, dtype=float)
-        return np.full(n, float(value))
+        arr = np.asarray(value, dtype=float)
+        if arr.ndim == 0:
+            return float(arr) * np.eye(n)
+        if arr.shape == (n,):
+            return np.diag(arr)
+        if arr.shape == (n, n) and np.all(np.isfinite(arr)):
+            return arr.copy()
+        raise ConfigError(
+            f"controller.voltage_scale: shape {arr.shape} for {n} joints "
+            f"({', '.join(robot.joint_names)}); give a number, {n} values or an {n} x {n} matrix"
+        )
 
     @property
     def compiled(self) -> bool:
@@ -337,14 +338,14 @@ class FuzzyTaskSpaceController(Controller):
         w = self.estimator.weights(premise)
         f = self.estimator.output(w)
         scale = self.voltage_scale
-        v = scale * sol[:, 0] + f
+        v = scale @ sol[:, 0] + f
         if self._k_null > 0.0:
             projector = self._eye_n - damped_solve(Jh, Jh, p.damping)
             posture = self._k_null * (st.q_null - q)
             if self._d_null > 0.0:
                 posture = posture - self._d_null * qd
-            v = v + scale * (projector @ posture)
-        s = scale * sol[:, 1]
+            v = v + scale @ (projector @ posture)
+        s = scale @ sol[:, 1]
         tel = self.telemetry
         tel["ybar"][:] = self.estimator.ybar
         self.estimator.update(w, s)

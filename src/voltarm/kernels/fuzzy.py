@@ -42,7 +42,7 @@ class FuzzyParams(NamedTuple):
         alpha: Adaptation gain of eq. 29.
         k_null: Null-space posture gain (0: off).
         d_null: Null-space damping gain.
-        vscale: The voltage scale ``Sigma`` per joint [V s^2/rad] (1 in the paper's law), (n,).
+        vscale: The voltage scale ``Sigma`` [V s^2/rad] (the identity in the paper's law), (n, n).
     """
 
     rows: np.ndarray
@@ -334,21 +334,31 @@ def fuzzy_position_tick(
             weights[rule] /= total
             f += ybar[i, rule] * weights[rule]
             log.ybar[k, i, rule] = ybar[i, rule]
-        s = prm.vscale[i] * sol[i, 1]
+        s = 0.0
+        u0 = 0.0
+        for c in range(n):
+            s += prm.vscale[i, c] * sol[c, 1]
+            u0 += prm.vscale[i, c] * sol[c, 0]
         if prm.alpha != 0.0:
             for rule in range(n_rules):
                 ybar[i, rule] += prm.alpha * s * weights[rule]
-        log.v_cmd[k, i] = prm.vscale[i] * sol[i, 0] + f
+        log.v_cmd[k, i] = u0 + f
         log.s[k, i] = s
         log.f[k, i] = f
     if prm.k_null > 0.0:
         P = _inverse_apply(Jh, Jh, False, prm.damping)
+        posture = np.empty(n)
         for i in range(n):
             acc = 0.0
             for c in range(n):
                 nk = (1.0 if i == c else 0.0) - P[i, c]
                 acc += nk * prm.k_null * (st.q_null[c] - q[c]) - nk * prm.d_null * x[n + c]
-            log.v_cmd[k, i] += prm.vscale[i] * acc
+            posture[i] = acc
+        for i in range(n):
+            acc = 0.0
+            for c in range(n):
+                acc += prm.vscale[i, c] * posture[c]
+            log.v_cmd[k, i] += acc
     for a in range(3):
         log.X[k, a] = pf[a]
     log.sigma_min[k] = smallest_singular_value(J)
