@@ -187,6 +187,23 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from voltarm.tune import Objective, format_result, tune
+
+    objective = Objective(aggregate=args.aggregate, saturation_weight=args.saturation_weight,
+                          orientation_weight=args.orientation_weight)  # fmt: skip
+    result = tune(
+        args.config, Path(args.out), args.trials, params=args.param, overrides=args.set,
+        scenarios=args.scenario, name=args.name, workers=args.workers, scheduler=args.scheduler,
+        seed=args.seed, objective=objective, progress=not args.quiet, log=print,
+    )  # fmt: skip
+    print(format_result(result))
+    print(f"tune folder: {result.folder}")
+    if result.best is not None:
+        print(f"tuned experiment: {result.folder / 'tuned.yaml'}")
+    return 0
+
+
 def _run_robot(folder: Path) -> Any:
     """The robot a run folder simulated, rebuilt from its resolved ``config.yaml``."""
     from voltarm.config import load_config
@@ -257,6 +274,16 @@ def _positive(text: str) -> float:
     return value
 
 
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``voltarm`` command."""
     parser = argparse.ArgumentParser(
@@ -288,6 +315,41 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--limit", type=int, help="run at most N missing points now")
     swp.add_argument("--quiet", action="store_true", help="no progress bar")
     swp.set_defaults(func=_cmd_sweep)
+
+    tun = sub.add_parser("tune", help="search a controller's gains with Optuna, on Dask")
+    tun.add_argument("config", help="experiment YAML (see configs/)")
+    tun.add_argument(
+        "--trials", type=_count, required=True,
+        help="trials in all (a rerun with the same --out resumes up to this many)",
+    )  # fmt: skip
+    tun.add_argument("--out", default="runs", help="parent folder of the tuning's folder")
+    where = tun.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_count, help="local worker processes (default: cores)")
+    where.add_argument("--scheduler", help="address of an existing Dask scheduler")
+    tun.add_argument(
+        "--set", action="append", default=[], metavar="KEY.PATH=VALUE",
+        help="override a config value for every trial (kept in tuned.yaml)",
+    )  # fmt: skip
+    tun.add_argument(
+        "--param", action="append", default=[], metavar="KEY=LOW:HIGH[:log][:zero]",
+        help="a key to search and its range (repeatable; default: controller kp, kd, alpha)",
+    )  # fmt: skip
+    tun.add_argument(
+        "--scenario", action="append", default=[], metavar="KEY=VALUE,... | FILE.yaml",
+        help="an uncertainty scenario every trial also runs (repeatable; robust tuning)",
+    )  # fmt: skip
+    tun.add_argument("--aggregate", choices=("worst", "mean"), default="worst",
+                     help="objective over the scenarios (default: worst)")  # fmt: skip
+    tun.add_argument("--saturation-weight", type=float, default=1.0,
+                     help="w in rms * (1 + w * saturation_fraction) (default: 1)")  # fmt: skip
+    tun.add_argument(
+        "--orientation-weight", type=float, default=1.0,
+        help="m/rad of orientation error added for pose tasks (default: 1)",
+    )  # fmt: skip
+    tun.add_argument("--seed", type=int, default=0, help="seed of the TPE sampler")
+    tun.add_argument("--name", help="folder name (default: the experiment's name)")
+    tun.add_argument("--quiet", action="store_true", help="no progress bar")
+    tun.set_defaults(func=_cmd_tune)
 
     robots = sub.add_parser("robots", help="list the arms of example-robot-data voltarm knows")
     robots.set_defaults(func=_cmd_robots)

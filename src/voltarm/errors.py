@@ -144,3 +144,7 @@ class TrajectoryError(VoltarmError):
 
 class RunDirectoryError(VoltarmError):
     """A run folder is missing, incomplete, or cannot be written."""
+
+
+class TuneError(VoltarmError):
+    """A tuning cannot go on: e.g. its folder holds the study of a different problem."""

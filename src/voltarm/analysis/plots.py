@@ -225,3 +225,35 @@ def plot_sweep(rows: list[dict[str, Any]], keys: list[str], folder: Path) -> lis
             bar.set_label(f"log10 {metric}" if metric.startswith("tracking") else metric)
             paths.append(_save(fig, folder / f"{metric}_heatmap.png"))
     return paths
+
+
+def plot_search(rows: list[dict[str, Any]], path: Path, title: str = "Search") -> Path:
+    """The objective of every trial of a tuning (failed runs marked) and the best so far, on a
+    log scale; trials without a value (interrupted) are left out."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig = Figure(figsize=(8, 4.2), layout="constrained")
+    ax = fig.subplots()
+    done = [r for r in rows if r.get("value") is not None]
+    ok = [r for r in done if r.get("status") == "completed"]
+    bad = [r for r in done if r.get("status") != "completed"]
+    ax.plot([r["number"] for r in ok], [r["value"] for r in ok], "o", ms=4, color="C0",
+            label="trial")  # fmt: skip
+    if bad:
+        ax.plot([r["number"] for r in bad], [r["value"] for r in bad], "x", ms=6, color="C3",
+                label="failed run (penalty)")  # fmt: skip
+    start = [r for r in done if r.get("start")]
+    if start:
+        ax.plot([r["number"] for r in start], [r["value"] for r in start], "s", ms=8,
+                mfc="none", color="k", label="starting config")  # fmt: skip
+    if done:
+        ordered = sorted(done, key=lambda r: r["number"])
+        best = np.minimum.accumulate([float(r["value"]) for r in ordered])
+        ax.step([r["number"] for r in ordered], best, where="post", color="C1", lw=1.5,
+                label="best so far")  # fmt: skip
+    ax.set_yscale("log")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("objective [m]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(title)
+    return _save(fig, path)
