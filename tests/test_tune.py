@@ -196,8 +196,12 @@ def test_param_specs_and_defaults() -> None:
     spec = ParamSpec.parse("controller.alpha = 1e-3:1:log:zero")
     assert spec == ParamSpec("controller.alpha", 1e-3, 1.0, log=True, zero=True)
     assert spec.contains(0.0) and not spec.contains(2.0)
-    assert spec.fixed(0.0) == {"controller.alpha.zero": True}
-    assert spec.fixed(0.1) == {"controller.alpha.zero": False, "controller.alpha": 0.1}
+    assert spec.search_low == pytest.approx(1e-4)  # one more decade, which stands for 0
+    (zero,) = spec.fixed(0.0).values()
+    assert 1e-4 < zero < 1e-3 and spec.value_of(zero) == 0.0
+    assert spec.fixed(0.1) == {"controller.alpha": 0.1} and spec.value_of(0.1) == 0.1
+    with pytest.raises(ConfigError, match=":zero needs LOW > 0"):
+        ParamSpec.parse("controller.alpha=0:1:zero")
     assert ParamSpec.parse(spec.text) == spec
     with pytest.raises(ConfigError, match="LOW and HIGH must be numbers"):
         ParamSpec.parse("controller.kp=a:b")

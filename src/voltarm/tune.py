@@ -2,13 +2,15 @@
 parallel on Dask distributed.
 
 What it searches: by default the controller's ``kp`` and ``kd`` (log-uniform from a tenth to ten
-times the config's values) and ``alpha`` (log-uniform from 1e-3 to 1, or exactly 0: a
-categorical choice ``controller.alpha.zero`` comes first), whichever of them the controller has.
+times the config's values) and ``alpha`` (log-uniform from 1e-3 to 1, or exactly 0: the sampled
+range has one more decade below 1e-3 that stands for 0), whichever of them the controller has.
 ``--param KEY=LOW:HIGH[:log][:zero]`` names the keys and ranges instead (repeatable; any numeric
 key of the experiment, e.g. ``controller.kp=10:5000:log``). The config's own values are the first
 trial (``study.enqueue_trial``), so the best trial is never worse than the starting config; they
 must therefore lie in the ranges. The sampler is Optuna's TPE with a seed (``seed`` plus the
-number of trials already in the study, so a resumed study does not repeat its first samples).
+number of trials already in the study, so a resumed study does not repeat its first samples;
+multivariate, so that it models kp and kd together; the first 10 trials after the start are
+random).
 With one worker the search is reproducible; with several, which trials are finished when the
 next is asked depends on timing (the sampler's constant liar accounts for those in flight).
 
@@ -66,6 +68,9 @@ if TYPE_CHECKING:
 #: Objective of a run that did not complete, or whose metrics are not finite [m].
 PENALTY = 1.0e3
 
+#: Trials the TPE sampler draws at random (after the starting config) before it models them.
+STARTUP_TRIALS = 10
+
 #: Name of the study in the journal.
 STUDY_NAME = "voltarm-tune"
 
@@ -93,7 +98,9 @@ class ParamSpec:
         low: Lower end of the range.
         high: Upper end of the range.
         log: Sample log-uniformly (needs ``low > 0``).
-        zero: Also try exactly 0 (a categorical choice ``<key>.zero`` before the range).
+        zero: Also try exactly 0: the sampled range extends below ``low`` (by a decade on a
+            log scale, by a tenth of the width otherwise) and a value there stands for 0; so
+            the sampler sees one continuous parameter.
     """
 
     key: str
@@ -140,6 +147,10 @@ class ParamSpec:
             raise ConfigError(
                 f"{where}: a log range needs LOW > 0 (got {self.low:g}); add :zero to also try 0"
             )
+        if self.zero and self.low <= 0:
+            raise ConfigError(
+                f"{where}: :zero needs LOW > 0 (got {self.low:g}): 0 is tried besides the range"
+            )
 
     @property
     def text(self) -> str:
@@ -148,9 +159,15 @@ class ParamSpec:
         return f"{self.key}={self.low:g}:{self.high:g}{flags}"
 
     @property
-    def zero_name(self) -> str:
-        """Name of the Optuna parameter that chooses exactly 0."""
-        return f"{self.key}.zero"
+    def search_low(self) -> float:
+        """Lower end of the range the sampler draws from (below ``low`` stands for 0)."""
+        if not self.zero:
+            return self.low
+        return self.low / 10.0 if self.log else self.low - (self.high - self.low) / 10.0
+
+    def value_of(self, sampled: float) -> float:
+        """The config value of a sampled value."""
+        return 0.0 if self.zero and sampled < self.low else float(sampled)
 
     def contains(self, value: float) -> bool:
         """Whether the search can produce ``value``."""
@@ -158,15 +175,15 @@ class ParamSpec:
 
     def suggest(self, trial: optuna.Trial) -> float:
         """Ask the trial for this key's value."""
-        if self.zero and trial.suggest_categorical(self.zero_name, [False, True]):
-            return 0.0
-        return float(trial.suggest_float(self.key, self.low, self.high, log=self.log))
+        sampled = trial.suggest_float(self.key, self.search_low, self.high, log=self.log)
+        return self.value_of(sampled)
 
     def fixed(self, value: float) -> dict[str, Any]:
         """The Optuna parameters of a trial that gives this key ``value``."""
-        if not self.zero:
+        if not (self.zero and value == 0.0):
             return {self.key: value}
-        return {self.zero_name: True} if value == 0.0 else {self.zero_name: False, self.key: value}
+        lo, hi = self.search_low, self.low  # the middle of the part that stands for 0
+        return {self.key: math.sqrt(lo * hi) if self.log else 0.5 * (lo + hi)}
 
 
 def _resolved(loaded: LoadedConfig) -> dict[str, Any]:
@@ -424,10 +441,8 @@ def _updates(specs: Sequence[ParamSpec], params: Mapping[str, Any]) -> dict[str,
     """The config values of a trial's Optuna parameters."""
     out = {}
     for spec in specs:
-        if spec.zero and params.get(spec.zero_name):
-            out[spec.key] = 0.0
-        elif spec.key in params:
-            out[spec.key] = float(params[spec.key])
+        if spec.key in params:
+            out[spec.key] = spec.value_of(float(params[spec.key]))
     return out
 
 
@@ -467,7 +482,12 @@ def _open_study(
         if trial.state == TrialState.RUNNING:
             study.tell(trial.number, state=TrialState.FAIL)
             study.enqueue_trial(dict(trial.params), user_attrs=dict(trial.user_attrs))
-    sampler = optuna.samplers.TPESampler(seed=seed + len(study.trials), constant_liar=True)
+    with warnings.catch_warnings():  # multivariate TPE is experimental in optuna < 5
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        sampler = optuna.samplers.TPESampler(
+            seed=seed + len(study.trials), n_startup_trials=STARTUP_TRIALS, multivariate=True,
+            constant_liar=True,
+        )  # fmt: skip
     return optuna.load_study(study_name=STUDY_NAME, storage=storage, sampler=sampler)
 
 
@@ -525,7 +545,10 @@ def _run_trials(
         for future in futures:
             number, name = owner.pop(future.key)
             trial, values, results = pending[number]
-            results[name] = future.result()
+            try:
+                results[name] = future.result()
+            except Exception as exc:  # e.g. a worker that died; run_point itself never raises
+                results[name] = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
             if len(results) < len(scenarios):
                 continue
             del pending[number]
