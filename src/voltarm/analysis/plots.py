@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from voltarm.analysis.metrics import error_norm
 from voltarm.sim import SimResult
@@ -251,6 +252,7 @@ def plot_search(rows: list[dict[str, Any]], path: Path, title: str = "Search") -
         ax.step([r["number"] for r in ordered], best, where="post", color="C1", lw=1.5,
                 label="best so far")  # fmt: skip
     ax.set_yscale("log")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("trial")
     ax.set_ylabel("objective [m]")
     ax.grid(alpha=0.3, which="both")
