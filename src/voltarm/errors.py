@@ -148,3 +148,7 @@ class RunDirectoryError(VoltarmError):
 
 class UnstableLoopError(VoltarmError):
     """The linearised closed loop is predicted unstable and the run was asked to be strict."""
+
+
+class TuneError(VoltarmError):
+    """A tuning cannot go on: e.g. its folder holds the study of a different problem."""
