@@ -55,6 +55,8 @@ class ElectricArm:
 
     Raises:
         MotorParameterError: If the motor count does not match the active joints.
+        UnsupportedJointError: If an active joint moves only massless links
+            (:meth:`Robot.check_inertia`).
     """
 
     def __init__(
@@ -72,6 +74,7 @@ class ElectricArm:
                 f"the table has {motors.n} motors but the robot has {robot.nv} active joints",
                 f"give one motor per joint: {', '.join(robot.joint_names)}",
             )
+        robot.check_inertia()
         self.robot = robot
         self.motors = motors
         self.n = robot.nv

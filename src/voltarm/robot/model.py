@@ -42,7 +42,8 @@ class JointInfo:
 
     Attributes:
         name: URDF joint name.
-        kind: ``"revolute"`` or ``"prismatic"``.
+        kind: ``"revolute"``, ``"prismatic"`` or ``"continuous"`` (a revolute joint without
+            position limits: ``lower = -inf``, ``upper = inf``).
         lower: Lower position limit [rad or m].
         upper: Upper position limit [rad or m].
         effort: Effort limit [N m or N].
@@ -55,6 +56,111 @@ class JointInfo:
     upper: float
     effort: float
     velocity: float
+
+
+#: Pinocchio's unbounded revolute joints (URDF ``continuous``, q = (cos, sin), nq = 2, nv = 1)
+#: and the bounded revolute joint of the same axis that replaces each one (q = the angle).
+_UNBOUNDED_TO_BOUNDED = {
+    "JointModelRUBX": pin.JointModelRX,
+    "JointModelRUBY": pin.JointModelRY,
+    "JointModelRUBZ": pin.JointModelRZ,
+}
+
+
+def _angle_joint(joint: pin.JointModel) -> pin.JointModel | None:
+    """The bounded revolute joint that replaces an unbounded one, or None for any other joint."""
+    short = joint.shortname()
+    if short in _UNBOUNDED_TO_BOUNDED:
+        return _UNBOUNDED_TO_BOUNDED[short]()
+    if short == "JointModelRevoluteUnboundedUnaligned":
+        return pin.JointModelRevoluteUnaligned(np.array(joint.extract().axis, dtype=float))
+    return None
+
+
+def continuous_as_revolute(model: pin.Model) -> pin.Model:
+    """The model with every continuous joint turned into a revolute joint without limits.
+
+    Pinocchio parses a URDF ``continuous`` joint into an unbounded revolute joint whose
+    configuration is ``(cos q, sin q)`` (nq = 2, nv = 1). voltarm's state keeps one coordinate per
+    joint, so this rebuilds the model with the bounded revolute joint of the same axis
+    (``RX``/``RY``/``RZ``/``RevoluteUnaligned``) and position limits ``(-inf, inf)``, keeping
+    everything else: joint ids, names, parents and placements, body inertias, frames (same order,
+    same parents, so geometry built from the URDF still attaches), effort, velocity, friction and
+    damping. The dynamics are identical at the same angle; the angle may wind past +-pi.
+
+    Args:
+        model: A Pinocchio model (not modified).
+
+    Returns:
+        A new model; a plain copy if it has no continuous joint.
+    """
+    replacements = {jid: _angle_joint(model.joints[jid]) for jid in range(1, model.njoints)}
+    if all(r is None for r in replacements.values()):
+        return pin.Model(model)
+    new = pin.Model()
+    new.name = model.name
+    new.gravity = model.gravity.copy()
+    for jid in range(1, model.njoints):
+        joint = replacements[jid] or model.joints[jid]
+        new_id = new.addJoint(
+            model.parents[jid], joint, model.jointPlacements[jid], model.names[jid]
+        )
+        if new_id != jid:  # pragma: no cover - Pinocchio numbers joints in the order added
+            raise RobotModelError(f"rebuilding the model renumbered joint {model.names[jid]!r}")
+        new.appendBodyToJoint(new_id, model.inertias[jid], pin.SE3.Identity())
+    for frame in list(model.frames)[1:]:  # frame 0 is the universe, already in the new model
+        new.addFrame(pin.Frame(frame), False)  # the inertias are already in the bodies
+    # per-velocity vectors: nv and the joints' velocity indices are unchanged
+    for name in (
+        "effortLimit", "lowerEffortLimit", "upperEffortLimit", "velocityLimit",
+        "lowerVelocityLimit", "upperVelocityLimit", "friction", "lowerDryFrictionLimit",
+        "upperDryFrictionLimit", "damping", "armature", "rotorInertia", "rotorGearRatio",
+    ):  # fmt: skip
+        if hasattr(model, name):
+            setattr(new, name, np.array(getattr(model, name), dtype=float))
+    # per-position vectors: one angle where the old joint had (cos, sin)
+    unbounded = {"lowerPositionLimit": -np.inf, "upperPositionLimit": np.inf}
+    for name in ("lowerPositionLimit", "upperPositionLimit", "positionLimitMargin"):
+        if not hasattr(model, name):
+            continue
+        before = np.asarray(getattr(model, name), dtype=float)
+        after = np.zeros(new.nq)
+        for jid in range(1, model.njoints):
+            old, cur = model.joints[jid], new.joints[jid]
+            if replacements[jid] is None:
+                after[cur.idx_q : cur.idx_q + cur.nq] = before[old.idx_q : old.idx_q + old.nq]
+            else:
+                after[cur.idx_q] = unbounded.get(name, 0.0)
+        setattr(new, name, after)
+    return new
+
+
+def lock_all_but(path: str | Path, active: Sequence[str]) -> dict[str, float]:
+    """Locks for every movable joint of a URDF except ``active``: at 0, or its nearest limit.
+
+    Args:
+        path: The URDF file.
+        active: The joints to keep (an arm of a robot with several).
+
+    Returns:
+        Joint name -> locked value [rad or m].
+
+    Raises:
+        JointNotFoundError: If an active joint is not in the URDF.
+    """
+    model = continuous_as_revolute(pin.buildModelFromUrdf(str(path)))
+    names = list(model.names)[1:]
+    for name in active:
+        if name not in names:
+            raise JointNotFoundError(name, names, purpose="keep active")
+    locks = {}
+    for jid in range(1, model.njoints):
+        if model.names[jid] in active:
+            continue
+        i = model.joints[jid].idx_q
+        lo, hi = model.lowerPositionLimit[i], model.upperPositionLimit[i]
+        locks[model.names[jid]] = float(np.clip(0.0, lo, hi))
+    return locks
 
 
 def _resolve_package_path(filename: str, package_dirs: Sequence[Path], urdf_dir: Path) -> str:
@@ -106,11 +212,78 @@ def _check_urdf(path: Path, package_dirs: Sequence[Path]) -> yourdfpy.URDF:
     return desc
 
 
+def _refuse_active_mimics(desc: yourdfpy.URDF, locked: Mapping[str, float]) -> None:
+    """Refuse a ``<mimic>`` joint that is not locked: its own motor would drive it freely.
+
+    Raises:
+        UnsupportedJointError: Naming the joint, its leader, and the fix.
+    """
+    for joint in desc.robot.joints:
+        mimic = getattr(joint, "mimic", None)
+        if mimic is None or joint.type == "fixed" or joint.name in locked:
+            continue  # a fixed joint with a <mimic> tag (Talos' fingers) does not move
+        raise UnsupportedJointError(
+            f"joint {joint.name!r} mimics joint {mimic.joint!r} (multiplier "
+            f"{mimic.multiplier if mimic.multiplier is not None else 1.0:g}, offset "
+            f"{mimic.offset if mimic.offset is not None else 0.0:g}); voltarm drives every active "
+            f"joint with its own motor and does not model the coupling: lock it "
+            f"(locked_joints: {{{joint.name}: value}}) or remove the <mimic>"
+        )
+
+
+def _massless_joints(model: pin.Model, desc: yourdfpy.URDF | None) -> dict[str, str]:
+    """Active joints whose whole moving subtree has no mass and no inertia, name -> why.
+
+    Such a joint has no inertia of its own (a zero row and column of D). Massless links on fixed
+    joints (``tool0``, flanges) are merged into their parent body and harmless; so is a massless
+    link whose children carry mass.
+    """
+    child_of = {j.name: j.child for j in desc.robot.joints} if desc is not None else {}
+    without = {lk.name for lk in desc.robot.links if lk.inertial is None} if desc else None
+    out = {}
+    for jid in range(1, model.njoints):
+        subtree = set(model.subtrees[jid])
+        if any(model.inertias[k].mass > 0.0 or np.any(model.inertias[k].inertia != 0.0)
+               for k in subtree):  # fmt: skip
+            continue
+        name = model.names[jid]
+        moved = [
+            f.name
+            for f in model.frames
+            if f.type == pin.FrameType.BODY
+            and f.parentJoint in subtree
+            and (without is None or f.name in without)
+        ]
+        link = child_of.get(name, moved[0] if moved else "?")
+        out[name] = (
+            f"joint {name!r} moves only massless links ({', '.join(repr(n) for n in moved)} "
+            f"have no <inertial>): its motor would drive no inertia of the arm; add an "
+            f"<inertial> to link {link!r}, or lock the joint (locked_joints: {{{name}: value}}) "
+            "or make it fixed in the URDF"
+        )
+    return out
+
+
+def _frame_id(model: pin.Model, name: str) -> int:
+    """Id of the frame ``name``; the link's (body) frame where a joint has the same name."""
+    ids = [i for i, f in enumerate(model.frames) if f.name == name]
+    if len(ids) > 1:
+        bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
+        ids = bodies or ids
+    return ids[0]
+
+
 class Robot:
-    """An arm whose active joints are all revolute or prismatic, with one task frame.
+    """An arm whose active joints are all revolute, continuous or prismatic, with one task frame.
 
     Build it with :meth:`from_urdf` or :meth:`from_example_robot_data`. All arrays returned are new
     arrays (never views into Pinocchio's data).
+
+    Every joint has one position coordinate (``nq == nv``). A URDF ``continuous`` joint is a
+    revolute joint without position limits (``lower = -inf``, ``upper = inf``,
+    :func:`continuous_as_revolute`): q holds its angle [rad], which may wind past +-pi, not
+    Pinocchio's ``(cos, sin)`` pair. A joint that mimics another is refused unless locked; a joint
+    that moves only massless links is refused by the plant (:meth:`check_inertia`).
 
     Attributes:
         model: The (reduced) Pinocchio model. Treat as read-only.
@@ -145,10 +318,11 @@ class Robot:
         )
         self.description = description
         self.joints = self._active_joints()
+        self._massless = _massless_joints(model, description)
         if not model.existFrame(end_effector):
             raise FrameNotFoundError(end_effector, self.frame_names)
         self.end_effector = end_effector
-        self.frame_id = model.getFrameId(end_effector)
+        self.frame_id = _frame_id(model, end_effector)
         self.locked_joint_ids: tuple[int, ...] = ()
         self._zeros = np.zeros(model.nv)
         self._geometry: dict[str, pin.GeometryModel] = {}
@@ -180,7 +354,9 @@ class Robot:
             MalformedURDFError: If it is not a valid URDF.
             JointNotFoundError: If a locked joint is not in the model.
             FrameNotFoundError: If the task frame is not in the model (lists the valid ones).
-            UnsupportedJointError: If an active joint is not a 1-DOF revolute or prismatic joint.
+            UnsupportedJointError: If an active joint is not a 1-DOF revolute, continuous or
+                prismatic joint, or mimics another joint. (A joint that moves only massless
+                links loads, for kinematics; :meth:`check_inertia` refuses it for dynamics.)
         """
         path = Path(path).expanduser()
         if not path.is_file():
@@ -194,7 +370,9 @@ class Robot:
             full = pin.buildModelFromUrdf(str(path))
         except (ValueError, RuntimeError) as exc:
             raise MalformedURDFError(str(path), f"Pinocchio cannot build it: {exc}") from exc
+        full = continuous_as_revolute(full)
         locked = dict(locked_joints or {})
+        _refuse_active_mimics(desc, locked)
         q_ref = pin.neutral(full)
         lock_ids = []
         valid = [n for n in list(full.names)[1:]]
@@ -215,7 +393,13 @@ class Robot:
                 )
             q_ref[joint.idx_q] = float(value)
             lock_ids.append(jid)
-        model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else pin.Model(full)
+        try:
+            model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else pin.Model(full)
+        except ValueError as exc:  # e.g. a locked joint and a link with the same name
+            raise RobotModelError(
+                f"Pinocchio cannot lock {', '.join(locked)} in {str(path)!r}: {exc}; "
+                "a joint whose name is also a link's name cannot be locked, leave it active"
+            ) from exc
         robot = cls(
             model,
             end_effector,
@@ -239,18 +423,23 @@ class Robot:
         """Load a known arm of ``example-robot-data`` (see :data:`voltarm.robot.sources.ARMS`).
 
         Args:
-            name: The arm's name, e.g. ``"ur5"`` or ``"panda"``.
+            name: The arm's name, e.g. ``"ur5"``, ``"kinova"`` or ``"pr2_left"``.
             end_effector: Task frame; defaults to the arm's tool frame.
-            locked_joints: Joints to lock; defaults to the arm's gripper joints.
+            locked_joints: Joints to lock; defaults to the arm's gripper joints. For a robot with
+                more than one arm (``ArmEntry.arm``), every joint outside the arm stays locked
+                (at 0 or its nearest limit); these locks add to or change those.
 
         Returns:
             The robot.
         """
         path, entry = example_robot_urdf(name)
+        locks = dict(entry.locked_joints if locked_joints is None else locked_joints)
+        if entry.arm:
+            locks = {**lock_all_but(path, entry.arm), **locks}
         return cls.from_urdf(
             path,
             end_effector or entry.end_effector,
-            entry.locked_joints if locked_joints is None else locked_joints,
+            locks,
             package_dirs=[example_robot_data_share()],
         )
 
@@ -263,11 +452,17 @@ class Robot:
             if joint.nq != 1 or joint.nv != 1:
                 raise UnsupportedJointError(
                     f"joint {m.names[jid]!r} is a {short} with nq={joint.nq}, nv={joint.nv}; "
-                    "voltarm drives revolute and prismatic joints with bounded limits "
-                    "(lock it, or give the URDF joint type revolute with limits)"
+                    "voltarm drives revolute, continuous and prismatic joints "
+                    f"(lock it: locked_joints: {{{m.names[jid]}: value}})"
                 )
-            kind = "prismatic" if short.startswith("JointModelP") else "revolute"
             i = joint.idx_q
+            kind = "prismatic" if short.startswith("JointModelP") else "revolute"
+            if (
+                kind == "revolute"
+                and np.isinf(m.lowerPositionLimit[i])
+                and np.isinf(m.upperPositionLimit[i])
+            ):
+                kind = "continuous"
             infos.append(
                 JointInfo(
                     name=m.names[jid],
@@ -279,6 +474,19 @@ class Robot:
                 )
             )
         return tuple(infos)
+
+    def check_inertia(self) -> None:
+        """Refuse an active joint without inertia: one that moves only massless links.
+
+        Kinematics need no mass, so such a robot loads (the SCARA's wrist, ``joint4``, is such a
+        joint); its dynamics are undefined, so the plant (:class:`voltarm.plant.ElectricArm`)
+        calls this first.
+
+        Raises:
+            UnsupportedJointError: Naming the joint, its massless links and the fixes.
+        """
+        if self._massless:
+            raise UnsupportedJointError(next(iter(self._massless.values())))
 
     # --- description ------------------------------------------------------------------------
 
