@@ -30,13 +30,17 @@ def _parse_assignments(items: Sequence[str], what: str) -> dict[str, str]:
 
 def _cmd_info(args: argparse.Namespace) -> int:
     from voltarm.actuators import MotorBank
-    from voltarm.robot import Robot
+    from voltarm.robot import ARMS, Robot
 
     locked = {k: float(v) for k, v in _parse_assignments(args.lock, "--lock").items()}
     urdf = Path(args.urdf)
-    probe = Robot.from_urdf(urdf, end_effector=_default_frame(urdf), locked_joints=locked)
-    ee = args.end_effector or probe.end_effector
-    robot = probe if ee == probe.end_effector else Robot.from_urdf(urdf, ee, locked)
+    if args.urdf in ARMS and not urdf.is_file():  # a robot name of example-robot-data
+        robot = Robot.from_example_robot_data(args.urdf, args.end_effector, locked or None)
+        urdf = robot.urdf_path
+    else:
+        probe = Robot.from_urdf(urdf, end_effector=_default_frame(urdf), locked_joints=locked)
+        ee = args.end_effector or probe.end_effector
+        robot = probe if ee == probe.end_effector else Robot.from_urdf(urdf, ee, locked)
     motors_file = Path(args.motors) if args.motors else urdf.parent / "motors.yaml"
     np.set_printoptions(precision=5, suppress=True, linewidth=100)
 
@@ -44,10 +48,11 @@ def _cmd_info(args: argparse.Namespace) -> int:
     print(f"active     {robot.nv} joints; locked: {robot.locked_joints or 'none'}")
     print(f"task frame {robot.end_effector}")
     print()
-    print(f"{'joint':<14}{'type':<11}{'lower':>9}{'upper':>9}{'effort':>9}{'velocity':>10}")
+    w = max([14, *(len(j.name) + 2 for j in robot.joints)])
+    print(f"{'joint':<{w}}{'type':<12}{'lower':>9}{'upper':>9}{'effort':>9}{'velocity':>10}")
     for j in robot.joints:
         print(
-            f"{j.name:<14}{j.kind:<11}{j.lower:>9.4g}{j.upper:>9.4g}{j.effort:>9.4g}"
+            f"{j.name:<{w}}{j.kind:<12}{j.lower:>9.4g}{j.upper:>9.4g}{j.effort:>9.4g}"
             f"{j.velocity:>10.4g}"
         )
     print()
@@ -156,13 +161,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_robots(args: argparse.Namespace) -> int:
     from voltarm.robot import ARMS, Robot
 
-    print(f"{'name':<8}{'DOF':>4}  {'task frame':<16}{'locked':<10}description")
+    rows = []
     for name, entry in ARMS.items():
         robot = Robot.from_example_robot_data(name)
-        locked = ", ".join(entry.locked_joints) if entry.locked_joints else "-"
-        locked = "gripper" if "finger" in locked or "Gripper" in locked else locked
-        print(f"{name:<8}{robot.nv:>4}  {robot.end_effector:<16}{locked:<10}{entry.description}")
-    print("\nuse one in an experiment with   robot: {name: NAME}")
+        rows.append(
+            (name, str(robot.nv), robot.end_effector, entry.locked_summary, entry.description)
+        )
+    w = [max(len(r[i]) for r in rows) + 2 for i in range(4)]
+    print(f"{'name':<{w[0]}}{'DOF':<{w[1] + 1}}{'task frame':<{w[2]}}{'locked':<{w[3]}}description")
+    for name, dof, frame, locked, description in rows:
+        print(f"{name:<{w[0]}}{dof:<{w[1] + 1}}{frame:<{w[2]}}{locked:<{w[3]}}{description}")
+    print("\nuse one in an experiment with   robot: {name: NAME}   (voltarm info NAME for details)")
     return 0
 
 
@@ -266,8 +275,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     info = sub.add_parser("info", help="print a robot's joints, frames, motors and dynamics")
-    info.add_argument("urdf", help="URDF file")
-    info.add_argument("--end-effector", help="task frame (default: tool0 or the last link)")
+    info.add_argument("urdf", help="URDF file, or a robot name of `voltarm robots`")
+    info.add_argument(
+        "--end-effector", help="task frame (default: the robot's, or tool0, or the last link)"
+    )
     info.add_argument(
         "--lock", action="append", default=[], metavar="JOINT=VALUE", help="lock a joint"
     )
