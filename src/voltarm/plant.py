@@ -13,6 +13,8 @@ articulated-body algorithm gives ``qdd`` exactly.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pinocchio as pin
 
@@ -49,6 +51,9 @@ class ElectricArm:
             ``F_c tanh(qd / 1e-3)``.
 
     Attributes:
+        backend: The backend in use: ``"pinocchio"`` when asked for, or when the model has a
+            joint the compiled kernels do not cover (a ``RuntimeWarning`` says which).
+        backend_reason: Why the backend is Pinocchio's ("" with the compiled one).
         kernel_model: The plant's model for the compiled kernels and the compiled loop
             (:class:`~voltarm.kernels.rigid_body.Tree`, :class:`~voltarm.kernels.rigid_body.
             Circuit`), or None with the Pinocchio backend.
@@ -98,12 +103,15 @@ class ElectricArm:
         if backend not in ("compiled", "pinocchio"):
             raise ValueError(f"backend must be 'compiled' or 'pinocchio', got {backend!r}")
         self.backend = backend
+        self.backend_reason = "" if backend == "compiled" else "Pinocchio backend requested"
         self.kernel_model: tuple[Tree, Circuit] | None = None
         if backend == "compiled":
             try:
                 tree = KinematicTree.from_pinocchio(model).kernel()
-            except ValueError:  # a joint the kernels do not know: stay with Pinocchio
+            except ValueError as exc:  # a joint the kernels do not know: stay with Pinocchio
                 self.backend = "pinocchio"
+                self.backend_reason = f"Pinocchio backend instead of the compiled one: {exc}"
+                warnings.warn(self.backend_reason, RuntimeWarning, stacklevel=2)
             else:
                 circuit = Circuit(
                     self._km_r,

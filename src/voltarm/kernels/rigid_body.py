@@ -159,7 +159,10 @@ class KinematicTree:
             jid = i + 1
             joint = model.joints[jid]
             if joint.idx_q != i or joint.idx_v != i:
-                raise ValueError("joints must be 1-DOF and in model order")
+                raise ValueError(
+                    f"joint {model.names[jid]!r} ({joint.shortname()}, nq={joint.nq}, "
+                    f"nv={joint.nv}): the compiled kernels need 1-DOF joints in model order"
+                )
             short = joint.shortname()
             kind = short.replace("JointModel", "")
             if kind in ("RX", "RY", "RZ"):
@@ -171,7 +174,10 @@ class KinematicTree:
             elif kind == "PrismaticUnaligned":
                 jtype[i], axis[i] = PRISMATIC, np.array(joint.extract().axis)
             else:
-                raise ValueError(f"joint type {short} is not supported by the compiled kernels")
+                raise ValueError(
+                    f"joint {model.names[jid]!r} is a {short}, which the compiled kernels do not "
+                    "cover (they cover revolute and prismatic joints, aligned or not)"
+                )
             parent[i] = model.parents[jid] - 1
             placement = model.jointPlacements[jid]
             rot[i] = placement.rotation

@@ -43,7 +43,8 @@ class JointInfo:
     Attributes:
         name: URDF joint name.
         kind: ``"revolute"``, ``"prismatic"`` or ``"continuous"`` (a revolute joint without
-            position limits: ``lower = -inf``, ``upper = inf``).
+            position limits: ``lower = -inf``, ``upper = inf``); for another 1-DOF joint of a
+            model built by hand, Pinocchio's name of it (e.g. ``"helicalunaligned"``).
         lower: Lower position limit [rad or m].
         upper: Upper position limit [rad or m].
         effort: Effort limit [N m or N].
@@ -64,6 +65,15 @@ _UNBOUNDED_TO_BOUNDED = {
     "JointModelRUBX": pin.JointModelRX,
     "JointModelRUBY": pin.JointModelRY,
     "JointModelRUBZ": pin.JointModelRZ,
+}
+
+#: The 1-DOF joints of a URDF, by Pinocchio's short name. Any other 1-DOF joint of a model built
+#: by hand (a helical joint, say) reports its own short name as its kind.
+_KINDS = {
+    **{f"JointModelR{a}": "revolute" for a in "XYZ"},
+    "JointModelRevoluteUnaligned": "revolute",
+    **{f"JointModelP{a}": "prismatic" for a in "XYZ"},
+    "JointModelPrismaticUnaligned": "prismatic",
 }
 
 
@@ -456,7 +466,7 @@ class Robot:
                     f"(lock it: locked_joints: {{{m.names[jid]}: value}})"
                 )
             i = joint.idx_q
-            kind = "prismatic" if short.startswith("JointModelP") else "revolute"
+            kind = _KINDS.get(short, short.replace("JointModel", "").lower())
             if (
                 kind == "revolute"
                 and np.isinf(m.lowerPositionLimit[i])

@@ -344,6 +344,9 @@ def simulate(
     if compiled and measure is None and arm.kernel_model is not None:
         kernel = controller.compiled_tick({**logs, **tel_logs})
     base_meta["loop"] = "python" if kernel is None else "compiled"
+    base_meta["plant_backend"] = arm.backend
+    if arm.backend_reason:
+        base_meta["plant_backend_reason"] = arm.backend_reason
     cursor = _Cursor()
 
     compiled_run = None
