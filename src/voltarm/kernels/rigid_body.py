@@ -175,8 +175,8 @@ class KinematicTree:
                 jtype[i], axis[i] = PRISMATIC, np.array(joint.extract().axis)
             else:
                 raise ValueError(
-                    f"joint {model.names[jid]!r} is a {short}, which the compiled kernels do not "
-                    "cover (they cover revolute and prismatic joints, aligned or not)"
+                    f"joint {model.names[jid]!r} is a {short}: not supported by the compiled "
+                    "kernels (they cover revolute and prismatic joints, aligned or not)"
                 )
             parent[i] = model.parents[jid] - 1
             placement = model.jointPlacements[jid]
