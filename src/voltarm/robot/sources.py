@@ -175,7 +175,7 @@ ARMS: dict[str, ArmEntry] = {
         "double_pendulum_description/urdf/double_pendulum.urdf",
         "link2",
         {},
-        "double pendulum (revolute); link2's frame is at the second joint",
+        "double pendulum, revolute with limits [0, 0] in its URDF (monitor.joint_limits: false)",
     ),
     "double_pendulum_continuous": ArmEntry(
         "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
