@@ -187,7 +187,7 @@ ARMS: dict[str, ArmEntry] = {
         "double_pendulum_description/urdf/double_pendulum_simple.urdf",
         "link3",
         {},
-        "double pendulum with a tip link",
+        "double pendulum with a tip link, limits [0, 0] in its URDF (monitor.joint_limits: false)",
     ),
     "asr_twodof": ArmEntry(
         "asr_twodof_description/urdf/TwoDofs.urdf", "Tip", {}, "ASR planar two-link arm"
