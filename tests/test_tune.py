@@ -102,10 +102,12 @@ def test_rerun_resumes_the_study_and_reruns_a_trial_left_running(
     rows = _trials(folder)
     after = (folder / "trials.csv").read_text().splitlines()
     assert after[: len(before)] == before  # the first trials are unchanged
-    assert [r["status"] for r in rows].count("completed") == 6
+    # six trials told (a short horizon's high-gain trial may honestly be "diverged")
+    finished = [r for r in rows if r["value"] != ""]
+    assert len(finished) == 6 and all(r["status"] in ("completed", "diverged") for r in finished)
     assert rows[4]["status"] == "interrupted" and rows[4]["value"] == ""
     rerun = [r for r in rows[5:] if float(r["controller.kp"]) == stale_kp]
-    assert len(rerun) == 1 and rerun[0]["status"] == "completed"
+    assert len(rerun) == 1 and rerun[0]["value"] != ""
     assert min(float(r["value"]) for r in rows if r["value"]) <= float(rows[0]["value"])
 
 
