@@ -31,7 +31,7 @@ from voltarm.disturbances import Disturbance, Noise, PulseTrain, Sine, Step
 from voltarm.errors import ConfigError, InverseKinematicsError, TrajectoryError
 from voltarm.plant import ElectricArm
 from voltarm.robot import Robot, Task
-from voltarm.robot.reach import PathCheck, check_path
+from voltarm.robot.reach import PathCheck, check_path, ready_configurations
 from voltarm.sim import SimResult, compute_substeps, compute_ticks, simulate
 from voltarm.sim.loop import ProgressFn, TickFn
 from voltarm.trajectories import Circle, Line, PointToPoint, Trajectory, Waypoints, starting_at
@@ -220,16 +220,38 @@ class Experiment:
         ticks = compute_ticks(cfg.duration, T)
         task = build_task(loaded, robot)
         trajectory = build_trajectory(cfg.trajectory)
-        q0 = cls._initial_configuration(loaded, robot, task, trajectory)
-        if cfg.trajectory.relative:
-            trajectory = starting_at(trajectory, robot.task_position(q0))
-        if task.kind == "pose" and cfg.task.orientation_rpy_deg is None:
-            task.set_orientation(robot.task_rotation(q0))
-        path_check = None
-        if cfg.monitor.check_path:
-            times = np.linspace(0.0, cfg.duration, cfg.monitor.path_samples + 1)
-            points, _, _ = trajectory.evaluate(times)
-            path_check = check_path(task, times, points, q0, cfg.monitor.singular_value_min)
+        init = cfg.robot.initial
+        ready = init.q == "ready" or (init.q is None and cfg.trajectory.relative)
+        if ready:
+            candidates = ready_configurations(task, seed=cfg.seed)
+        else:
+            candidates = [cls._initial_configuration(loaded, robot, task, trajectory)]
+        path = trajectory
+        refusals: list[TrajectoryError] = []
+        for q0 in candidates:
+            trajectory = (
+                starting_at(path, robot.task_position(q0)) if cfg.trajectory.relative else path
+            )
+            if task.kind == "pose" and cfg.task.orientation_rpy_deg is None:
+                task.set_orientation(robot.task_rotation(q0))
+            path_check = None
+            if cfg.monitor.check_path:
+                times = np.linspace(0.0, cfg.duration, cfg.monitor.path_samples + 1)
+                points, _, _ = trajectory.evaluate(times)
+                try:
+                    path_check = check_path(task, times, points, q0, cfg.monitor.singular_value_min)
+                except TrajectoryError as exc:
+                    if not ready:
+                        raise
+                    refusals.append(exc)
+                    continue
+            break
+        else:
+            raise ConfigError(
+                f"robot.initial: none of the {len(candidates)} most dexterous configurations "
+                f"(q: ready) reaches the whole path; from the best: {refusals[0]}; give "
+                "robot.initial.q, or a smaller path"
+            )
         disturbances = build_disturbances(cfg.disturbance, robot.joint_names, cfg.seed)
         params, auto = loaded.controller, None
         if isinstance(params, FuzzyTaskSpaceParams):
@@ -276,9 +298,9 @@ class Experiment:
         cfg = loaded.config
         init = cfg.robot.initial
         names = ", ".join(robot.joint_names)
-        if init.q == "neutral" or (init.q is None and cfg.trajectory.relative):
+        if init.q == "neutral":
             return robot.neutral()
-        if init.q is not None:
+        if isinstance(init.q, list):
             if len(init.q) != robot.nq:
                 raise ConfigError(
                     f"robot.initial.q: {len(init.q)} values for {robot.nq} joints ({names})"

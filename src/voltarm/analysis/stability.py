@@ -13,10 +13,20 @@ is frozen at ``q`` (``e = -J dq``, ``ed = -J dqd``, ``edd = -(J dqd - V_prev) / 
 
 where ``w2 = sum_l w_l^2`` is the estimator's sensitivity: with equal consequents and the
 premise at the centre of its sets every rule fires with ``w_l = 1/8``, so ``w2 = 1/8``; ``w2 =
-1`` is the worst case (one rule alone). ``alpha = 0`` freezes the estimator. The spectral radius
-``rho`` of the closed-loop matrix over ``z = [dq, dqd, dI, V_prev, f]`` decides: ``rho < 1`` the
-loop is asymptotically stable at that configuration, ``rho > 1`` it is not (a run will chatter
-or diverge), ``rho = 1`` (to 1e-9) it drifts (e.g. an undamped null space of a redundant arm).
+1`` is the worst case (one rule alone). The state is ``z = [dq, dqd, dI, V_prev, phi]`` with
+``f = U phi`` on the range of ``K = Sigma Jh^+`` (f moves only there).
+
+**The verdict** is that of the loop with the estimator frozen (``alpha = 0``, f a constant
+input): its spectral radius ``rho < 1`` means the loop decays at that configuration, ``rho > 1``
+that a run will chatter or diverge, ``rho = 1`` (to 1e-9) that it drifts (e.g. the undamped null
+space of a redundant arm). The adaptation is checked too, linearised at the centre of the sets:
+a frozen-stable loop whose adaptation grows is ``at risk``. That second number is conservative:
+the linearisation holds the consequents equal, but once they spread the estimator's output
+depends on its premise (e, ed, edd), a learned feedback that can settle a loop the linear model
+calls growing (seen on the SCARA at ``alpha = 0.5``) but does not always (``alpha = 0.7``
+diverges). Saturation is not linear either; the check also refuses a configuration where holding
+the arm against gravity takes more than a motor's voltage range (the loop saturates and winds
+its estimator up), and finds a loop ``at risk`` where it leaves less than ``HEADROOM_MIN`` of it.
 
 Per joint, the same loop is formed for that joint alone (the others held, the law's diagonal
 entry ``(Sigma Jh^+ J)_ii``), which gives the joint's own radius and the time constant of its
@@ -41,6 +51,8 @@ FloatArray = np.ndarray
 
 #: Radius within which a loop counts as marginal (neither decaying nor growing).
 MARGINAL = 1e-9
+#: Share of the amplifier's range that must be left after holding the arm against gravity.
+HEADROOM_MIN = 0.2
 
 
 @dataclass(frozen=True)
@@ -110,16 +122,28 @@ class LoopCheck:
 
     Attributes:
         q: The configuration [rad, m]. time: Where on the path it is [s] (None: the start).
-        rho: Spectral radius of the whole loop with the estimator at its centre (``w2 = 1/8``).
+        rho_frozen: Spectral radius of the whole loop with the estimator frozen (``alpha = 0``):
+            the verdict's number.
+        rho: The same with the adaptation linearised at the centre of the sets (``w2 = 1/8``).
         rho_worst: The same with ``w2 = 1`` (one rule firing alone).
         joints: Each joint's own loop.
+        holding: The voltage that holds the arm there against gravity, ``R r G / Km`` [V], (n,).
+        v_max: The amplifier limits [V], (n,).
     """
 
     q: FloatArray
     time: float | None
+    rho_frozen: float
     rho: float
     rho_worst: float
     joints: tuple[JointLoop, ...]
+    holding: FloatArray
+    v_max: FloatArray
+
+    @property
+    def headroom(self) -> float:
+        """The smallest share of ``v_max`` left after holding the arm (negative: it cannot)."""
+        return float(np.min(1.0 - np.abs(self.holding) / self.v_max))
 
 
 @dataclass(frozen=True)
@@ -127,7 +151,8 @@ class StabilityReport:
     """The verdict of :func:`check_loop` over several configurations.
 
     Attributes:
-        verdict: ``"stable"``, ``"marginal"`` or ``"unstable"``.
+        verdict: ``"stable"``, ``"at risk"`` (stable with the estimator frozen, growing with the
+            adaptation linearised), ``"marginal"`` or ``"unstable"``.
         reason: One sentence that says why.
         checks: The configurations checked.
         sampling_period: T [s].
@@ -139,8 +164,13 @@ class StabilityReport:
     sampling_period: float = 0.0
 
     @property
+    def rho_frozen(self) -> float:
+        """The largest spectral radius with the estimator frozen over the configurations."""
+        return max((c.rho_frozen for c in self.checks), default=float("nan"))
+
+    @property
     def rho(self) -> float:
-        """The largest spectral radius over the configurations."""
+        """The largest spectral radius with the adaptation linearised (centre of the sets)."""
         return max((c.rho for c in self.checks), default=float("nan"))
 
     @property
@@ -159,8 +189,9 @@ class StabilityReport:
         return {
             "verdict": self.verdict,
             "reason": self.reason,
-            "spectral_radius": _finite(self.rho),
-            "spectral_radius_worst": _finite(self.rho_worst),
+            "spectral_radius_frozen": _finite(self.rho_frozen),
+            "spectral_radius_adaptive": _finite(self.rho),
+            "spectral_radius_adaptive_worst": _finite(self.rho_worst),
             "configurations": len(self.checks),
             "joints": [
                 {
@@ -187,10 +218,15 @@ class StabilityReport:
                     f"{j.name[:21]:<22}{j.rho:>10.6f}{1e3 * j.tau_v:>12.3g}{j.ratio:>10.3g}  {note}"
                 )
         lines.append("")
-        lines.append(f"{'configuration':<22}{'rho':>10}{'rho (w2 = 1)':>14}")
+        head = f"{'configuration':<22}{'rho frozen':>12}{'adaptive':>12}{'(w2 = 1)':>12}"
+        lines.append(head + f"{'holding / v_max':>17}")
         for c in self.checks:
             where = "start" if c.time is None else f"path t = {c.time:.3g} s"
-            lines.append(f"{where:<22}{c.rho:>10.6f}{c.rho_worst:>14.6f}")
+            share = float(np.max(np.abs(c.holding) / c.v_max))
+            lines.append(
+                f"{where:<22}{c.rho_frozen:>12.6f}{c.rho:>12.6f}{c.rho_worst:>12.6f}"
+                f"{100 * share:>16.0f}%"
+            )
         return "\n".join(lines)
 
 
@@ -305,7 +341,7 @@ def _joint_loops(
     K, SP = _law(Jt, gains)
     KJ = K @ Jt
     out = []
-    g = gains.alpha / 8.0
+    g = 0.0  # the estimator frozen, as in the verdict
     for i, name in enumerate(robot.joint_names):
         idx = [i, n + i, 2 * n + i]
         ad = Ad[np.ix_(idx, idx)]
@@ -347,10 +383,13 @@ def check_at(
     A, B, Ad, Bd = linearise_plant(robot, motors, q, T)
     _, _, Jt = task.kinematics(q)
     Jt = np.array(Jt)
+    rho_frozen = spectral_radius(closed_loop_matrix(Ad, Bd, Jt, T, gains, 0.0))
     rho = spectral_radius(closed_loop_matrix(Ad, Bd, Jt, T, gains, 1.0 / 8.0))
     rho_worst = spectral_radius(closed_loop_matrix(Ad, Bd, Jt, T, gains, 1.0))
     joints = _joint_loops(robot, A, B, Ad, Bd, Jt, T, gains)
-    return LoopCheck(q, time, rho, rho_worst, joints)
+    _, holding = equilibrium(robot, motors, q)
+    v_max = np.asarray(motors.v_max, dtype=float)
+    return LoopCheck(q, time, rho_frozen, rho, rho_worst, joints, holding, v_max)
 
 
 def check_loop(
@@ -373,16 +412,35 @@ def check_loop(
         times: The path time of each configuration (None for the start).
 
     Returns:
-        The report; ``verdict`` is ``"unstable"`` when any configuration has ``rho > 1``.
+        The report; ``verdict`` is ``"unstable"`` when, with the estimator frozen, any
+        configuration has ``rho > 1`` or the motors cannot hold the arm against gravity.
     """
     stamps = list(times) if times is not None else [None] * len(configurations)
     checks = tuple(
         check_at(robot, motors, task, T, q, gains, t)
         for q, t in zip(configurations, stamps, strict=True)
     )
-    worst = max(checks, key=lambda c: c.rho)
-    where = "at the start" if worst.time is None else f"on the path at t = {worst.time:.3g} s"
-    if not np.isfinite(worst.rho) or worst.rho > 1.0 + MARGINAL:
+
+    def at(check: LoopCheck) -> str:
+        return "at the start" if check.time is None else f"on the path at t = {check.time:.3g} s"
+
+    weakest = min(checks, key=lambda c: c.headroom)
+    ratio = np.abs(weakest.holding) / weakest.v_max
+    i_weak = int(np.argmax(ratio))
+    gravity = (
+        f"gravity: joint {robot.joint_names[i_weak]!r} needs {abs(weakest.holding[i_weak]):.3g} "
+        f"V to hold the arm {at(weakest)} ({100 * ratio[i_weak]:.0f} % of its v_max = "
+        f"{weakest.v_max[i_weak]:g} V)"
+    )
+    if ratio[i_weak] >= 1.0:
+        reason = (
+            f"{gravity}: the motor cannot hold it; give a motor table with more torque at the "
+            "joint (a smaller gear ratio r, a larger Km or v_max)"
+        )
+        return StabilityReport("unstable", reason, checks, T)
+    worst = max(checks, key=lambda c: c.rho_frozen)
+    where = at(worst)
+    if not np.isfinite(worst.rho_frozen) or worst.rho_frozen > 1.0 + MARGINAL:
         bad = [j.name for j in worst.joints if j.rho > 1.0 + MARGINAL]
         fast = [j.name for j in worst.joints if j.ratio < 2.0]
         detail = ""
@@ -391,16 +449,36 @@ def check_loop(
         elif fast:
             detail = f"; velocity loop faster than 2 T on {', '.join(fast)}"
         reason = (
-            f"the linearised loop grows {where} (spectral radius {worst.rho:.6f} > 1){detail}: "
-            "lower kd and kp or alpha, or use controller.gains: auto"
+            f"with the estimator frozen the linearised loop grows {where} (spectral radius "
+            f"{worst.rho_frozen:.6f} > 1){detail}: lower kd and kp, or use controller.gains: auto"
         )
         return StabilityReport("unstable", reason, checks, T)
-    if worst.rho > 1.0 - MARGINAL:
+    if worst.rho_frozen > 1.0 - MARGINAL:
         reason = (
-            f"the linearised loop is marginal {where} (spectral radius {worst.rho:.9f}): a mode "
-            "neither decays nor grows, e.g. the null space of a redundant arm "
+            f"the linearised loop is marginal {where} (spectral radius {worst.rho_frozen:.9f}): a "
+            "mode neither decays nor grows, e.g. the null space of a redundant arm "
             "(controller.null_space.gain)"
         )
         return StabilityReport("marginal", reason, checks, T)
-    reason = f"every configuration checked decays (largest spectral radius {worst.rho:.6f})"
+    if weakest.headroom < HEADROOM_MIN:
+        reason = (
+            f"{gravity}: less than {100 * HEADROOM_MIN:.0f} % of its range is left to move it, "
+            "so the loop may saturate; a motor table with more torque at the joint removes the "
+            "doubt"
+        )
+        return StabilityReport("at risk", reason, checks, T)
+    adaptive = max(checks, key=lambda c: c.rho)
+    if adaptive.rho > 1.0 + MARGINAL:
+        reason = (
+            f"with the estimator frozen every configuration decays (largest spectral radius "
+            f"{worst.rho_frozen:.6f}), but with the adaptation linearised at the centre of its "
+            f"sets the loop grows {at(adaptive)} (spectral radius {adaptive.rho:.6f}): the "
+            "estimator may still settle, by learning a feedback through its premise, or the run "
+            "may chatter and diverge; a lower alpha removes the doubt"
+        )
+        return StabilityReport("at risk", reason, checks, T)
+    reason = (
+        f"every configuration checked decays, with the estimator frozen (largest spectral radius "
+        f"{worst.rho_frozen:.6f}) and with its adaptation linearised ({adaptive.rho:.6f})"
+    )
     return StabilityReport("stable", reason, checks, T)

@@ -38,13 +38,15 @@ class InitialState(Section):
     """The state at t = 0: at rest, currents zero.
 
     ``q`` gives the joint positions directly (or ``neutral``: the URDF's neutral configuration,
-    moved inside the limits); otherwise they come from inverse kinematics of the path's first
-    point, started from ``ik_seed`` (which picks the branch, e.g. the SCARA's elbow ``q2 > 0``)
-    or from the neutral configuration. With a relative trajectory (which starts where the tool
-    is), the default is ``neutral``.
+    moved inside the limits; or ``ready``: a well-conditioned configuration found by
+    :func:`voltarm.robot.reach.ready_configurations`, away from the joint limits, from which the
+    whole relative path is reachable); otherwise they come from inverse kinematics of the path's
+    first point, started from ``ik_seed`` (which picks the branch, e.g. the SCARA's elbow ``q2 >
+    0``) or from the neutral configuration. With a relative trajectory (which starts where the
+    tool is), the default is ``ready``.
     """
 
-    q: list[float] | Literal["neutral"] | None = None  # [rad, m]
+    q: list[float] | Literal["neutral", "ready"] | None = None  # [rad, m]
     ik_seed: list[float] | None = None  # [rad, m]
 
     @model_validator(mode="after")

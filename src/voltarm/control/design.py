@@ -33,8 +33,8 @@ default) is the paper's law exactly; the shipped SCARA configs keep it.
    max tau_e)`` keeps the worst-case loop gain well below the 1 at which such a delayed integrator
    oscillates.
 4. A redundant arm (more joints than task coordinates) gets a critically damped posture in the
-   null space at a fifth of the velocity loop's rate: ``k_null = (kd / 10)^2``, ``d_null = kd /
-   5``.
+   null space at a fifth of the velocity loop's rate, stiff enough for gravity not to pull the
+   self-motion away: ``k_null = (kd / 5)^2``, ``d_null = 2 kd / 5``.
 5. The sampled-data loop linearised at the start and along the path
    (:mod:`voltarm.analysis.stability`) must decay, also in the worst case of the estimator
    (``sum_l w_l^2 = 1``). While it does not, the bandwidth is scaled by the next factor of
@@ -164,8 +164,8 @@ def auto_gains(
     kp = float(fixed.get("kp", kd * kd / 4.0))
     alpha = float(fixed.get("alpha", ALPHA_RATE * T / (T + tau_e)))
     redundant = task.m < robot.nv
-    k_null = float(fixed.get("k_null", (kd / 10.0) ** 2 if redundant else 0.0))
-    d_null = float(fixed.get("d_null", kd / 5.0 if redundant else 0.0))
+    k_null = float(fixed.get("k_null", (kd / 5.0) ** 2 if redundant else 0.0))
+    d_null = float(fixed.get("d_null", 2.0 * kd / 5.0 if redundant else 0.0))
     qs = [np.asarray(q0, dtype=float), *[np.asarray(q, dtype=float) for q in configurations]]
     rule_values = (kp, kd, alpha, k_null, d_null)
     factor = 1.0
@@ -185,7 +185,7 @@ def auto_gains(
         checks = [check_at(robot, motors, task, T, q, gains) for q in qs]
         rho = max(c.rho for c in checks)
         rho_worst = max(c.rho_worst for c in checks)
-        if rho_worst < 1.0 and rho < 1.0:
+        if max(c.rho_frozen for c in checks) < 1.0 and rho < 1.0 and rho_worst < 1.0:
             break
     backoffs = FACTORS.index(factor)
 
@@ -194,14 +194,14 @@ def auto_gains(
 
     parts = [
         "Sigma "
-        + ("from the config" if "voltage_scale" in fixed else "= r R (D_ii + J/r^2)/Km at q0"),
+        + ("from the config" if "voltage_scale" in fixed else "= diag(r R/Km) (D + J/r^2) at q0"),
         said("kd", f"{KAPPA}/(T/2 + L/R)", kd, " 1/s"),
         said("kp", "kd^2/4", kp, " 1/s^2"),
         said("alpha", f"{ALPHA_RATE} T/(T + L/R)", alpha, ""),
     ]
     if redundant:
-        parts.append(said("k_null", "(kd/10)^2", k_null, " 1/s^2"))
-        parts.append(said("d_null", "kd/5", d_null, " 1/s"))
+        parts.append(said("k_null", "(kd/5)^2", k_null, " 1/s^2"))
+        parts.append(said("d_null", "2 kd/5", d_null, " 1/s"))
     rule = "; ".join(parts) + (
         f"; the rule's bandwidth scaled by {factor:g} for the linearised check to decay"
         if factor != 1.0

@@ -77,3 +77,37 @@ def check_path(
         sig.append(s)
         res.append(err)
     return PathCheck(np.asarray(times), np.array(qs), np.array(sig), np.array(res))
+
+
+def ready_configurations(
+    task: Task, samples: int = 400, seed: int = 0, margin: float = 0.1, count: int = 8
+) -> list[FloatArray]:
+    """Candidate starting configurations, best first: the neutral one and a seeded sample inside
+    the joint limits, ranked by the smallest singular value of the task Jacobian.
+
+    A candidate keeps ``margin`` (a share of each joint's range) from every limit; a joint without
+    limits is sampled in ``[-pi, pi]``. The ranking prefers dexterity (a large smallest singular
+    value: far from singularities, the tool point off every joint axis); the caller keeps the
+    first from which its path is reachable.
+
+    Args:
+        task: The tracked coordinates.
+        samples: Random configurations tried.
+        seed: Their seed (the result is deterministic).
+        margin: Distance kept from the limits, as a share of each range.
+        count: How many candidates to return.
+    """
+    robot = task.robot
+    lower = np.where(np.isfinite(robot.lower_limits), robot.lower_limits, -np.pi)
+    upper = np.where(np.isfinite(robot.upper_limits), robot.upper_limits, np.pi)
+    span = upper - lower
+    lo, hi = lower + margin * span, upper - margin * span
+    rng = np.random.default_rng(seed)
+    candidates = [np.clip(robot.neutral(), lo, hi)]
+    candidates += list(rng.uniform(lo, hi, size=(samples, robot.nv)))
+    scored = []
+    for q in candidates:
+        _, _, J = task.kinematics(q)
+        scored.append((float(np.linalg.svd(J, compute_uv=False)[-1]), q))
+    scored.sort(key=lambda item: -item[0])
+    return [q for _, q in scored[:count]]
