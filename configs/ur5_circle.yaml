@@ -11,15 +11,12 @@ robot:
 task: {type: position}
 controller:
   type: fuzzy_task_space
-  kp: 388.0
-  kd: 108.0
-  alpha: 0.05                   # lower than the SCARA's: the wrist gears (r = 0.23) make its
-                                #   motors 20 times more responsive to voltage
+  gains: auto                   # kp, kd, alpha, the voltage scale and the null-space posture
+                                #   from the nominal model and T (voltarm check shows them)
   jacobian_scale: 0.8
   premise: joint                # 3 task coordinates, 6 motors: projections Jh^+ e, ...
   inverse: dls
   damping: 0.01                 # [m/rad]
-  null_space: {gain: 20.0}      # [V/rad], back to the initial posture
   membership: {e: 0.1, ed: 0.5, edd: 5.0}
 trajectory:
   type: circle

@@ -21,9 +21,7 @@ motors:                        # the reference motor with a 100:1 gear on every 
   v_max: 40.0
 controller:
   type: fuzzy_task_space
-  kp: 388.0
-  kd: 60.0                      # lower than the paper's 108 and alpha lower than 0.285: the
-  alpha: 0.02                   #   orientation rows of Jh^-1 amplify the noisy edd estimate
+  gains: auto                   # kp, kd, alpha and the voltage scale from the nominal model and T
   jacobian_scale: 0.8
   premise: task                 # (e_i, ed_i, edd_i): x, y, z [m], then rx, ry, rz [rad]
   inverse: exact
