@@ -1,8 +1,8 @@
 # The paper's controller on the 7-joint Franka Panda of example-robot-data (fingers locked), a
 # redundant arm on a 3-D position task:
 # the circle of eq. 33 in size and speed (radius 0.1 m, 6 s a lap), placed where the tool starts.
-# Measured (voltarm run, 12 s): RMS error 2nd half 0.497 mm, max 0.715 mm, max voltage after
-# 0.1 s 11.1 V, no saturation.
+# Measured (voltarm run, 12 s, gains: auto): RMS error 2nd half 0.011 mm, max 0.017 mm, max
+# voltage after 0.1 s 11.1 V, no saturation (hand-tuned before gains: auto existed: 0.497 mm).
 name: panda_circle
 description: "Panda, position task (3 of 7 DOF, redundant), relative circle, default motors"
 robot:

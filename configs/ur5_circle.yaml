@@ -1,7 +1,8 @@
 # The paper's controller on the UR5 of example-robot-data (6 joints) tracking a 3-D position task:
 # the circle of eq. 33 in size and speed (radius 0.1 m, 6 s a lap), placed where the tool starts.
-# Measured (voltarm run, 12 s): RMS error 2nd half 0.465 mm, max 0.657 mm, max voltage after
-# 0.1 s 12.4 V, no saturation.
+# Measured (voltarm run, 12 s, gains: auto): RMS error 2nd half 0.032 mm, max 0.047 mm, max
+# voltage after 0.1 s 12.4 V, no saturation (with the paper's kp, kd and alpha = 0.05, hand-tuned
+# before gains: auto existed: 0.465 mm).
 name: ur5_circle
 description: "UR5, position task (3 of 6 DOF), relative circle, default motors"
 robot:

@@ -1,8 +1,11 @@
 # The paper's controller on the UR5 of example-robot-data with a 6-D task: the tool follows the
 # circle of eq. 33 in size and speed (placed where it starts) and keeps its initial orientation
 # (orientation error from the SO(3) log). Square 6 x 6 Jacobian: exact inverse, task premise.
-# Measured (voltarm run, 12 s): position RMS error 2nd half 2.27 mm (max 2.75 mm), orientation
-# RMS 0.37 mrad (max 0.53 mrad), max voltage after 0.1 s 11.8 V, no saturation.
+# Default motors (gears sized from the URDF's effort limits). Measured (voltarm run, 12 s, gains:
+# auto): position RMS error 2nd half 0.040 mm (max 0.056 mm), orientation RMS 0.044 mrad (max
+# 0.066 mrad), max voltage after 0.1 s 13.0 V, no saturation. Before gains: auto, the same task
+# needed 100:1 gears and hand-lowered gains (kd = 60, alpha = 0.02) and tracked at 2.27 mm and
+# 0.37 mrad.
 name: ur5_pose
 description: "UR5, full pose task (6 of 6 DOF), relative circle, fixed orientation"
 robot:
@@ -10,15 +13,6 @@ robot:
   initial:
     q: [0.0, -1.3, 1.6, -1.9, -1.5708, 0.0]   # elbow up, wrist down, away from singularities
 task: {type: pose}             # orientation: the initial tool orientation
-motors:                        # the reference motor with a 100:1 gear on every joint: with the
-  R: 1.6                       #   default gears (sized from the URDF's effort limits, r = 0.23
-  L: 4.8e-3                    #   on the wrists) wrist 3 is so light (reflected inertia
-  Kb: 0.26                     #   0.004 kg m^2) that the loop at T = 1 ms chatters
-  Km: 0.26
-  J: 2.0e-4
-  B: 1.0e-3
-  r: 0.01
-  v_max: 40.0
 controller:
   type: fuzzy_task_space
   gains: auto                   # kp, kd, alpha and the voltage scale from the nominal model and T
