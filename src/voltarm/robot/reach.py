@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from voltarm.errors import TrajectoryError
 from voltarm.robot.task import Task
+
+if TYPE_CHECKING:
+    from voltarm.robot.model import Robot
 
 FloatArray = np.ndarray
 
@@ -86,9 +90,10 @@ def ready_configurations(
     the joint limits, ranked by the smallest singular value of the task Jacobian.
 
     A candidate keeps ``margin`` (a share of each joint's range) from every limit; a joint without
-    limits is sampled in ``[-pi, pi]``. The ranking prefers dexterity (a large smallest singular
-    value: far from singularities, the tool point off every joint axis); the caller keeps the
-    first from which its path is reachable.
+    limits is sampled in ``[-pi, pi]``. Candidates whose task point is above the first joint
+    (not down through the table the arm stands on) come first when there are any; among them the
+    ranking prefers dexterity (a large smallest singular value: far from singularities, the tool
+    point off every joint axis). The caller keeps the first from which its path is reachable.
 
     Args:
         task: The tracked coordinates.
@@ -105,9 +110,21 @@ def ready_configurations(
     rng = np.random.default_rng(seed)
     candidates = [np.clip(robot.neutral(), lo, hi)]
     candidates += list(rng.uniform(lo, hi, size=(samples, robot.nv)))
+    base_height = _first_joint_height(robot)
     scored = []
     for q in candidates:
-        _, _, J = task.kinematics(q)
-        scored.append((float(np.linalg.svd(J, compute_uv=False)[-1]), q))
-    scored.sort(key=lambda item: -item[0])
-    return [q for _, q in scored[:count]]
+        X, _, J = task.kinematics(q)
+        above = bool(X[2] > base_height)
+        scored.append((above, float(np.linalg.svd(J, compute_uv=False)[-1]), q))
+    scored.sort(key=lambda item: (not item[0], -item[1]))
+    return [q for _, _, q in scored[:count]]
+
+
+def _first_joint_height(robot: Robot) -> float:
+    """Height [m] of the first moving joint's origin in the world (at the neutral configuration)."""
+    import pinocchio as pin
+
+    model = robot.model
+    data = model.createData()
+    pin.forwardKinematics(model, data, robot.neutral())
+    return float(data.oMi[1].translation[2]) if model.njoints > 1 else 0.0
