@@ -100,7 +100,7 @@ def ready_configurations(
         samples: Random configurations tried.
         seed: Their seed (the result is deterministic).
         margin: Distance kept from the limits, as a share of each range.
-        count: How many candidates to return.
+        count: How many candidates to return of each kind (above the first joint, and not).
     """
     robot = task.robot
     lower = np.where(np.isfinite(robot.lower_limits), robot.lower_limits, -np.pi)
@@ -116,8 +116,10 @@ def ready_configurations(
         X, _, J = task.kinematics(q)
         above = bool(X[2] > base_height)
         scored.append((above, float(np.linalg.svd(J, compute_uv=False)[-1]), q))
-    scored.sort(key=lambda item: (not item[0], -item[1]))
-    return [q for _, _, q in scored[:count]]
+    scored.sort(key=lambda item: -item[1])
+    above = [q for up, _, q in scored if up]
+    below = [q for up, _, q in scored if not up]
+    return above[:count] + below[:count]
 
 
 def _first_joint_height(robot: Robot) -> float:
