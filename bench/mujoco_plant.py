@@ -90,7 +90,7 @@ class MujocoArm:
         self.xml = mjcf(robot, motors, sampling_period / substeps)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         # dcmotor computes its force from the current at the end of the step ("actearly"); the
-        # continuous model of scara.md §1 uses the present current, as voltarm does.
+        # continuous model of docs/model.md uses the present current, as voltarm does.
         self.model.actuator_actearly[:] = 0
         self.data = mujoco.MjData(self.model)
         self.substeps = substeps

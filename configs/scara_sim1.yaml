@@ -1,4 +1,4 @@
-# Simulation 1 of the paper (scara.md §4): the circle of eq. 33 on the electrically driven SCARA,
+# Simulation 1 of the paper (docs/scara.md#simulations): the circle of eq. 33 on the electrically driven SCARA,
 # kinematic uncertainty Jh = 0.8 J, no disturbance. 12 s = two laps at T = 1 ms.
 # Measured (voltarm run): RMS error 2nd half 0.162 mm, max 0.197 mm, max voltage after 0.1 s 8.6 V.
 name: scara_sim1
@@ -10,7 +10,7 @@ robot:
   end_effector: tool0
   locked_joints: {joint4: 0.0}
   initial:
-    ik_seed: [0.0, 1.0, 0.2]     # elbow q2 > 0 (scara.md §2)
+    ik_seed: [0.0, 1.0, 0.2]     # elbow q2 > 0 (docs/scara.md)
 
 motors: ../robots/scara/motors.yaml
 

@@ -10,7 +10,7 @@ robot:
   end_effector: tool0
   locked_joints: {joint4: 0.0}
   initial:
-    ik_seed: [0.0, 1.0, 0.2]     # elbow q2 > 0 (scara.md §2)
+    ik_seed: [0.0, 1.0, 0.2]     # elbow q2 > 0 (docs/scara.md)
 
 motors: ../robots/scara/motors.yaml
 

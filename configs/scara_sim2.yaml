@@ -1,4 +1,4 @@
-# Simulation 2 of the paper (scara.md §4): Simulation 1 with a pulse-train disturbance on every
+# Simulation 2 of the paper (docs/scara.md#simulations): Simulation 1 with a pulse-train disturbance on every
 # motor (period 2 s, 2 V, delay 0.7 s, width 30 %), alpha, kd, kp as in the paper. 12 s, T = 1 ms.
 # Measured (voltarm run): RMS error 2nd half 0.300 mm, max 0.719 mm, max voltage after 0.1 s 11.0 V.
 name: scara_sim2
@@ -10,7 +10,7 @@ robot:
   end_effector: tool0
   locked_joints: {joint4: 0.0}
   initial:
-    ik_seed: [0.0, 1.0, 0.2]     # elbow q2 > 0 (scara.md §2)
+    ik_seed: [0.0, 1.0, 0.2]     # elbow q2 > 0 (docs/scara.md)
 
 motors: ../robots/scara/motors.yaml
 

@@ -1,4 +1,4 @@
-"""The closed-form SCARA of shared/reference/scara.md §2, written by hand (independent truth)."""
+"""The closed-form SCARA of docs/scara.md, written by hand (independent truth)."""
 
 from __future__ import annotations
 

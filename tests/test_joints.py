@@ -29,7 +29,7 @@ from voltarm.sim import simulate
 from voltarm.trajectories import Line
 
 PENDULUM = "double_pendulum_continuous"
-# A motor table written out here (scara.md §2's motor, a lighter gear for a 0.3 kg pendulum).
+# A motor table written out here (docs/scara.md's motor, a lighter gear for a 0.3 kg pendulum).
 MOTOR = dict(R=1.6, L=4.8e-3, Kb=0.26, Km=0.26, J=2e-4, B=1e-3, r=0.1, v_max=40.0)
 
 
@@ -128,7 +128,7 @@ def _raw_rk4(
     steps: int,
 ) -> np.ndarray:  # fmt: skip
     """The electric arm's RK4 written here on the unconverted model: the state holds the angles,
-    Pinocchio gets (cos, sin); rotor inertia J / r^2 as armature (scara.md §1)."""
+    Pinocchio gets (cos, sin); rotor inertia J / r^2 as armature (docs/model.md)."""
     model = pin.Model(model)  # the fixture's model keeps no armature
     data = model.createData()
     model.armature = np.array(motors.J / motors.r**2)
@@ -394,7 +394,7 @@ def test_a_joint_the_kernels_do_not_cover_takes_the_pinocchio_path(tmp_path: Pat
         arm = ElectricArm(robot, motors)
     assert arm.backend == "pinocchio" and arm.kernel_model is None
     assert "Pinocchio backend instead of the compiled one" in arm.backend_reason
-    # its derivative is Pinocchio's ABA with the rotors as armature (scara.md §1)
+    # its derivative is Pinocchio's ABA with the rotors as armature (docs/model.md)
     x = arm.initial_state([0.3, -0.7], [0.5, 1.0], [1.0, -2.0])
     model = pin.Model(robot.model)
     model.armature = np.array(motors.J / motors.r**2)

@@ -1,6 +1,6 @@
 """The paper's two simulations at full length (12 s each) against its stated behaviour:
 voltages below 40 V after the start, tracking error well under a millimetre in the second lap,
-and far larger error with adaptation switched off (scara.md §4)."""
+and far larger error with adaptation switched off (docs/scara.md#simulations)."""
 
 from __future__ import annotations
 

@@ -8,12 +8,12 @@ import pytest
 import scara_closed_form as cf
 from voltarm import ElectricArm, MotorBank
 
-# scara.md §2 motor table, written out here rather than read from the code under test.
+# docs/scara.md motor table, written out here rather than read from the code under test.
 R, L, KB, KM, J, B, GEAR = 1.6, 4.8e-3, 0.26, 0.26, 2e-4, 1e-3, 0.01
 
 
 def closed_form_derivative(x: np.ndarray, v: np.ndarray, phi: np.ndarray) -> np.ndarray:
-    """scara.md §1 first form: (J/r + r D) qdd = Km I - (B/r + r C) qd - r G."""
+    """docs/model.md first form: (J/r + r D) qdd = Km I - (B/r + r C) qd - r G."""
     q, qd, i = x[:3], x[3:6], x[6:]
     lhs = J / GEAR * np.eye(3) + GEAR * cf.mass_matrix(q)
     rhs = KM * i - B / GEAR * qd - GEAR * cf.coriolis(q, qd) - GEAR * cf.gravity(q)

@@ -88,7 +88,7 @@ def test_export_command_writes_the_chosen_frame_rate(scara_run: Path, tmp_path: 
 
 
 def _scara_points(q: np.ndarray) -> dict[str, np.ndarray]:
-    """Middles of link1 and link2 from the URDF's numbers (scara.md §2)."""
+    """Middles of link1 and link2 from the URDF's numbers (docs/scara.md)."""
     q1, q2 = q[0], q[1]
     elbow = np.array([0.7 * np.cos(q1), 0.7 * np.sin(q1), 0.5])
     return {

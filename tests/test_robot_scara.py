@@ -1,4 +1,4 @@
-"""The SCARA URDF through Pinocchio against the closed form of scara.md §2, at 200 random states."""
+"""The SCARA URDF through Pinocchio against docs/scara.md's closed form, at 200 random states."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-# Motor table of the reference SCARA (shared/reference/scara.md §2): one geared permanent-magnet
+# Motor table of the reference SCARA (docs/scara.md): one geared permanent-magnet
 # DC motor per active joint (joint1, joint2, joint3). A scalar applies to every joint; a list gives
 # one value per joint, in the order of the model's active joints.
 R: 1.6        # armature resistance [ohm]

@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!--
-  The reference SCARA of voltarm (RRP + locked wrist), as specified in shared/reference/scara.md §2.
+  The reference SCARA of voltarm (RRP + locked wrist), as specified in docs/scara.md.
   World frame at the base, z up. Units: m, kg, kg m^2, rad, N m (N), rad/s (m/s).
   Inertias are those of uniform thin rods along x (Iyy = Izz = m a^2 / 12 about the COM, Ixx = 0);
   only Izz enters the dynamics, because joints 1 and 2 both turn about z.

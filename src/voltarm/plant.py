@@ -1,6 +1,6 @@
 """The electrically driven arm: rigid body (Pinocchio) plus motor bank, state ``x = [q, qd, I]``.
 
-Eliminating the motor shaft from the paper's eqs. (1)-(5) gives (``shared/reference/scara.md`` §1;
+Eliminating the motor shaft from the paper's eqs. (1)-(5) gives (``docs/model.md``;
 the paper's eq. (7) has sign and bracket typos, this is the correct form):
 
     (J r^-1 + r D) qdd = Km I - (B r^-1 + r C) qd - r G
@@ -186,7 +186,7 @@ class ElectricArm:
     # --- dynamics -----------------------------------------------------------------------------
 
     def derivative(self, x: FloatArray, v: FloatArray, phi: FloatArray) -> FloatArray:
-        """State derivative ``xdot = [qd, qdd, dI/dt]`` (scara.md §1; paper eq. 6, corrected).
+        """State derivative ``xdot = [qd, qdd, dI/dt]`` (docs/model.md; paper eq. 6, corrected).
 
         Args:
             x: State ``[q, qd, I]`` (rad or m, rad/s or m/s, A). Not checked: hot path.
@@ -287,7 +287,7 @@ class ElectricArm:
             return x_new, 2
         return x_new, 0
 
-    # --- energy (for the power balance of scara.md §1) ----------------------------------------
+    # --- energy (for the power balance of docs/model.md) ----------------------------------------
 
     def stored_energy(self, x: FloatArray) -> float:
         """Kinetic (links and rotors) + potential + magnetic energy [J] of the plant's bodies."""

@@ -23,7 +23,7 @@ from voltarm.errors import ConfigError, MotorParameterError
 
 FloatArray = np.ndarray
 
-#: The reference motor of scara.md §2 (the gear ratio r is chosen per joint by
+#: The reference motor of docs/scara.md (the gear ratio r is chosen per joint by
 #: :meth:`MotorBank.for_effort_limits`).
 REFERENCE_MOTOR: dict[str, float] = {
     "R": 1.6,
@@ -203,7 +203,7 @@ class MotorBank:
         reference: Mapping[str, float] | None = None,
     ) -> MotorBank:
         """The documented default for an arm without a motor table: the reference motor of
-        scara.md §2 on every joint, with the gear ratio chosen so that the stall torque at the
+        docs/scara.md on every joint, with the gear ratio chosen so that the stall torque at the
         amplifier limit, ``Km v_max / (R r)``, equals the joint's effort limit in the URDF.
 
         For the SCARA (650 N m) this gives r = 0.01, its own table.

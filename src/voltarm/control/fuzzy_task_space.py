@@ -1,5 +1,5 @@
 """The paper's controller: discrete-time, model-free task-space voltage control with an adaptive
-fuzzy estimator of the lumped uncertainty (paper sections 3-4; ``scara.md`` §3).
+fuzzy estimator of the lumped uncertainty (paper sections 3-4; ``docs/controller.md``).
 
 At tick k, from the measured ``q, qd`` and the desired ``X_d, V_d, A_d`` at ``t = k T``:
 
@@ -60,7 +60,7 @@ class MembershipSet(BaseModel):
 
 
 class Memberships(BaseModel):
-    """Membership sets of the three inputs (defaults of scara.md §3, task-space units)."""
+    """Membership sets of the three inputs (defaults of docs/controller.md, task-space units)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 

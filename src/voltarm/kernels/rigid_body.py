@@ -7,7 +7,7 @@ axes, placements, inertias, armature) and compute, without leaving compiled code
 
 - :func:`aba`: the articulated-body algorithm (Featherstone), joint accelerations from torques;
 - :func:`frame_kinematics`: the world pose of a frame and its world-aligned Jacobian;
-- :func:`electric_rk4`: RK4 steps of the electrically driven arm (scara.md §1).
+- :func:`electric_rk4`: RK4 steps of the electrically driven arm (docs/model.md).
 
 The model travels as named tuples of arrays (:class:`Tree`, :class:`Circuit`) and the scratch
 memory as a :class:`Workspace` allocated once per run, so the inner loops neither allocate nor
@@ -62,7 +62,7 @@ class Tree(NamedTuple):
 
 
 class Circuit(NamedTuple):
-    """Per-joint coefficients of the motor circuits and joint friction (scara.md §1).
+    """Per-joint coefficients of the motor circuits and joint friction (docs/model.md).
 
     Attributes:
         km_r: ``Km / r`` [N m/A]. b_r2: ``B / r^2`` [N m s/rad]. kb_r: ``Kb / r`` [V s/rad].
@@ -566,7 +566,7 @@ def frame_kinematics(
 def _electric_derivative_into(
     x: np.ndarray, u: np.ndarray, tree: Tree, circuit: Circuit, ws: Workspace, out: np.ndarray
 ) -> None:  # pragma: no cover - compiled
-    """``out = xdot`` of the electric arm for the circuit input ``u = v - phi`` (scara.md §1)."""
+    """``out = xdot`` of the electric arm for the circuit input ``u = v - phi`` (docs/model.md)."""
     n = u.shape[0]
     tau = ws.tau
     for k in range(n):
@@ -585,7 +585,7 @@ def _electric_derivative_into(
 def electric_derivative(
     x: np.ndarray, u: np.ndarray, tree: tuple, circuit: tuple
 ) -> np.ndarray:  # pragma: no cover - compiled
-    """``xdot`` of the electric arm for the circuit input ``u = v - phi`` (scara.md §1).
+    """``xdot`` of the electric arm for the circuit input ``u = v - phi`` (docs/model.md).
 
     The entry points called from Python (this one, :func:`electric_rk4`,
     :func:`electric_advance`) take the :class:`Tree` and the :class:`Circuit` as plain tuples:

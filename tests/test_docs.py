@@ -1,0 +1,101 @@
+"""docs/: the generated reference up to date, links valid, no references outside the repo."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from voltarm.config.reference import COMMAND, render
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# Built from pieces so that this file does not match its own check.
+FORBIDDEN = ("shared" + "/reference", ".." + "/shared", "scara" + ".md §")
+
+
+def _tracked() -> list[Path]:
+    try:
+        out = subprocess.run(
+            ["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True
+        ).stdout
+    except (OSError, subprocess.CalledProcessError):
+        pytest.skip("not a git checkout")
+    return [ROOT / name for name in out.splitlines() if (ROOT / name).is_file()]
+
+
+def _text(path: Path) -> str | None:
+    try:
+        return path.read_text(encoding="utf-8")
+    except (UnicodeDecodeError, OSError):
+        return None  # binary
+
+
+def test_config_reference_matches_the_schema() -> None:
+    committed = (ROOT / "docs" / "config.md").read_text(encoding="utf-8")
+    assert committed == render(), (
+        f"docs/config.md differs from the schema; rewrite it with `{COMMAND}` "
+        "(from the repository root, PYTHONPATH=src) and commit it"
+    )
+
+
+def test_no_file_refers_outside_the_repository() -> None:
+    hits = []
+    for path in _tracked():
+        text = _text(path)
+        if text is None:
+            continue
+        for number, line in enumerate(text.splitlines(), start=1):
+            if any(bad in line for bad in FORBIDDEN):
+                hits.append(f"{path.relative_to(ROOT)}:{number}: {line.strip()}")
+    assert not hits, "references to a specification outside the repository:\n" + "\n".join(hits)
+
+
+def _slug(heading: str) -> str:
+    """GitHub's anchor of a markdown heading."""
+    text = re.sub(r"[^\w\- ]", "", heading.strip().lower())
+    return text.replace(" ", "-")
+
+
+def _anchors(path: Path) -> set[str]:
+    text = re.sub(r"```.*?```", "", path.read_text(encoding="utf-8"), flags=re.S)
+    return {_slug(m.group(1)) for m in re.finditer(r"^#+\s+(.*)$", text, flags=re.M)}
+
+
+def _pages() -> list[Path]:
+    return [*sorted((ROOT / "docs").glob("*.md")), ROOT / "README.md"]
+
+
+@pytest.mark.parametrize("page", _pages(), ids=lambda p: str(p.relative_to(ROOT)))
+def test_relative_links_point_at_existing_files(page: Path) -> None:
+    text = re.sub(r"```.*?```", "", page.read_text(encoding="utf-8"), flags=re.S)
+    text = re.sub(r"`[^`\n]*`", "", text)
+    broken = []
+    for match in re.finditer(r"\]\(([^)\s]+)\)", text):
+        target = match.group(1)
+        if re.match(r"^[a-z][a-z0-9+.-]*:", target):  # http:, https:, mailto:
+            continue
+        file_part, _, anchor = target.partition("#")
+        dest = page if not file_part else (page.parent / file_part).resolve()
+        if not dest.exists():
+            broken.append(f"{target}: no file {dest}")
+        elif anchor and dest.suffix == ".md" and anchor not in _anchors(dest):
+            broken.append(f"{target}: no heading #{anchor} in {dest.name}")
+    assert not broken, f"broken links in {page.relative_to(ROOT)}:\n" + "\n".join(broken)
+
+
+def test_every_docs_page_named_in_the_repository_exists() -> None:
+    missing = []
+    for path in _tracked():
+        text = _text(path)
+        if text is None:
+            continue
+        for match in re.finditer(r"\bdocs/([\w.-]+\.md)(#[\w-]+)?", text):
+            page = ROOT / "docs" / match.group(1)
+            if not page.exists():
+                missing.append(f"{path.relative_to(ROOT)}: {match.group(0)}")
+            elif match.group(2) and match.group(2)[1:] not in _anchors(page):
+                missing.append(f"{path.relative_to(ROOT)}: {match.group(0)} (no such heading)")
+    assert not missing, "references to missing docs pages or headings:\n" + "\n".join(missing)
