@@ -456,3 +456,20 @@ def test_info_takes_a_robot_name(name: str, capsys: pytest.CaptureFixture[str]) 
     assert f"active     {robot.nv} joints" in out and f"task frame {robot.end_effector}" in out
     if name != "ur5":
         assert "continuous" in out and "-inf" in out
+
+
+def test_a_multi_dof_joint_is_refused_with_advice_that_can_be_followed(tmp_path: Path) -> None:
+    urdf = tmp_path / "planar.urdf"
+    urdf.write_text(
+        '<robot name="p"><link name="base"/>'
+        '<joint name="slide" type="planar"><parent link="base"/><child link="a"/>'
+        '<axis xyz="0 0 1"/></joint><link name="a"><inertial><mass value="1"/>'
+        '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        "</robot>"
+    )
+    with pytest.raises(
+        UnsupportedJointError, match=r"'slide' is a JointModelPlanar.*type=\"fixed\""
+    ):
+        Robot.from_urdf(urdf, "a")
+    with pytest.raises(UnsupportedJointError, match=r"cannot lock joint 'slide'.*type=\"fixed\""):
+        Robot.from_urdf(urdf, "a", {"slide": 0.0})

@@ -393,7 +393,8 @@ class Robot:
             joint = full.joints[jid]
             if joint.nq != 1:
                 raise UnsupportedJointError(
-                    f"cannot lock joint {name!r} at a scalar value: it has {joint.nq} coordinates"
+                    f"cannot lock joint {name!r} at a scalar value: it has {joint.nq} coordinates; "
+                    'make it type="fixed" in the URDF instead'
                 )
             lower = full.lowerPositionLimit[joint.idx_q]
             upper = full.upperPositionLimit[joint.idx_q]
@@ -460,10 +461,12 @@ class Robot:
             joint = m.joints[jid]
             short = joint.shortname()
             if joint.nq != 1 or joint.nv != 1:
+                what = {"JointModelFreeFlyer": "a floating base"}.get(short, f"a {short}")
                 raise UnsupportedJointError(
-                    f"joint {m.names[jid]!r} is a {short} with nq={joint.nq}, nv={joint.nv}; "
-                    "voltarm drives revolute, continuous and prismatic joints "
-                    f"(lock it: locked_joints: {{{m.names[jid]}: value}})"
+                    f"joint {m.names[jid]!r} is {what} with nq={joint.nq}, nv={joint.nv}: one "
+                    "motor cannot drive it and one value cannot lock it; voltarm drives fixed-base "
+                    'arms of revolute, continuous and prismatic joints: make it type="fixed" in '
+                    "the URDF, or replace it by a chain of 1-DOF joints"
                 )
             i = joint.idx_q
             kind = _KINDS.get(short, short.replace("JointModel", "").lower())
