@@ -114,8 +114,8 @@ def ready_configurations(
     scored = []
     for q in candidates:
         X, _, J = task.kinematics(q)
-        above = bool(X[2] > base_height)
-        scored.append((above, float(np.linalg.svd(J, compute_uv=False)[-1]), q))
+        up = bool(X[2] > base_height)
+        scored.append((up, float(np.linalg.svd(J, compute_uv=False)[-1]), q))
     scored.sort(key=lambda item: -item[1])
     above = [q for up, _, q in scored if up]
     below = [q for up, _, q in scored if not up]
