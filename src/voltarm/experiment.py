@@ -163,12 +163,18 @@ def build_disturbances(
     return out
 
 
-def _path_indices(check: PathCheck, count: int = 4) -> list[int]:
-    """A few instants along the checked path (not the first)."""
+def _path_indices(check: PathCheck, count: int = 16) -> list[int]:
+    """Up to ``count`` instants evenly along the checked path (not the first), without the ones
+    whose configuration repeats an earlier one (a closed path comes back to its start)."""
     n = len(check.times)
     if n < 2:
         return []
-    return sorted({round(i) for i in np.linspace(0, n - 1, count + 1)[1:]})
+    picked: list[int] = []
+    for i in sorted({round(i) for i in np.linspace(0, n - 1, count + 1)[1:]}):
+        seen = [check.q[0], *(check.q[j] for j in picked)]
+        if all(np.max(np.abs(check.q[i] - q)) > 1e-6 for q in seen):
+            picked.append(i)
+    return picked
 
 
 def _along(check: PathCheck | None) -> list[FloatArray]:

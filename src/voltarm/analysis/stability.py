@@ -53,6 +53,8 @@ FloatArray = np.ndarray
 MARGINAL = 1e-9
 #: Share of the amplifier's range that must be left after holding the arm against gravity.
 HEADROOM_MIN = 0.2
+#: Relative smallest singular value below which the task Jacobian counts as singular.
+SINGULAR = 1e-9
 
 
 @dataclass(frozen=True)
@@ -129,6 +131,8 @@ class LoopCheck:
         joints: Each joint's own loop.
         holding: The voltage that holds the arm there against gravity, ``R r G / Km`` [V], (n,).
         v_max: The amplifier limits [V], (n,).
+        sigma_min: The smallest singular value of the task Jacobian there; at a singular one the
+            law's inverse does not exist and the radii are infinite.
     """
 
     q: FloatArray
@@ -139,6 +143,7 @@ class LoopCheck:
     joints: tuple[JointLoop, ...]
     holding: FloatArray
     v_max: FloatArray
+    sigma_min: float = float("nan")
 
     @property
     def headroom(self) -> float:
@@ -377,19 +382,32 @@ def _joint_loops(
 def check_at(
     robot: Robot, motors: MotorBank, task: Task, T: float, q: FloatArray, gains: LoopGains,
     time: float | None = None,
+    plant: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None,
 ) -> LoopCheck:  # fmt: skip
-    """The linearised loop at one configuration (see the module docstring)."""
+    """The linearised loop at one configuration (see the module docstring).
+
+    Args:
+        plant: :func:`linearise_plant` at ``q`` when already computed (it does not depend on
+            the gains).
+    """
     q = np.asarray(q, dtype=float)
-    A, B, Ad, Bd = linearise_plant(robot, motors, q, T)
+    A, B, Ad, Bd = plant if plant is not None else linearise_plant(robot, motors, q, T)
     _, _, Jt = task.kinematics(q)
     Jt = np.array(Jt)
+    _, holding = equilibrium(robot, motors, q)
+    v_max = np.asarray(motors.v_max, dtype=float)
+    sigma_min = float(np.linalg.svd(Jt, compute_uv=False)[-1])
+    exact_square = gains.exact and Jt.shape[0] == Jt.shape[1]
+    if sigma_min <= SINGULAR * max(1.0, float(np.abs(Jt).max())) and (
+        exact_square or gains.damping == 0.0
+    ):
+        inf = float("inf")
+        return LoopCheck(q, time, inf, inf, inf, (), holding, v_max, sigma_min)
     rho_frozen = spectral_radius(closed_loop_matrix(Ad, Bd, Jt, T, gains, 0.0))
     rho = spectral_radius(closed_loop_matrix(Ad, Bd, Jt, T, gains, 1.0 / 8.0))
     rho_worst = spectral_radius(closed_loop_matrix(Ad, Bd, Jt, T, gains, 1.0))
     joints = _joint_loops(robot, A, B, Ad, Bd, Jt, T, gains)
-    _, holding = equilibrium(robot, motors, q)
-    v_max = np.asarray(motors.v_max, dtype=float)
-    return LoopCheck(q, time, rho_frozen, rho, rho_worst, joints, holding, v_max)
+    return LoopCheck(q, time, rho_frozen, rho, rho_worst, joints, holding, v_max, sigma_min)
 
 
 def check_loop(
@@ -400,6 +418,7 @@ def check_loop(
     configurations: Sequence[FloatArray],
     gains: LoopGains,
     times: Sequence[float | None] | None = None,
+    auto: bool = False,
 ) -> StabilityReport:
     """Linearise the closed loop at each configuration and give a verdict.
 
@@ -410,6 +429,7 @@ def check_loop(
         configurations: Where to linearise (the initial one first).
         gains: The law's numbers.
         times: The path time of each configuration (None for the start).
+        auto: The gains come from ``gains: auto`` (the advice then differs).
 
     Returns:
         The report; ``verdict`` is ``"unstable"`` when, with the estimator frozen, any
@@ -424,6 +444,21 @@ def check_loop(
     def at(check: LoopCheck) -> str:
         return "at the start" if check.time is None else f"on the path at t = {check.time:.3g} s"
 
+    hint = (
+        "the rule of gains: auto found no bandwidth at which it decays; set kp, kd and alpha "
+        "lower by hand, or look at the motors and the task"
+        if auto
+        else "lower kd and kp, or use controller.gains: auto"
+    )
+    singular = [c for c in checks if not np.isfinite(c.rho_frozen)]
+    if singular:
+        c = singular[0]
+        reason = (
+            f"the task Jacobian is singular {at(c)} (smallest singular value {c.sigma_min:.3g}): "
+            "the law's Jh^-1 does not exist there; start elsewhere (robot.initial), choose a task "
+            "frame off the joint axes, or use controller.inverse: dls with a damping"
+        )
+        return StabilityReport("unstable", reason, checks, T)
     weakest = min(checks, key=lambda c: c.headroom)
     ratio = np.abs(weakest.holding) / weakest.v_max
     i_weak = int(np.argmax(ratio))
@@ -439,8 +474,7 @@ def check_loop(
         )
         return StabilityReport("unstable", reason, checks, T)
     worst = max(checks, key=lambda c: c.rho_frozen)
-    where = at(worst)
-    if not np.isfinite(worst.rho_frozen) or worst.rho_frozen > 1.0 + MARGINAL:
+    if worst.rho_frozen > 1.0 + MARGINAL:
         bad = [j.name for j in worst.joints if j.rho > 1.0 + MARGINAL]
         fast = [j.name for j in worst.joints if j.ratio < 2.0]
         detail = ""
@@ -449,24 +483,10 @@ def check_loop(
         elif fast:
             detail = f"; velocity loop faster than 2 T on {', '.join(fast)}"
         reason = (
-            f"with the estimator frozen the linearised loop grows {where} (spectral radius "
-            f"{worst.rho_frozen:.6f} > 1){detail}: lower kd and kp, or use controller.gains: auto"
+            f"with the estimator frozen the linearised loop grows {at(worst)} (spectral radius "
+            f"{worst.rho_frozen:.6f} > 1){detail}: {hint}"
         )
         return StabilityReport("unstable", reason, checks, T)
-    if worst.rho_frozen > 1.0 - MARGINAL:
-        reason = (
-            f"the linearised loop is marginal {where} (spectral radius {worst.rho_frozen:.9f}): a "
-            "mode neither decays nor grows, e.g. the null space of a redundant arm "
-            "(controller.null_space.gain)"
-        )
-        return StabilityReport("marginal", reason, checks, T)
-    if weakest.headroom < HEADROOM_MIN:
-        reason = (
-            f"{gravity}: less than {100 * HEADROOM_MIN:.0f} % of its range is left to move it, "
-            "so the loop may saturate; a motor table with more torque at the joint removes the "
-            "doubt"
-        )
-        return StabilityReport("at risk", reason, checks, T)
     adaptive = max(checks, key=lambda c: c.rho)
     if adaptive.rho > 1.0 + MARGINAL:
         reason = (
@@ -477,6 +497,21 @@ def check_loop(
             "may chatter and diverge; a lower alpha removes the doubt"
         )
         return StabilityReport("at risk", reason, checks, T)
+    if weakest.headroom < HEADROOM_MIN:
+        reason = (
+            f"{gravity}: less than {100 * HEADROOM_MIN:.0f} % of its range is left to move it, "
+            "so the loop may saturate; a motor table with more torque at the joint removes the "
+            "doubt"
+        )
+        return StabilityReport("at risk", reason, checks, T)
+    if worst.rho_frozen > 1.0 - MARGINAL:
+        reason = (
+            f"the linearised loop is marginal {at(worst)} (spectral radius "
+            f"{worst.rho_frozen:.9f}): a mode neither decays nor grows, e.g. the self-motion of "
+            "a redundant arm without a posture (controller.null_space.gain), or a joint the task "
+            "does not see"
+        )
+        return StabilityReport("marginal", reason, checks, T)
     reason = (
         f"every configuration checked decays, with the estimator frozen (largest spectral radius "
         f"{worst.rho_frozen:.6f}) and with its adaptation linearised ({adaptive.rho:.6f})"

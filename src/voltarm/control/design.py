@@ -54,6 +54,7 @@ from typing import Any
 import numpy as np
 
 from voltarm.actuators import MotorBank
+from voltarm.errors import ConfigError
 from voltarm.robot import Robot, Task
 
 FloatArray = np.ndarray
@@ -85,6 +86,49 @@ def model_voltage_scale(robot: Robot, motors: MotorBank, q: FloatArray) -> Float
     return np.asarray(gain[:, None] * inertia, dtype=float)
 
 
+def voltage_scale_matrix(value: Any, robot: Robot, motors: MotorBank, q: FloatArray) -> FloatArray:
+    """``controller.voltage_scale`` as an n x n matrix [V s^2/rad or V s^2/m].
+
+    Args:
+        value: A number (``c I``), n numbers (a diagonal), an n x n matrix, or ``"model"``
+            (:func:`model_voltage_scale` at ``q``).
+        robot, motors: The nominal model.
+        q: The configuration for ``"model"``.
+
+    Raises:
+        ConfigError: On a wrong shape, a non-finite entry, or a diagonal that is not positive.
+    """
+    n = robot.nv
+    if isinstance(value, str):
+        if value != "model":
+            raise ConfigError(f"controller.voltage_scale: {value!r}; valid: a number, a list, "
+                              "a matrix, or model")  # fmt: skip
+        return model_voltage_scale(robot, motors, q)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(
+            f"controller.voltage_scale: not a number, a list of {n} or an {n} x {n} matrix"
+        ) from exc
+    if arr.ndim == 0:
+        arr = float(arr) * np.eye(n)
+    elif arr.shape == (n,):
+        arr = np.diag(arr)
+    elif arr.shape != (n, n):
+        raise ConfigError(
+            f"controller.voltage_scale: shape {arr.shape} for {n} joints "
+            f"({', '.join(robot.joint_names)}); give a number, {n} values or an {n} x {n} matrix"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError("controller.voltage_scale: every entry must be finite")
+    if not np.all(np.diag(arr) > 0):
+        raise ConfigError(
+            "controller.voltage_scale: its diagonal must be positive [V s^2/rad] (it turns each "
+            "joint's acceleration into that joint's voltage)"
+        )
+    return arr
+
+
 @dataclass(frozen=True)
 class AutoGains:
     """What ``gains: auto`` chose, and why.
@@ -92,7 +136,9 @@ class AutoGains:
     Attributes:
         kp, kd, alpha: The gains. voltage_scale: ``Sigma`` per joint.
         k_null, d_null: Null-space gains (0 for a non-redundant task).
-        backoffs: How many bandwidth factors the linearised check refused before this one.
+        backoffs: The index in :data:`FACTORS` of the factor applied.
+        decays: Whether the linearised loop decays at the chosen gains (frozen, adaptive and
+            worst case); when no factor made it decay, the least growing one is kept.
         spectral_radius: The linearised loop's radius (estimator at the centre), worst-case radius.
         rule: One line that says how they were chosen.
     """
@@ -107,6 +153,7 @@ class AutoGains:
     spectral_radius: float
     spectral_radius_worst: float
     rule: str
+    decays: bool = True
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready."""
@@ -117,6 +164,7 @@ class AutoGains:
             "null_space_damping": self.d_null, "backoffs": self.backoffs,
             "spectral_radius": self.spectral_radius,
             "spectral_radius_worst": self.spectral_radius_worst, "rule": self.rule,
+            "decays": self.decays,
         }  # fmt: skip
 
 
@@ -149,17 +197,12 @@ def auto_gains(
     Returns:
         The chosen gains.
     """
-    from voltarm.analysis.stability import LoopGains, check_at
+    from voltarm.analysis.stability import LoopGains, check_at, linearise_plant
 
     fixed = dict(fixed or {})
     T = float(sampling_period)
     tau_e = float(np.max(np.asarray(motors.L) / np.asarray(motors.R)))
-    if "voltage_scale" in fixed:
-        sigma = np.asarray(fixed["voltage_scale"], dtype=float)
-        if sigma.ndim < 2:
-            sigma = np.diag(np.broadcast_to(sigma, (robot.nv,)))
-    else:
-        sigma = model_voltage_scale(robot, motors, q0)
+    sigma = voltage_scale_matrix(fixed.get("voltage_scale", "model"), robot, motors, q0)
     kd = float(fixed.get("kd", KAPPA / (T / 2.0 + tau_e)))
     kp = float(fixed.get("kp", kd * kd / 4.0))
     alpha = float(fixed.get("alpha", ALPHA_RATE * T / (T + tau_e)))
@@ -167,26 +210,33 @@ def auto_gains(
     k_null = float(fixed.get("k_null", (kd / 5.0) ** 2 if redundant else 0.0))
     d_null = float(fixed.get("d_null", 2.0 * kd / 5.0 if redundant else 0.0))
     qs = [np.asarray(q0, dtype=float), *[np.asarray(q, dtype=float) for q in configurations]]
+    plants = [linearise_plant(robot, motors, q, T) for q in qs]
     rule_values = (kp, kd, alpha, k_null, d_null)
-    factor = 1.0
-    rho = rho_worst = float("nan")
-    for factor in FACTORS:
-        kp, kd, alpha, k_null, d_null = (
+    keys = ("kp", "kd", "alpha", "k_null", "d_null")
+    scalable = any(key not in fixed for key in keys)
+    tried: list[tuple[float, float, float, float, tuple[float, ...]]] = []
+    passed = False
+    for factor in FACTORS if scalable else (1.0,):
+        values = tuple(
             v if key in fixed else v * factor**power
-            for v, key, power in zip(
-                rule_values,
-                ("kp", "kd", "alpha", "k_null", "d_null"),
-                (2, 1, 1, 2, 1),
-                strict=True,
-            )
+            for v, key, power in zip(rule_values, keys, (2, 1, 1, 2, 1), strict=True)
         )
-        gains = LoopGains(kp, kd, alpha, jacobian_scale, np.array(sigma), exact, damping,
-                          k_null, d_null)  # fmt: skip
-        checks = [check_at(robot, motors, task, T, q, gains) for q in qs]
+        gains = LoopGains(values[0], values[1], values[2], jacobian_scale, np.array(sigma),
+                          exact, damping, values[3], values[4])  # fmt: skip
+        checks = [
+            check_at(robot, motors, task, T, q, gains, plant=lin)
+            for q, lin in zip(qs, plants, strict=True)
+        ]
+        worst = max(max(c.rho_frozen, c.rho, c.rho_worst) for c in checks)
         rho = max(c.rho for c in checks)
         rho_worst = max(c.rho_worst for c in checks)
-        if max(c.rho_frozen for c in checks) < 1.0 and rho < 1.0 and rho_worst < 1.0:
+        tried.append((worst, factor, rho, rho_worst, values))
+        if worst < 1.0:
+            passed = True
             break
+    # none decays: keep the factor whose loop grows least, and say so
+    worst, factor, rho, rho_worst, values = tried[-1] if passed else min(tried)
+    kp, kd, alpha, k_null, d_null = values
     backoffs = FACTORS.index(factor)
 
     def said(key: str, text: str, value: float, unit: str) -> str:
@@ -202,15 +252,21 @@ def auto_gains(
     if redundant:
         parts.append(said("k_null", "(kd/5)^2", k_null, " 1/s^2"))
         parts.append(said("d_null", "2 kd/5", d_null, " 1/s"))
-    rule = "; ".join(parts) + (
-        f"; the rule's bandwidth scaled by {factor:g} for the linearised check to decay"
-        if factor != 1.0
-        else ""
-    )
+    if not passed:
+        tail = (
+            f"; no bandwidth factor made the linearised loop decay (least growth, spectral radius "
+            f"{worst:.4g}, at factor {factor:g})"
+            if scalable
+            else f"; every gain comes from the config and its linearised loop grows ({worst:.4g})"
+        )
+    elif factor != 1.0:
+        tail = f"; the rule's bandwidth scaled by {factor:g} for the linearised loop to decay"
+    else:
+        tail = ""
+    rule = "; ".join(parts) + tail
     return AutoGains(
         kp, kd, alpha, tuple(tuple(float(v) for v in row) for row in sigma), k_null, d_null,
-        backoffs, rho, rho_worst,
-        rule,
+        backoffs, rho, rho_worst, rule, passed,
     )  # fmt: skip
 
 
@@ -237,6 +293,7 @@ def resolve_gains(
         if params.voltage_scale == "model":
             scale = model_voltage_scale(robot, motors, q0)
             return params.model_copy(update={"voltage_scale": scale.tolist()}), None
+        voltage_scale_matrix(params.voltage_scale, robot, motors, q0)  # checked before the run
         return params, None
     fixed: dict[str, Any] = {
         key: getattr(params, key) for key in ("kp", "kd", "alpha") if key in params.model_fields_set

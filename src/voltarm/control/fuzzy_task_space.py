@@ -243,24 +243,13 @@ class FuzzyTaskSpaceController(Controller):
         )
 
     def _resolve_scale(self, value: Any, robot: Robot, motors: MotorBank) -> FloatArray:
-        """The voltage scale ``Sigma`` as an n x n matrix [V s^2/rad or V s^2/m]."""
-        n = robot.nv
-        if isinstance(value, str):  # "model" (an experiment resolves it at the initial q)
-            from voltarm.control.design import model_voltage_scale
+        """The voltage scale ``Sigma`` as an n x n matrix [V s^2/rad or V s^2/m] (``"model"``
+        at the posture, else at the neutral configuration; an experiment resolves it at the
+        initial configuration before)."""
+        from voltarm.control.design import voltage_scale_matrix
 
-            q_ref = self._posture if self._posture is not None else robot.neutral()
-            return model_voltage_scale(robot, motors, q_ref)
-        arr = np.asarray(value, dtype=float)
-        if arr.ndim == 0:
-            return float(arr) * np.eye(n)
-        if arr.shape == (n,):
-            return np.diag(arr)
-        if arr.shape == (n, n) and np.all(np.isfinite(arr)):
-            return arr.copy()
-        raise ConfigError(
-            f"controller.voltage_scale: shape {arr.shape} for {n} joints "
-            f"({', '.join(robot.joint_names)}); give a number, {n} values or an {n} x {n} matrix"
-        )
+        q_ref = self._posture if self._posture is not None else robot.neutral()
+        return voltage_scale_matrix(value, robot, motors, q_ref)
 
     @property
     def compiled(self) -> bool:
@@ -339,7 +328,7 @@ class FuzzyTaskSpaceController(Controller):
         f = self.estimator.output(w)
         scale = self.voltage_scale
         v = scale @ sol[:, 0] + f
-        if self._k_null > 0.0:
+        if self._k_null > 0.0 or self._d_null > 0.0:
             projector = self._eye_n - damped_solve(Jh, Jh, p.damping)
             posture = self._k_null * (st.q_null - q)
             if self._d_null > 0.0:

@@ -292,7 +292,7 @@ def fuzzy_position_tick(
             rhs[i, 4] = edd
     if first:
         st.flags[0] = 0.0
-        if prm.k_null > 0.0 and st.flags[1] > 0.5:
+        if (prm.k_null > 0.0 or prm.d_null > 0.0) and st.flags[1] > 0.5:
             st.q_null[:] = q
             st.flags[1] = 0.0
     sol = _inverse_apply(Jh, rhs, prm.exact, prm.damping)
@@ -345,7 +345,7 @@ def fuzzy_position_tick(
         log.v_cmd[k, i] = u0 + f
         log.s[k, i] = s
         log.f[k, i] = f
-    if prm.k_null > 0.0:
+    if prm.k_null > 0.0 or prm.d_null > 0.0:
         P = _inverse_apply(Jh, Jh, False, prm.damping)
         posture = np.empty(n)
         for i in range(n):

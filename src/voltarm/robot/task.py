@@ -115,9 +115,9 @@ class Task:
         model, data = self._model, self._data
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacement(model, data, self._fid)
-        J6 = pin.getFrameJacobian(model, data, self._fid, _LWA)
+        J6 = np.asarray(pin.getFrameJacobian(model, data, self._fid, _LWA)).reshape(6, model.nv)
         placement = data.oMf[self._fid]
-        J = np.array(J6) if self.kind == "pose" else np.array(J6[self.rows])
+        J = J6.copy() if self.kind == "pose" else J6[self.rows].copy()
         return np.array(placement.translation), np.array(placement.rotation), J
 
     def position_error(self, x_desired: FloatArray, x: FloatArray) -> FloatArray:
