@@ -127,6 +127,10 @@ class SingularityError(SimulationError):
     """The arm came too close to a singularity during a run."""
 
 
+class RunInterruptedError(SimulationError):
+    """A run was interrupted (Ctrl-C, or SIGTERM); ``result`` holds the ticks it finished."""
+
+
 class TimingError(VoltarmError):
     """Sampling period, plant step and duration do not fit together."""
 

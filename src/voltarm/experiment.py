@@ -33,11 +33,16 @@ from voltarm.plant import ElectricArm
 from voltarm.robot import Robot, Task
 from voltarm.robot.reach import PathCheck, check_path
 from voltarm.sim import SimResult, compute_substeps, compute_ticks, simulate
-from voltarm.sim.loop import ProgressFn, TickFn
+from voltarm.sim.loop import ProgressFn, TickFn, record_row_bytes
 from voltarm.trajectories import Circle, Line, PointToPoint, Trajectory, Waypoints, starting_at
 from voltarm.uncertainty import Sensor, perturbed_motors, perturbed_rigid_body
 
 FloatArray = np.ndarray
+
+#: ``outputs.record_every: auto`` keeps the record under this size.
+RECORD_BUDGET_BYTES = 256_000_000
+#: No record may be larger than this (refused before the run).
+RECORD_MAX_BYTES = 4_000_000_000
 
 
 def build_robot(loaded: LoadedConfig) -> Robot:
@@ -305,6 +310,25 @@ class Experiment:
                 f"robot.initial: the path's first point is not reachable: {exc}"
             ) from exc
 
+    def record_plan(self) -> tuple[int, int, int]:
+        """``(record_every, bytes of the record kept, bytes of the full record)``.
+
+        Raises:
+            ConfigError: If the record kept would exceed :data:`RECORD_MAX_BYTES`.
+        """
+        every = self.loaded.config.outputs.record_every
+        full = self.ticks * record_row_bytes(self.robot.nv, self.controller.telemetry)
+        r = max(1, -(-full // RECORD_BUDGET_BYTES)) if every == "auto" else int(every)
+        kept = -(-self.ticks // r) * (full // max(1, self.ticks))
+        if kept > RECORD_MAX_BYTES:
+            raise ConfigError(
+                f"outputs.record_every: the record would take {kept / 1e9:.3g} GB "
+                f"({self.ticks} ticks, every {r}-th kept), more than the "
+                f"{RECORD_MAX_BYTES / 1e9:g} GB allowed; keep fewer ticks (a larger "
+                "outputs.record_every, or auto) or run shorter"
+            )
+        return r, kept, full
+
     def run(
         self,
         progress: ProgressFn | None = None,
@@ -347,4 +371,5 @@ class Experiment:
             on_tick=on_tick,
             on_tick_every=on_tick_every,
             meta=meta,
+            record_every=self.record_plan()[0],
         )

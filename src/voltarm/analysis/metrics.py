@@ -135,7 +135,7 @@ def summary(result: SimResult) -> dict[str, Any]:
     each period) times the current, trapezoidal in the current within each period.
     """
     n_ticks = len(result)
-    T = result.sampling_period
+    T = result.record_period
     out: dict[str, Any] = {"status": result.meta.get("status", "completed")}
     if "gains" in result.meta:
         out["gains"] = result.meta["gains"]
@@ -162,7 +162,7 @@ def summary(result: SimResult) -> dict[str, Any]:
             ),
             "saturation_fraction": float(np.mean(np.any(np.abs(v_cmd) >= v_max, axis=1))),
             "energy_j": float(np.sum(result["v"] * 0.5 * (current + i_next)) * T),
-            "steps": int(n_ticks),
+            "steps": int(result.meta.get("ticks", n_ticks)),
             "wall_time_s": float(result.meta.get("wall_time_s", 0.0)),
         }
     )

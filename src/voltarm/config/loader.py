@@ -110,7 +110,11 @@ def _format(exc: ValidationError, model: type[BaseModel], prefix: str = "") -> s
         else:
             got = err.get("input")
             shown = repr(got) if not isinstance(got, dict | list) else type(got).__name__
-            lines.append(f"{path}: {err['msg']} (got {shown})")
+            msg = str(err["msg"]).removeprefix("Value error, ")
+            if err["type"] == "value_error" and isinstance(got, dict):
+                lines.append(f"{path}.{msg}" if path else msg)
+            else:
+                lines.append(f"{path}: {msg} (got {shown})")
     return "; ".join(dict.fromkeys(lines))
 
 

@@ -11,7 +11,6 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import (
-    BaseModel,
     ConfigDict,
     Field,
     NonNegativeFloat,
@@ -20,15 +19,16 @@ from pydantic import (
     model_validator,
 )
 
+from voltarm.validation import StrictModel
+
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Scalars = float | list[float]
 PerJoint = float | list[float] | dict[str, float]
 
 
-class Section(BaseModel):
-    """Base of every section: unknown keys are errors, values are frozen."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class Section(StrictModel):
+    """Base of every section: unknown keys are errors, values are frozen, numbers finite and
+    never booleans (:class:`voltarm.validation.StrictModel`)."""
 
 
 # --- robot and motors -----------------------------------------------------------------------
@@ -207,7 +207,7 @@ class IntegrationSection(Section):
     """Plant integration between ticks: RK4 with ``substeps`` steps, or a step length."""
 
     method: Literal["rk4"] = "rk4"
-    substeps: PositiveInt | None = None
+    substeps: Annotated[int, Field(ge=1, le=1_000_000)] | None = None
     step: PositiveFloat | None = None  # [s]
 
 
@@ -231,7 +231,7 @@ class MonitorSection(Section):
 
     joint_limits: bool = True
     check_path: bool = True
-    path_samples: PositiveInt = 200
+    path_samples: Annotated[int, Field(ge=1, le=100_000)] = 200
     singular_value_min: NonNegativeFloat = 1e-3  # [m/rad]
     saturation_max: float = Field(default=0.2, ge=0.0, le=1.0)  # share of ticks
     settle_time: NonNegativeFloat = 0.1  # [s]
@@ -248,6 +248,9 @@ class OutputsSection(Section):
     figures: bool = True
     playback: bool = True
     playback_fps: PositiveFloat = 30.0  # [frames/s]
+    #: Keep every this many-th tick in results.npz; ``auto``: every tick while the record stays
+    #: under 256 MB, else the smallest step that keeps it there (a warning says so).
+    record_every: PositiveInt | Literal["auto"] = "auto"
 
 
 class SensorSection(Section):
@@ -273,7 +276,7 @@ class UncertaintySection(Section):
 class ControllerSection(Section):
     """The controller: its registered ``type`` and that controller's parameters."""
 
-    model_config = ConfigDict(extra="allow", frozen=True)
+    model_config = ConfigDict(extra="allow", frozen=True, allow_inf_nan=False)
 
     type: str = "fuzzy_task_space"
 

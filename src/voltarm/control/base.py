@@ -17,20 +17,19 @@ from dataclasses import dataclass
 from typing import Any, TypeVar
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
 
 from voltarm.actuators import MotorBank
 from voltarm.errors import ConfigError
 from voltarm.kernels.loop import ControllerKernel
 from voltarm.robot import Robot, Task
+from voltarm.validation import StrictModel
 
 FloatArray = np.ndarray
 
 
-class ControllerParams(BaseModel):
-    """Base of every controller's parameter model: frozen, unknown keys refused."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class ControllerParams(StrictModel):
+    """Base of every controller's parameter model: frozen, unknown keys refused, numbers
+    finite and never booleans."""
 
 
 class Controller(ABC):

@@ -26,7 +26,7 @@ from __future__ import annotations
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validator
+from pydantic import Field, PositiveFloat, model_validator
 
 from voltarm.actuators import MotorBank
 from voltarm.control.base import Controller, ControllerParams, register
@@ -36,17 +36,16 @@ from voltarm.kernels.fuzzy import FuzzyLog, FuzzyParams, FuzzyState, fuzzy_step
 from voltarm.kernels.loop import ControllerKernel
 from voltarm.kernels.rigid_body import KinematicTree, Tree
 from voltarm.robot import Robot, Task, damped_solve
+from voltarm.validation import StrictModel
 
 FloatArray = np.ndarray
 
 
-class MembershipSet(BaseModel):
+class MembershipSet(StrictModel):
     """The two Gaussian sets of one input: N at ``-center``, P at ``+center``, width ``width``.
 
     A bare number ``c`` means ``center = width = c``.
     """
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     center: PositiveFloat
     width: PositiveFloat
@@ -59,17 +58,15 @@ class MembershipSet(BaseModel):
         return data
 
 
-class Memberships(BaseModel):
+class Memberships(StrictModel):
     """Membership sets of the three inputs (defaults of scara.md §3, task-space units)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     e: MembershipSet = MembershipSet(center=0.1, width=0.1)  # [m]
     ed: MembershipSet = MembershipSet(center=0.5, width=0.5)  # [m/s]
     edd: MembershipSet = MembershipSet(center=5.0, width=5.0)  # [m/s^2]
 
 
-class NullSpace(BaseModel):
+class NullSpace(StrictModel):
     """A posture term for redundant arms, acting only in the null space of ``Jh``.
 
     The term is ``Sigma (I - Jh^+ Jh) (gain (q_posture - q) - damping qd)``, with ``Sigma``
@@ -81,8 +78,6 @@ class NullSpace(BaseModel):
         damping: ``d_null`` [1/s times the voltage scale] (0: none, as in the paper's law).
         posture: Joint positions to return to; default the initial configuration.
     """
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     gain: float = Field(default=0.0, ge=0.0)
     damping: float = Field(default=0.0, ge=0.0)

@@ -21,6 +21,7 @@ from voltarm.disturbances import Disturbance, total
 from voltarm.errors import (
     JointLimitError,
     NonFiniteStateError,
+    RunInterruptedError,
     SimulationError,
     SingularityError,
     TimingError,
@@ -37,6 +38,15 @@ ProgressFn = Callable[[int, int], None]
 TickFn = Callable[[int, float, FloatArray, FloatArray], None]
 
 _RTOL = 1e-9
+
+#: The most controller ticks a run may have (about 14 h at 1 ms): a larger count is refused
+#: before anything is allocated.
+MAX_TICKS = 50_000_000
+#: The most RK4 steps a run may take in all.
+MAX_PLANT_STEPS = 2_000_000_000
+#: RK4 steps the compiled loop takes between two returns to Python (where Ctrl-C, SIGTERM and
+#: the callbacks act): about 0.1 s of work on a small arm, whatever the substeps.
+CHUNK_WORK = 20_000
 
 
 def compute_substeps(
@@ -68,6 +78,11 @@ def compute_substeps(
     if not plant_step > 0:
         raise TimingError(f"plant step must be > 0 [s], got {plant_step}")
     ratio = sampling_period / plant_step
+    if not np.isfinite(ratio) or ratio > MAX_PLANT_STEPS:
+        raise TimingError(
+            f"the plant step {plant_step:g} s is {ratio:.3g} steps per sampling period "
+            f"({sampling_period:g} s): too many"
+        )
     n = round(ratio)
     if n < 1 or abs(ratio - n) > _RTOL * max(1.0, ratio):
         lower = sampling_period / max(1, int(np.floor(ratio)))
@@ -89,6 +104,12 @@ def compute_ticks(duration: float, sampling_period: float) -> int:
     if not np.isfinite(duration) or duration <= 0:
         raise TimingError(f"duration must be > 0 [s], got {duration}")
     ratio = duration / sampling_period
+    if not np.isfinite(ratio) or ratio > MAX_TICKS:
+        raise TimingError(
+            f"duration {duration:g} s at a sampling period of {sampling_period:g} s is "
+            f"{ratio:.3g} ticks, more than the {MAX_TICKS:.3g} a run may have; use a longer "
+            "sampling period or a shorter duration"
+        )
     n = round(ratio)
     if n < 1 or abs(ratio - n) > _RTOL * max(1.0, ratio):
         raise TimingError(
@@ -139,7 +160,7 @@ class _Cursor:
 
 
 class _CompiledRun:
-    """The ticks of one run in :func:`voltarm.kernels.loop.closed_loop`.
+    """The ticks of one run in :func:`voltarm.kernels.loop.closed_loop`, segment by segment.
 
     Building it loads the compiled loop (from numba's cache, or compiling it on a new
     machine), so that the run's wall time is the simulation's own.
@@ -148,18 +169,18 @@ class _CompiledRun:
     def __init__(
         self,
         arm: ElectricArm,
-        kernel: compiled_loop.ControllerKernel,
         x: FloatArray,
-        path: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
-        state_log: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
         T: float,
         substeps: int,
         check_joint_limits: bool,
         singular_value_min: float,
     ) -> None:
         n = arm.n
-        self.arm, self.kernel, self.x, self.T = arm, kernel, x, T
+        self.arm, self.x, self.T = arm, x, T
         self.singular_value_min = singular_value_min
+        #: Ticks per call of the compiled loop: bounded by work, so that Ctrl-C and the
+        #: callbacks act within a fraction of a second whatever the substeps.
+        self.chunk = max(1, CHUNK_WORK // max(1, substeps))
         lo, hi = arm.robot.lower_limits, arm.robot.upper_limits
         tree, circuit = arm.kernel_model  # type: ignore[misc]
         self.plant = compiled_loop.PlantKernel(
@@ -168,10 +189,22 @@ class _CompiledRun:
             np.array(hi, dtype=float) if check_joint_limits else np.full(n, np.inf),
             T / substeps, substeps, float(singular_value_min),
         )  # fmt: skip
+        self.ws = workspace(n)
+
+    def segment(
+        self,
+        kernel: compiled_loop.ControllerKernel,
+        path: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+        state_log: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+    ) -> None:
+        """The next segment's controller record, desired path and plant record."""
+        self.kernel = kernel
         self.refs = compiled_loop.Path(*(np.ascontiguousarray(a, dtype=float) for a in path))
         self.record = compiled_loop.StateLog(*state_log)
-        self.ws = workspace(n)
-        self._ticks(0, 0)  # no tick: loads the code
+
+    def load(self) -> None:
+        """No tick: loads the compiled code."""
+        self._ticks(0, 0)
 
     def _ticks(self, k0: int, k1: int) -> tuple[int, int]:
         return compiled_loop.closed_loop(
@@ -181,12 +214,15 @@ class _CompiledRun:
     def run(
         self,
         cursor: _Cursor,
+        k_first: int,
+        N: int,
         progress: ProgressFn | None,
         progress_every: int,
         on_tick: TickFn | None,
         on_tick_every: int,
     ) -> FloatArray:
-        """All ticks, in chunks between the callbacks; returns the final state.
+        """The ticks of the current segment (``k_first`` onwards, of N in all), in chunks
+        between the callbacks; returns the state.
 
         ``on_tick`` is called after every ``on_tick_every`` ticks (and after the last), for
         the last tick done, and ``progress`` every ``progress_every`` ticks. Raises the Python
@@ -194,18 +230,20 @@ class _CompiledRun:
         """
         arm, x, T = self.arm, self.x, self.T
         n = arm.n
-        N = self.refs.X_d.shape[0]
+        S = self.refs.X_d.shape[0]
         periods = [every for every, fn in ((progress_every, progress), (on_tick_every, on_tick))
                    if fn is not None]  # fmt: skip
-        k = 0
-        while k < N:
-            k_end = min([N] + [(k // every + 1) * every for every in periods])
-            k_stop, status = self._ticks(k, k_end)
+        k = k_first  # absolute ticks; the segment's rows are k - k_first
+        k_last = k_first + S
+        while k < k_last:
+            k_end = min([k_last, k + self.chunk] + [(k // every + 1) * every for every in periods])
+            j_stop, status = self._ticks(k - k_first, k_end - k_first)
+            k_stop = k_first + j_stop
             cursor.k = k_stop
             if status == compiled_loop.NON_FINITE_VOLTAGE:
                 raise _voltage_error(k_stop * T)
             if status == compiled_loop.SINGULAR:
-                sigma = float(self.kernel.log.sigma_min[k_stop])
+                sigma = float(self.kernel.log.sigma_min[j_stop])
                 raise _singularity_error(k_stop * T, sigma, self.singular_value_min)
             if status:
                 cursor.x = x
@@ -213,11 +251,24 @@ class _CompiledRun:
                 _raise_state_error(status, x, n, lo, hi, arm.robot.joint_names,
                                    (k_stop + 1) * T, arm)  # fmt: skip
             if on_tick is not None and (k_end % on_tick_every == 0 or k_end == N):
-                on_tick(k_end - 1, (k_end - 1) * T, x[:n], self.refs.X_d[k_end - 1])
+                on_tick(k_end - 1, (k_end - 1) * T, x[:n],
+                        self.refs.X_d[k_end - 1 - k_first])  # fmt: skip
             if progress is not None and k_end % progress_every == 0:
                 progress(k_end, N)
             k = k_end
         return x
+
+
+#: Ticks simulated per segment: the per-tick work arrays hold one segment, the record keeps
+#: every ``record_every``-th tick of each, so memory is bounded whatever the duration.
+SEGMENT_TICKS = 50_000
+
+
+def record_row_bytes(n: int, telemetry: dict[str, FloatArray]) -> int:
+    """Bytes of one recorded row: t, X_d, V_d, A_d, phi, q, qd, I, v_cmd, v and the
+    controller's telemetry."""
+    floats = 1 + 9 + 6 * n + sum(int(np.size(a)) for a in telemetry.values())
+    return 8 * floats
 
 
 def simulate(
@@ -239,6 +290,8 @@ def simulate(
     on_tick_every: int = 1,
     meta: dict[str, Any] | None = None,
     compiled: bool = True,
+    record_every: int = 1,
+    segment_ticks: int = SEGMENT_TICKS,
 ) -> SimResult:
     """Run the closed loop and record every signal at every tick.
 
@@ -267,6 +320,9 @@ def simulate(
             ``on_tick_every`` ticks, for the chunk's last tick.
         meta: Extra metadata to store in the result.
         compiled: Use the compiled loop where it applies (False: always the Python loop).
+        record_every: Keep every this many-th tick in the record (1: every tick).
+        segment_ticks: Ticks simulated per segment (the per-tick work arrays hold one
+            segment, so memory is the record's plus one segment's, whatever the duration).
 
     Returns:
         The full record.
@@ -277,6 +333,8 @@ def simulate(
             the record up to that tick.
         JointLimitError: If a joint leaves its limits; ``.result`` holds the partial record.
         SingularityError: If the arm comes too close to a singularity; likewise.
+        RunInterruptedError: On Ctrl-C (or SIGTERM turned into it); ``.result`` holds the ticks
+            finished.
     """
     T = float(sampling_period)
     substeps = compute_substeps(T, substeps=substeps)
@@ -288,27 +346,30 @@ def simulate(
     names = arm.robot.joint_names
     motors = arm.motors
 
-    t = np.arange(N) * T
-    X_d, V_d, A_d = trajectory.evaluate(t)
-    phi = total(disturbances, t, n)
+    r = max(1, int(record_every))
+    M = -(-N // r)  # recorded rows: ticks 0, r, 2r, ...
+    S = max(1, min(N, int(segment_ticks)))
 
     controller.reset()
     if sensor is not None:
         sensor.reset()
     measure = None if sensor is None or sensor.ideal else sensor.measure
-    logs: dict[str, FloatArray] = {
-        "q": np.empty((N, n)),
-        "qd": np.empty((N, n)),
-        "I": np.empty((N, n)),
-        "v_cmd": np.empty((N, n)),
-        "v": np.empty((N, n)),
-    }
+    names_plant = ("q", "qd", "I", "v_cmd", "v")
+    logs: dict[str, FloatArray] = {name: np.empty((S, n)) for name in names_plant}
     tel = controller.telemetry
     sigma = tel.get("sigma_min") if singular_value_min > 0 else None
-    tel_logs = {name: np.empty((N, *np.shape(arr))) for name, arr in tel.items()}
+    tel_logs = {name: np.empty((S, *np.shape(arr))) for name, arr in tel.items()}
     tel_pairs = [(tel_logs[name], arr) for name, arr in tel.items()]
     q_log, qd_log, i_log = logs["q"], logs["qd"], logs["I"]
     vc_log, v_log = logs["v_cmd"], logs["v"]
+    # the record: every r-th tick of every segment
+    kept: dict[str, FloatArray] = {
+        "X_d": np.empty((M, 3)), "V_d": np.empty((M, 3)), "A_d": np.empty((M, 3)),
+        "phi": np.empty((M, n)),
+        **{name: np.empty((M, n)) for name in names_plant},
+        **{name: np.empty((M, *np.shape(arr))) for name, arr in tel.items()},
+    }  # fmt: skip
+    seg: dict[str, FloatArray] = {**logs, **tel_logs}
     advance = arm.advance
     saturate = motors.saturate
     ctrl_step = controller.step
@@ -322,27 +383,31 @@ def simulate(
         "substeps": substeps,
         "duration": float(duration),
         "ticks_planned": N,
+        "record_every": r,
         "v_max": motors.v_max.tolist(),
         **(meta or {}),
     }
 
+    def keep(k0: int, j_done: int) -> None:
+        """Copy rows 0 .. j_done - 1 of the segment that starts at tick k0 into the record."""
+        rows = np.arange((-k0) % r, j_done, r)
+        if rows.size == 0:
+            return
+        dest = (k0 + rows) // r
+        for name, arr in seg.items():
+            kept[name][dest] = arr[rows]
+
     def record(k_done: int, status: str, message: str = "", wall: float = 0.0) -> SimResult:
-        signals: dict[str, FloatArray] = {
-            "X_d": X_d[:k_done],
-            "V_d": V_d[:k_done],
-            "A_d": A_d[:k_done],
-            "phi": phi[:k_done],
-        }
-        signals.update({name: arr[:k_done] for name, arr in logs.items()})
-        signals.update({name: arr[:k_done] for name, arr in tel_logs.items()})
+        m = -(-k_done // r)
+        signals: dict[str, FloatArray] = {name: arr[:m] for name, arr in kept.items()}
         info = {**base_meta, "status": status, "ticks": k_done, "wall_time_s": wall}
         if message:
             info["error"] = message
-        return SimResult(t[:k_done].copy(), signals, x.copy(), info)
+        return SimResult(np.arange(0, k_done, r)[:m] * T, signals, x.copy(), info)
 
     kernel = None
     if compiled and measure is None and arm.kernel_model is not None:
-        kernel = controller.compiled_tick({**logs, **tel_logs})
+        kernel = controller.compiled_tick(seg)
     base_meta["loop"] = "python" if kernel is None else "compiled"
     base_meta["plant_backend"] = arm.backend
     if arm.backend_reason:
@@ -351,53 +416,77 @@ def simulate(
 
     compiled_run = None
     if kernel is not None:
-        compiled_run = _CompiledRun(
-            arm, kernel, x, (X_d, V_d, A_d, phi), (q_log, qd_log, i_log, v_log), T, substeps,
-            check_joint_limits, singular_value_min,
-        )  # fmt: skip
+        compiled_run = _CompiledRun(arm, x, T, substeps, check_joint_limits, singular_value_min)
+        compiled_run.segment(kernel, (np.zeros((1, 3)),) * 3 + (np.zeros((1, n)),),
+                             (q_log, qd_log, i_log, v_log))  # fmt: skip
+        compiled_run.load()
 
     start = time.perf_counter()
+    k0 = 0
     try:
+        for k0 in range(0, N, S):
+            k1 = min(N, k0 + S)
+            t_seg = np.arange(k0, k1) * T
+            X_d, V_d, A_d = trajectory.evaluate(t_seg)
+            phi = total(disturbances, t_seg, n)
+            for name, arr in (("X_d", X_d), ("V_d", V_d), ("A_d", A_d), ("phi", phi)):
+                seg[name] = arr
+            if compiled_run is not None:
+                assert kernel is not None
+                compiled_run.segment(kernel, (X_d, V_d, A_d, phi), (q_log, qd_log, i_log, v_log))
+                x = compiled_run.run(cursor, k0, N, progress, progress_every, on_tick,
+                                     on_tick_every)  # fmt: skip
+            else:
+                for k in range(k0, k1):
+                    cursor.k = k
+                    j = k - k0
+                    q = x[:n]
+                    qd = x[n : 2 * n]
+                    q_log[j] = q
+                    qd_log[j] = qd
+                    i_log[j] = x[2 * n :]
+                    if measure is not None:
+                        q_m, qd_m = measure(q, qd)
+                        v_cmd = ctrl_step(k * T, q_m, qd_m, X_d[j], V_d[j], A_d[j])
+                    else:
+                        v_cmd = ctrl_step(k * T, q, qd, X_d[j], V_d[j], A_d[j])
+                    vc_log[j] = v_cmd
+                    v_log[j] = saturate(v_cmd)
+                    for log, arr in tel_pairs:
+                        log[j] = arr
+                    if not np.isfinite(v_cmd).all():
+                        raise _voltage_error(k * T)
+                    if sigma is not None and sigma < singular_value_min:
+                        raise _singularity_error(k * T, float(sigma), singular_value_min)
+                    x_new, status = advance(x, v_cmd, phi[j], T, substeps, check_joint_limits)
+                    if status:
+                        cursor.x = x_new
+                        _raise_state_error(status, x_new, n, lo, hi, names, (k + 1) * T, arm)
+                    x = x_new
+                    if on_tick is not None and k % on_tick_every == 0:
+                        on_tick(k, k * T, x[:n], X_d[j])
+                    if progress is not None and (k + 1) % progress_every == 0:
+                        progress(k + 1, N)
+                cursor.k = k1
+            keep(k0, k1 - k0)
         if compiled_run is not None:
-            x = compiled_run.run(cursor, progress, progress_every, on_tick, on_tick_every)
             for name, arr in tel.items():  # as after the last tick of the Python loop
-                arr[...] = tel_logs[name][N - 1]
-        else:
-            for k in range(N):
-                cursor.k = k
-                q = x[:n]
-                qd = x[n : 2 * n]
-                q_log[k] = q
-                qd_log[k] = qd
-                i_log[k] = x[2 * n :]
-                if measure is not None:
-                    q_m, qd_m = measure(q, qd)
-                    v_cmd = ctrl_step(k * T, q_m, qd_m, X_d[k], V_d[k], A_d[k])
-                else:
-                    v_cmd = ctrl_step(k * T, q, qd, X_d[k], V_d[k], A_d[k])
-                vc_log[k] = v_cmd
-                v_log[k] = saturate(v_cmd)
-                for log, arr in tel_pairs:
-                    log[k] = arr
-                if not np.isfinite(v_cmd).all():
-                    raise _voltage_error(k * T)
-                if sigma is not None and sigma < singular_value_min:
-                    raise _singularity_error(k * T, float(sigma), singular_value_min)
-                x_new, status = advance(x, v_cmd, phi[k], T, substeps, check_joint_limits)
-                if status:
-                    cursor.x = x_new
-                    _raise_state_error(status, x_new, n, lo, hi, names, (k + 1) * T, arm)
-                x = x_new
-                if on_tick is not None and k % on_tick_every == 0:
-                    on_tick(k, k * T, x[:n], X_d[k])
-                if progress is not None and (k + 1) % progress_every == 0:
-                    progress(k + 1, N)
+                arr[...] = tel_logs[name][(N - 1) - k0]
     except SimulationError as exc:
         wall = time.perf_counter() - start
         if cursor.x is not None:
             x = cursor.x
+        keep(k0, cursor.k + 1 - k0)
         exc.result = record(cursor.k + 1, "failed", str(exc), wall)
         raise
+    except KeyboardInterrupt:
+        wall = time.perf_counter() - start
+        done = max(k0, min(cursor.k, N))  # the ticks finished before the interrupt
+        keep(k0, done - k0)
+        message = f"interrupted at t = {done * T:.6g} s after {done} of {N} ticks"
+        err = RunInterruptedError(message)
+        err.result = record(done, "failed", message, wall)
+        raise err from None
     wall = time.perf_counter() - start
     if progress is not None:
         progress(N, N)

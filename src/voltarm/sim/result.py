@@ -7,6 +7,7 @@ Plots, metrics and playback only read a :class:`SimResult` (like python-control'
 from __future__ import annotations
 
 import json
+import zipfile
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -85,6 +86,11 @@ class SimResult:
         return float(self.meta["sampling_period"])
 
     @property
+    def record_period(self) -> float:
+        """Time between two recorded rows [s]: T times ``record_every`` (1: every tick)."""
+        return self.sampling_period * int(self.meta.get("record_every", 1))
+
+    @property
     def completed(self) -> bool:
         """Whether the run reached its planned end."""
         return bool(self.meta.get("status", "completed") == "completed")
@@ -119,5 +125,8 @@ class SimResult:
                 meta = json.loads(str(data["meta"]))
                 signals = {k: data[k] for k in files - {"t", "meta", "final_state"}}
                 return cls(data["t"], signals, data["final_state"], meta)
-        except (OSError, ValueError) as exc:
-            raise RunDirectoryError(f"cannot read results {str(path)!r}: {exc}") from exc
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+            reason = str(exc) or type(exc).__name__
+            raise RunDirectoryError(
+                f"cannot read results {str(path)!r} (truncated or not a voltarm record): {reason}"
+            ) from exc

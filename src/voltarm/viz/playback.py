@@ -67,7 +67,7 @@ def resample(result: SimResult, fps: float) -> Frames:
     n_ticks = len(result)
     if n_ticks == 0:
         raise RunDirectoryError("the run recorded no tick; there is nothing to play")
-    T = result.sampling_period
+    T = result.record_period
     end = n_ticks * T
     n_frames = int(np.floor(end * fps + 1e-9)) + 1
     times = np.arange(n_frames) / fps
