@@ -144,7 +144,7 @@ def test_failed_run_keeps_its_record_and_leaves_earlier_runs_alone(tmp_path: Pat
               "--set", "duration=0.2", "--no-figures")  # fmt: skip
     assert ok.returncode == 0
     earlier = next(tmp_path.iterdir())
-    before = {p.name: p.read_bytes() for p in earlier.iterdir()}
+    before = {p.name: p.read_bytes() for p in earlier.rglob("*") if p.is_file()}
     # The quill cannot reach 0.3 m below its travel: the run leaves the joint limits.
     bad = _cli(
         "run", str(CONFIGS / "scara_sim1.yaml"), "--out", str(tmp_path), "--quiet",
@@ -159,7 +159,7 @@ def test_failed_run_keeps_its_record_and_leaves_earlier_runs_alone(tmp_path: Pat
     assert len(failed) == 1
     summary = json.loads((failed[0] / "summary.json").read_text())
     assert summary["status"] == "failed" and "joint3" in summary["error"]
-    assert {p.name: p.read_bytes() for p in earlier.iterdir()} == before
+    assert {p.name: p.read_bytes() for p in earlier.rglob("*") if p.is_file()} == before
 
 
 @pytest.mark.parametrize("spec", STUDIES, ids=[p.stem for p in STUDIES])

@@ -16,7 +16,7 @@ from conftest import CONFIGS
 from voltarm.analysis import summary
 from voltarm.config import load_config
 from voltarm.experiment import Experiment
-from voltarm.study import point_id, run_point, sweep
+from voltarm.study import run_point, sweep
 
 VOLATILE = {"wall_time_s", "started", "pid"}
 
@@ -149,7 +149,8 @@ def test_a_run_that_raises_is_recorded_and_the_sweep_goes_on(tmp_path: Path) -> 
     for row in failed:
         assert row["controller.kd"] == -1.0 and "controller.kd" in row["error"]
     point = {"controller.alpha": 0.0, "controller.kd": -1.0}
-    record = json.loads((study.folder / "points" / f"{point_id(point)}.json").read_text())
+    records = [json.loads(f.read_text()) for f in (study.folder / "points").glob("*.json")]
+    (record,) = [r for r in records if r["point"] == point]
     assert record["status"] == "failed" and "greater than 0" in record["error"]
 
 
@@ -171,6 +172,7 @@ def test_compare_writes_the_table_and_overlays(tmp_path: Path) -> None:
     table = (folder / "table.md").read_text()
     assert "| s1 | paper |" in table and "| s1 | pd |" in table
     rows = (folder / "table.csv").read_text().splitlines()
-    assert rows[0].startswith("scenario,variant,tracking_rms_m") and len(rows) == 3
+    assert rows[0].startswith("scenario,variant,tracking_rms_m") and len(rows) == 4
+    assert rows[-1] == "# 2 completed, 0 diverged, 0 failed"
     assert (folder / "figures" / "error_s1.png").is_file()
     assert (folder / "figures" / "voltage_s1.png").is_file()

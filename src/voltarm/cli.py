@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -21,6 +22,8 @@ from voltarm.errors import ConfigError, UnstableLoopError, VoltarmError
 
 #: Exit status of a run that diverged, or of a loop predicted unstable.
 EXIT_DIVERGED = 3
+#: ``voltarm run`` warns before a run whose record will be larger than this.
+RECORD_WARN_BYTES = 200_000_000
 
 
 def _parse_assignments(items: Sequence[str], what: str) -> dict[str, str]:
@@ -80,26 +83,58 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _motor_table(motors: Any) -> dict[str, Any]:
+    """A motor bank as the mapping of a ``motors.yaml``."""
+    from voltarm.actuators.dc_motor import PARAMETERS
+
+    return {p: np.asarray(getattr(motors, p)).tolist() for p in PARAMETERS} | {
+        "joints": list(motors.joint_names)
+    }
+
+
+def _user_urdf(exp: Any) -> Path | None:
+    """The experiment's URDF when it is the user's (not an arm of example-robot-data)."""
+    return None if exp.loaded.config.robot.name is not None else Path(exp.robot.urdf_path)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from voltarm.analysis import format_table, summary
     from voltarm.analysis.plots import write_figures
     from voltarm.config import load_config
-    from voltarm.errors import SimulationError
+    from voltarm.errors import RunInterruptedError, SimulationError
     from voltarm.experiment import Experiment
-    from voltarm.runs import FIGURES, PLAYBACK, write_run
+    from voltarm.runs import FIGURES, PLAYBACK, check_parent, write_run
+    from voltarm.validation import check_name
 
     loaded = load_config(args.config, args.set)
-    exp = Experiment.build(loaded)
     cfg = loaded.config
-    parent = Path(args.out) if args.out else (cfg.outputs.dir or Path("runs"))
+    check_name(loaded.name, "run name")
+    parent = check_parent(Path(args.out) if args.out else (cfg.outputs.dir or Path("runs")))
+    exp = Experiment.build(loaded)
+    record_every, kept_bytes, full_bytes = exp.record_plan()
+    playback = cfg.outputs.playback and not args.no_playback
+    if playback or args.live:
+        exp.robot.check_geometry("visual")  # a missing mesh is refused now, not after the run
     print(
         f"{loaded.name}: {exp.robot.name} ({exp.robot.nv} joints), controller "
         f"{exp.controller.name}, T = {cfg.sampling_period:g} s, {cfg.duration:g} s "
         f"({exp.ticks} ticks, RK4 x {exp.substeps})",
         flush=True,
     )
+    if record_every > 1 and cfg.outputs.record_every == "auto":
+        print(
+            f"voltarm: warning: the full record would take {full_bytes / 1e6:.0f} MB; keeping "
+            f"every {record_every}-th tick ({kept_bytes / 1e6:.0f} MB; set "
+            "outputs.record_every to choose)",
+            file=sys.stderr, flush=True,
+        )  # fmt: skip
+    elif kept_bytes > RECORD_WARN_BYTES:
+        print(
+            f"voltarm: warning: the record will take about {kept_bytes / 1e6:.0f} MB",
+            file=sys.stderr, flush=True,
+        )  # fmt: skip
     if exp.auto is not None:
         print(f"gains: auto: {exp.auto.rule}", flush=True)
     mode = "strict" if args.strict else cfg.monitor.stability_check
@@ -118,11 +153,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     live = None
     if args.live:
-        from voltarm.viz import LiveView
+        from voltarm.viz import LiveView, start_server
 
-        desired, _, _ = exp.trajectory.evaluate(np.arange(0, exp.ticks, 10) * cfg.sampling_period)
-        live = LiveView(exp.robot, desired, fps=args.live_fps, q0=exp.x0[: exp.robot.nq],
-                        pace=args.live_pace)  # fmt: skip
+        desired, _, _ = exp.trajectory.evaluate(
+            np.arange(0, min(exp.ticks, 200_000), 10) * cfg.sampling_period
+        )
+        live = LiveView(exp.robot, desired, vis=start_server(args.host), fps=args.live_fps,
+                        q0=exp.x0[: exp.robot.nq], pace=args.live_pace)  # fmt: skip
         print(f"live view: {live.url}", flush=True)
 
     error: SimulationError | None = None
@@ -144,17 +181,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if error is not None:
         metrics["error"] = str(error)
 
-    def extras(folder: Path) -> None:
-        if cfg.outputs.figures and not args.no_figures:
-            write_figures(result, folder / FIGURES)
-        if cfg.outputs.playback and not args.no_playback and len(result) > 0:
-            from voltarm.viz import export_html
+    products: dict[str, Any] = {}
+    if cfg.outputs.figures and not args.no_figures:
+        products[FIGURES] = lambda path: write_figures(result, path)
+    if playback and len(result) > 0:
+        from voltarm.viz import export_html
 
-            export_html(result, exp.robot, folder / PLAYBACK, fps=cfg.outputs.playback_fps)
-
-    folder = write_run(
-        parent, loaded.name, result, exp.resolved_config(), metrics, extras, error is not None
-    )
+        products[PLAYBACK] = lambda path: export_html(
+            result, exp.robot, path, fps=cfg.outputs.playback_fps
+        )
+    robot_files = (_user_urdf(exp), _motor_table(exp.motors), tuple(exp.robot.package_dirs))
+    folder = write_run(parent, loaded.name, result, exp.resolved_config(), metrics, products,
+                       error is not None, robot_files)  # fmt: skip
     print(format_table(metrics))
     print(
         f"status:     {metrics['status']}"
@@ -163,10 +201,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"run folder: {folder}")
     if (folder / PLAYBACK).is_file():
         print(f"playback:   {folder / PLAYBACK}  (open it in a browser)")
+    for name, state in metrics.get("products", {}).items():
+        if state != "written":
+            print(f"voltarm: warning: {name} not written: {state}", file=sys.stderr)
     if error is not None:
         print(f"voltarm: error: run stopped early: {error}", file=sys.stderr)
         print(f"voltarm: the {len(result)} ticks recorded are kept in {folder}", file=sys.stderr)
-        return 2
+        return 130 if isinstance(error, RunInterruptedError) else 2
     if metrics["status"] == "diverged":
         print(f"voltarm: error: the run diverged: {metrics['reason']}", file=sys.stderr)
         return EXIT_DIVERGED
@@ -213,23 +254,23 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from voltarm.study import METRIC_KEYS, _table, compare
+    from voltarm.study import METRIC_KEYS, _table, compare, format_counts
 
     study = compare(args.spec, Path(args.out))
     print(_table(study.rows, ["scenario", "variant"], METRIC_KEYS[:6]))
-    print(f"compare folder: {study.folder}")
+    print(f"compare folder: {study.folder}  ({format_counts(study.rows)})")
     return 0
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from voltarm.study import sweep
+    from voltarm.study import format_counts, sweep
 
     study = sweep(args.spec, Path(args.out), scheduler=args.scheduler, workers=args.workers,
-                  limit=args.limit, progress=not args.quiet)  # fmt: skip
-    failed = [r for r in study.rows if r.get("status") != "completed"]
-    print(f"sweep folder: {study.folder}  ({len(study.rows)} points done, {len(failed)} failed)")
+                  limit=args.limit, progress=not args.quiet,
+                  retry_failed=args.retry_failed)  # fmt: skip
     if (study.folder / "table.md").is_file():
         print((study.folder / "table.md").read_text())
+    print(f"sweep folder: {study.folder}  ({format_counts(study.rows)})")
     return 0
 
 
@@ -251,17 +292,45 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _run_robot(folder: Path) -> Any:
-    """The robot a run folder simulated, rebuilt from its resolved ``config.yaml``."""
+    """The robot a run folder simulated, rebuilt from its resolved ``config.yaml`` and the copy
+    of its URDF in ``robot/`` (so that it works after the source URDF changed or vanished)."""
     from voltarm.config import load_config
     from voltarm.errors import RunDirectoryError
     from voltarm.experiment import build_robot
-    from voltarm.runs import CONFIG
+    from voltarm.runs import CONFIG, ROBOT_URDF
 
     if not (folder / CONFIG).is_file():
         raise RunDirectoryError(
             f"run folder {str(folder)!r} has no {CONFIG}: cannot rebuild its robot"
         )
-    return build_robot(load_config(folder / CONFIG))
+    updates = {"robot.urdf": str((folder / ROBOT_URDF).resolve())}
+    if not (folder / ROBOT_URDF).is_file():
+        updates = {}
+    return build_robot(load_config(folder / CONFIG, updates=updates))
+
+
+def _check_html_target(html: Path, folder: Path) -> Path:
+    """Where ``export --html`` may write: a new or an HTML file in an existing folder, never
+    onto the run's own record."""
+    from voltarm.errors import RunDirectoryError
+    from voltarm.runs import PLAYBACK, run_files
+
+    if html.is_dir():
+        raise RunDirectoryError(
+            f"--html {str(html)!r} is a folder: give a file name ending in .html"
+        )
+    if not html.parent.is_dir():
+        raise RunDirectoryError(
+            f"--html {str(html)!r}: folder {str(html.parent)!r} does not exist (create it first)"
+        )
+    target = html.resolve()
+    own = target in run_files(folder) and target != (folder / PLAYBACK).resolve()
+    if own or (html.exists() and html.suffix.lower() not in (".html", ".htm")):
+        raise RunDirectoryError(
+            f"--html {str(html)!r} would overwrite {'a file of the run' if own else 'a file'} "
+            "that is not a playback page: give a new file name ending in .html"
+        )
+    return html
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
@@ -270,14 +339,15 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
     folder = Path(args.run_dir)
     result, _ = load_run(folder)
+    html = _check_html_target(Path(args.html), folder)
     robot = _run_robot(folder)
-    info = export_html(
-        result, robot, Path(args.html), fps=args.fps, speed=args.speed, geometry=args.geometry
-    )
+    info = export_html(result, robot, html, fps=args.fps, speed=args.speed, geometry=args.geometry)
     print(
         f"wrote {info.path} ({info.size_bytes / 1e6:.2f} MB, {info.frames} frames, "
         f"{info.link_tracks} moving links)"
     )
+    if info.note:
+        print(f"voltarm: note: {info.note}", file=sys.stderr)
     return 0
 
 
@@ -288,7 +358,7 @@ def _cmd_play(args: argparse.Namespace) -> int:
     folder = Path(args.run_dir)
     result, _ = load_run(folder)
     robot = _run_robot(folder)
-    vis = start_server()
+    vis = start_server(args.host)
     print(f"meshcat: {vis.url()}  (Ctrl-C to stop)", flush=True)
     with contextlib.suppress(KeyboardInterrupt):
         play(result, robot, vis, speed=args.speed, fps=args.fps, loops=args.loops,
@@ -314,10 +384,42 @@ def _default_frame(urdf: Path) -> str:
 
 
 def _positive(text: str) -> float:
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not (value > 0 and np.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
     return value
+
+
+def _at_least(low: int, meaning: str = "") -> Any:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be at least {low}{meaning}, got {text}")
+        return value
+
+    return parse
+
+
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not (value >= 0 and np.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
+    return value
+
+
+HOST_HELP = (
+    "address the meshcat server listens on (default 127.0.0.1: this machine only; "
+    "0.0.0.0 opens it to the network)"
+)
 
 
 def _count(text: str) -> int:
@@ -359,8 +461,14 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("spec", help="sweep spec YAML (see configs/sweep_scara_jacobian.yaml)")
     swp.add_argument("--out", default="runs", help="parent folder of the sweep's folder")
     swp.add_argument("--scheduler", help="address of an existing Dask scheduler")
-    swp.add_argument("--workers", type=int, help="local worker processes (default: cores)")
-    swp.add_argument("--limit", type=int, help="run at most N missing points now")
+    swp.add_argument("--workers", type=_count, help="local worker processes (default: cores)")
+    swp.add_argument(
+        "--limit", type=_at_least(0), help="run at most N missing points now (0: none)"
+    )
+    swp.add_argument(
+        "--retry-failed", action="store_true",
+        help="rerun the points that failed or diverged (default: they are kept as done)",
+    )  # fmt: skip
     swp.add_argument("--quiet", action="store_true", help="no progress bar")
     swp.set_defaults(func=_cmd_sweep)
 
@@ -414,9 +522,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-figures", action="store_true", help="skip the figures")
     run.add_argument("--no-playback", action="store_true", help="skip playback.html")
     run.add_argument("--live", action="store_true", help="stream the run to a meshcat server")
-    run.add_argument("--live-fps", type=float, default=15.0, help="live frames per wall second")
+    run.add_argument("--live-fps", type=_positive, default=15.0,
+                     help="live frames per wall second")  # fmt: skip
+    run.add_argument("--host", default="127.0.0.1", help=HOST_HELP)
     run.add_argument(
-        "--live-pace", type=float, default=1.0,
+        "--live-pace", type=_non_negative, default=1.0,
         help="live view: simulated seconds per wall second (1: real time; 0: as fast as it runs)",
     )  # fmt: skip
     run.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -451,7 +561,9 @@ def build_parser() -> argparse.ArgumentParser:
             help="meshes to draw (collision meshes are lighter)",
         )  # fmt: skip
         if name == "play":
-            p.add_argument("--loops", type=int, default=0, help="number of loops (0: forever)")
+            p.add_argument("--loops", type=_at_least(0, " (0: forever)"), default=0,
+                           help="number of loops (0: forever)")  # fmt: skip
+            p.add_argument("--host", default="127.0.0.1", help=HOST_HELP)
             p.set_defaults(func=_cmd_play)
         else:
             p.add_argument("--html", required=True, help="output file")
@@ -463,6 +575,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``voltarm`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    previous = _sigterm_as_interrupt()
     try:
         return int(args.func(args))
     except UnstableLoopError as exc:
@@ -474,6 +587,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("voltarm: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _sigterm_as_interrupt() -> Any:
+    """SIGTERM acts as Ctrl-C (a run keeps its finished ticks as a ``-failed`` run folder);
+    returns the previous handler (None when signals cannot be set: not the main thread)."""
+
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    try:
+        return signal.signal(signal.SIGTERM, handler)
+    except ValueError:
+        return None
 
 
 if __name__ == "__main__":

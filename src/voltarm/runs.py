@@ -1,20 +1,31 @@
-"""Run folders: each run writes a new folder, built aside and moved into place when complete.
+"""Run folders: each run writes a new folder; what is done is written as it is done.
 
-A run folder holds ``config.yaml`` (the resolved experiment), ``results.npz`` (every recorded
-signal), ``summary.json`` (metrics and status), ``figures/`` and, where enabled, ``playback.html``.
-It is assembled in a hidden temporary folder next to its destination and renamed into place as a
-whole, so an earlier run is never overwritten and an interrupted run never leaves a half-written
-folder under a run's name. A run that fails is written too, with ``"status": "failed"``, under a
-name ending in ``-failed``.
+A run folder holds ``config.yaml`` (the resolved experiment, every default filled in),
+``results.npz`` (every recorded signal), ``summary.json`` (metrics, status, and what became of
+each optional product), ``robot/`` (the URDF and the motor table the run used, so that the folder
+is a whole record), ``figures/`` and, where enabled, ``playback.html``.
+
+The record (``config.yaml``, ``results.npz``, ``summary.json``, ``robot/``) is assembled in a
+hidden temporary folder ``.<name>.<random>.partial`` next to its destination and renamed into
+place as a whole, so an earlier run is never overwritten and an interrupted run never leaves a
+half-written record under a run's name. The optional products (figures, playback) are written
+into the run folder afterwards, each on its own: one that fails is recorded in ``summary.json``
+(``"products": {"playback.html": "failed: ..."}``) and the run is kept. A run that fails is
+written too, with ``"status": "failed"``, under a name ending in ``-failed``.
+
+A partial folder holds the id of the process that writes it (``.owner``); one whose process is
+gone (killed while writing) is removed by the next run in the same parent folder.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
 import tempfile
-from collections.abc import Callable
+import xml.etree.ElementTree as ET
+from collections.abc import Callable, Mapping
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -24,12 +35,72 @@ import yaml
 from voltarm.analysis.metrics import json_safe
 from voltarm.errors import RunDirectoryError
 from voltarm.sim import SimResult
+from voltarm.validation import check_name
 
 RESULTS = "results.npz"
 SUMMARY = "summary.json"
 CONFIG = "config.yaml"
 FIGURES = "figures"
 PLAYBACK = "playback.html"
+ROBOT = "robot"
+ROBOT_URDF = "robot/robot.urdf"
+ROBOT_MOTORS = "robot/motors.yaml"
+_OWNER = ".owner"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def clean_stale_partials(parent: Path) -> list[Path]:
+    """Remove the hidden ``.*.partial`` folders of ``parent`` whose writing process is gone
+    (a run killed while writing); return them."""
+    removed: list[Path] = []
+    if not parent.is_dir():
+        return removed
+    for path in parent.glob(".*.partial"):
+        if not path.is_dir():
+            continue
+        try:
+            pid = int((path / _OWNER).read_text().strip())
+        except (OSError, ValueError):
+            pid = -1
+        if pid > 0 and pid != os.getpid() and _alive(pid):
+            continue
+        if pid == os.getpid():
+            continue
+        shutil.rmtree(path, ignore_errors=True)
+        removed.append(path)
+    return removed
+
+
+def check_parent(parent: str | Path, what: str = "--out") -> Path:
+    """Make sure runs can be written in ``parent`` (created if needed), before any work.
+
+    Raises:
+        RunDirectoryError: If it is a file, or cannot be created or written.
+    """
+    parent = Path(parent)
+    if parent.exists() and not parent.is_dir():
+        raise RunDirectoryError(
+            f"{what} {str(parent)!r} is a file, not a folder: give a folder to hold the runs"
+        )
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RunDirectoryError(
+            f"{what} {str(parent)!r}: cannot create the folder: {exc.strerror or exc}"
+        ) from exc
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise RunDirectoryError(f"{what} {str(parent)!r}: the folder is not writable")
+    clean_stale_partials(parent)
+    return parent
 
 
 def write_folder(
@@ -40,19 +111,26 @@ def write_folder(
     an existing folder. On any error the partial folder is removed.
 
     Raises:
-        RunDirectoryError: If the folder cannot be written.
+        RunDirectoryError: If the folder cannot be written, or ``base`` is not a name.
     """
-    parent = Path(parent)
+    check_name(base.removesuffix("-failed"), "folder name")
+    parent = check_parent(parent)
     try:
-        parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{base}.", suffix=".partial", dir=parent))
+        (tmp / _OWNER).write_text(str(os.getpid()))
         umask = os.umask(0)
         os.umask(umask)
         tmp.chmod(0o777 & ~umask)  # mkdtemp makes it private; a run folder is an ordinary one
     except OSError as exc:
         raise RunDirectoryError(f"cannot create a folder in {str(parent)!r}: {exc}") from exc
     try:
-        fill(tmp)
+        try:
+            fill(tmp)
+        except OSError as exc:
+            raise RunDirectoryError(
+                f"cannot write in {str(parent)!r}: {exc.strerror or exc}"
+            ) from exc
+        (tmp / _OWNER).unlink()
         name = f"{base}_{datetime.now().strftime('%Y%m%d-%H%M%S')}" if stamp else base
         for i in range(1000):
             final = parent / (name if i == 0 else f"{name}_{i}")
@@ -69,46 +147,134 @@ def write_folder(
         raise
 
 
+def _write_summary(folder: Path, summary: Mapping[str, Any]) -> None:
+    tmp = folder / (SUMMARY + ".partial")
+    tmp.write_text(json.dumps(json_safe(dict(summary)), indent=2, allow_nan=False) + "\n")
+    tmp.replace(folder / SUMMARY)
+
+
+def copy_robot(
+    folder: Path, urdf: Path | None, motors: Mapping[str, Any], package_dirs: tuple[Path, ...] = ()
+) -> None:
+    """``robot/robot.urdf`` (a user URDF, with the meshes it names by a local path copied to
+    ``robot/meshes/`` and renamed in the copy) and ``robot/motors.yaml``. ``package://`` meshes
+    and the arms of example-robot-data (``urdf`` None) are referred to, not copied."""
+    robot = folder / ROBOT
+    robot.mkdir(exist_ok=True)
+    (folder / ROBOT_MOTORS).write_text(yaml.safe_dump(dict(motors), sort_keys=False))
+    if urdf is None:
+        return
+    tree = ET.parse(urdf)
+    meshes = robot / "meshes"
+    for i, mesh in enumerate(tree.getroot().iter("mesh")):
+        name = mesh.get("filename", "")
+        if not name or name.startswith("package://"):
+            continue
+        source = Path(name.removeprefix("file://"))
+        source = source if source.is_absolute() else urdf.parent / source
+        if not source.is_file():
+            continue
+        meshes.mkdir(exist_ok=True)
+        target = meshes / f"{i}_{source.name}"
+        shutil.copyfile(source, target)
+        mesh.set("filename", f"meshes/{target.name}")
+    tree.write(folder / ROBOT_URDF, encoding="unicode", xml_declaration=True)
+
+
+Product = Callable[[Path], Any]
+
+
+def write_products(
+    folder: Path, summary: dict[str, Any], products: Mapping[str, Product]
+) -> dict[str, str]:
+    """Write each optional product (a file or folder named by its key) into a finished run
+    folder, on its own: a product that fails is removed, recorded as ``"failed: <reason>"`` in
+    ``summary.json`` and the others go on. Returns ``{name: "written" | "failed: ..."}``."""
+    done: dict[str, str] = {}
+    for name, make in products.items():
+        target = folder / name
+        try:
+            make(target)
+            done[name] = "written"
+        except KeyboardInterrupt:
+            done[name] = "failed: interrupted"
+            _cleanup(target)
+            summary["products"] = done
+            _write_summary(folder, summary)
+            raise
+        except Exception as exc:  # an optional product must not lose the run
+            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            done[name] = f"failed: {type(exc).__name__}: {reason}"[:300]
+            _cleanup(target)
+    if done:
+        summary["products"] = done
+        _write_summary(folder, summary)
+    return done
+
+
+def _cleanup(target: Path) -> None:
+    with contextlib.suppress(OSError):
+        if target.is_dir():
+            shutil.rmtree(target)
+        else:
+            target.unlink(missing_ok=True)
+            Path(str(target) + ".partial").unlink(missing_ok=True)
+
+
 def write_run(
     parent: str | Path,
     name: str,
     result: SimResult,
     config: dict[str, Any],
     summary: dict[str, Any],
-    extras: Callable[[Path], None] | None = None,
+    products: Mapping[str, Product] | None = None,
     failed: bool = False,
+    robot: tuple[Path | None, Mapping[str, Any], tuple[Path, ...]] | None = None,
 ) -> Path:
-    """Write a complete run folder under ``parent`` and return its path.
+    """Write a run folder under ``parent`` and return its path.
+
+    The record (config, results, summary, robot) is moved into place first, as a whole; then
+    the optional ``products`` are written one by one (see :func:`write_products`).
 
     Args:
         parent: Folder that holds the runs (created if needed).
         name: Experiment name; the folder is ``<name>_<YYYYmmdd-HHMMSS>[-failed][_N]``.
         result: The record.
         config: The resolved experiment, as a mapping.
-        summary: Metrics and status.
-        extras: Called with the temporary folder to add figures, playback, ...
+        summary: Metrics and status (``products`` is added).
+        products: ``{file or folder name: writer(path)}``, e.g. figures and playback.
         failed: Mark the folder name as a failed run.
+        robot: ``(user URDF or None, motor table, package dirs)`` to copy into ``robot/``.
 
     Raises:
-        RunDirectoryError: If the folder cannot be written.
+        RunDirectoryError: If the record cannot be written.
     """
 
     def fill(tmp: Path) -> None:
         (tmp / CONFIG).write_text(yaml.safe_dump(config, sort_keys=False))
         result.save(tmp / RESULTS)
-        (tmp / SUMMARY).write_text(json.dumps(json_safe(summary), indent=2, allow_nan=False) + "\n")
-        if extras is not None:
-            extras(tmp)
+        if robot is not None:
+            copy_robot(tmp, *robot)
+        _write_summary(tmp, summary)
 
+    check_name(name, "run name")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    return write_folder(parent, f"{name}_{stamp}" + ("-failed" if failed else ""), fill, False)
+    folder = write_folder(parent, f"{name}_{stamp}" + ("-failed" if failed else ""), fill, False)
+    if products:
+        write_products(folder, summary, products)
+    return folder
+
+
+def run_files(folder: Path) -> set[Path]:
+    """The resolved paths of every file and folder of a run folder."""
+    return {p.resolve() for p in folder.rglob("*")} | {folder.resolve()}
 
 
 def load_run(folder: str | Path) -> tuple[SimResult, dict[str, Any]]:
     """The result and summary of a run folder.
 
     Raises:
-        RunDirectoryError: If the folder is not a run, or its results are missing.
+        RunDirectoryError: If the folder is not a run, or its results are missing or unreadable.
     """
     folder = Path(folder)
     if not folder.is_dir():
@@ -125,5 +291,8 @@ def load_run(folder: str | Path) -> tuple[SimResult, dict[str, Any]]:
     result = SimResult.load(folder / RESULTS)
     summary: dict[str, Any] = {}
     if (folder / SUMMARY).is_file():
-        summary = json.loads((folder / SUMMARY).read_text())
+        try:
+            summary = json.loads((folder / SUMMARY).read_text())
+        except (ValueError, UnicodeDecodeError) as exc:
+            raise RunDirectoryError(f"{str(folder / SUMMARY)!r} is not valid JSON: {exc}") from exc
     return result, summary

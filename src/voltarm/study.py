@@ -34,6 +34,7 @@ import hashlib
 import itertools
 import json
 import os
+import sys
 import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -42,10 +43,11 @@ from typing import Any
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field, ValidationError, field_validator, model_validator
 
 from voltarm.analysis.metrics import json_safe
 from voltarm.errors import ConfigError, VoltarmError
+from voltarm.validation import StrictModel, check_name, read_text
 
 METRIC_KEYS = (
     "tracking_rms_m",
@@ -59,8 +61,16 @@ METRIC_KEYS = (
 )
 
 
-class _Spec(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class _Spec(StrictModel):
+    """Unknown keys refused, numbers finite, names that are names."""
+
+    @field_validator("name", check_fields=False)
+    @classmethod
+    def _name(cls, value: str) -> str:
+        try:
+            return check_name(value, "study name")
+        except ConfigError as exc:
+            raise ValueError(str(exc)) from None
 
 
 class Scenario(_Spec):
@@ -78,13 +88,32 @@ class CompareSpec(_Spec):
     common: dict[str, Any] = {}
     variants: dict[str, dict[str, Any]]
 
+    @model_validator(mode="after")
+    def _some(self) -> CompareSpec:
+        if not self.scenarios:
+            raise ValueError("scenarios: give at least one scenario")
+        if not self.variants:
+            raise ValueError("variants: give at least one variant (e.g. paper: {})")
+        for what in (*self.scenarios, *self.variants):
+            check_name(what, "scenario or variant name")
+        return self
+
 
 class RandomSample(_Spec):
     """A seeded uniform sample of ``samples`` points in the given ranges."""
 
-    samples: int = Field(gt=0)
+    samples: int = Field(gt=0, le=1_000_000)
     seed: int = 0
     ranges: dict[str, tuple[float, float]]
+
+    @model_validator(mode="after")
+    def _ranges(self) -> RandomSample:
+        if not self.ranges:
+            raise ValueError("ranges: give at least one key and its [low, high]")
+        for key, (low, high) in self.ranges.items():
+            if not low <= high:
+                raise ValueError(f"ranges.{key}: [{low:g}, {high:g}] is reversed: give [low, high]")
+        return self
 
 
 class SweepSpec(_Spec):
@@ -96,19 +125,31 @@ class SweepSpec(_Spec):
     grid: dict[str, list[Any]] = {}
     random: RandomSample | None = None
 
+    @model_validator(mode="after")
+    def _grid(self) -> SweepSpec:
+        for key, values in self.grid.items():
+            if not values:
+                raise ValueError(f"grid.{key}: no values: give a list of at least one value")
+            texts = [json.dumps(v, sort_keys=True, default=str) for v in values]
+            twice = sorted({t for t in texts if texts.count(t) > 1})
+            if twice:
+                raise ValueError(f"grid.{key}: value {twice[0]} appears more than once")
+        return self
+
 
 def _read_spec(path: Path, model: type[_Spec]) -> Any:
     if not path.is_file():
         raise ConfigError(f"study spec not found: {str(path)!r}")
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = yaml.safe_load(read_text(path, "study spec"))
         spec = model.model_validate(raw)
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML: {exc}") from exc
     except ValidationError as exc:
         first = exc.errors()[0]
         where = ".".join(str(p) for p in first["loc"])
-        raise ConfigError(f"{path}: {where}: {first['msg']}") from exc
+        msg = str(first["msg"]).removeprefix("Value error, ")
+        raise ConfigError(f"{path}: {where + ': ' if where else ''}{msg}") from exc
     return spec
 
 
@@ -154,27 +195,57 @@ class StudyResult:
     rows: list[dict[str, Any]] = field(default_factory=list)
 
 
+STATUSES = ("completed", "diverged", "failed")
+
+
+def status_counts(rows: list[dict[str, Any]]) -> dict[str, int]:
+    """How many rows completed, diverged and failed (a row without a status failed)."""
+    counts = dict.fromkeys(STATUSES, 0)
+    for row in rows:
+        status = row.get("status")
+        counts[status if status in counts else "failed"] += 1
+    return counts
+
+
+def format_counts(rows: list[dict[str, Any]]) -> str:
+    """``N runs: a completed, b diverged, c failed``."""
+    c = status_counts(rows)
+    return (
+        f"{len(rows)} runs: {c['completed']} completed, {c['diverged']} diverged, "
+        f"{c['failed']} failed"
+    )
+
+
+def _reason(row: dict[str, Any]) -> str:
+    text = str(row.get("reason") or row.get("error") or "")
+    return text.replace("|", "/").replace("\n", " ")
+
+
 def _table(rows: list[dict[str, Any]], keys: list[str], metrics: tuple[str, ...]) -> str:
-    head = "| " + " | ".join([*keys, *metrics, "status"]) + " |"
-    sep = "|" + "|".join(["---"] * (len(keys) + len(metrics) + 1)) + "|"
+    head = "| " + " | ".join([*keys, *metrics, "status", "reason"]) + " |"
+    sep = "|" + "|".join(["---"] * (len(keys) + len(metrics) + 2)) + "|"
     lines = [head, sep]
     for row in rows:
         cells = [str(row.get(k, "")) for k in keys]
         for m in metrics:
             v = row.get(m)
             cells.append(f"{v:.4g}" if isinstance(v, float) else ("" if v is None else str(v)))
-        cells.append(str(row.get("status", "")))
+        status = str(row.get("status", "failed"))
+        cells.append(status if status == "completed" else f"**{status}**")
+        cells.append(_reason(row))
         lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n\n" + format_counts(rows) + "\n"
 
 
 def _write_csv(path: Path, rows: list[dict[str, Any]], keys: list[str]) -> None:
-    columns = [*keys, *METRIC_KEYS, "status", "error"]
+    columns = [*keys, *METRIC_KEYS, "status", "reason", "error"]
     with path.open("w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
         writer.writeheader()
         for row in rows:
-            writer.writerow(row)
+            writer.writerow({**row, "reason": row.get("reason", "")})
+        c = status_counts(rows)
+        fh.write(f"# {c['completed']} completed, {c['diverged']} diverged, {c['failed']} failed\n")
 
 
 def compare(
@@ -185,45 +256,69 @@ def compare(
     from voltarm.analysis import summary
     from voltarm.analysis.plots import plot_overlays
     from voltarm.config import load_config
-    from voltarm.errors import SimulationError
+    from voltarm.errors import RunDirectoryError, RunInterruptedError, SimulationError
     from voltarm.experiment import Experiment
-    from voltarm.runs import write_folder
+    from voltarm.runs import check_parent, write_folder
 
     spec_path = Path(spec_path)
     spec: CompareSpec = _read_spec(spec_path, CompareSpec)
+    out = check_parent(out)
     base = spec_path.resolve().parent
-    rows: list[dict[str, Any]] = []
-    results: dict[str, dict[str, Any]] = {}
+    # every pair is built (validated) before the first run: an invalid variant stops the
+    # comparison before any work, not after the runs before it
+    built: dict[tuple[str, str], Experiment] = {}
     for scen_name, scen in spec.scenarios.items():
-        results[scen_name] = {}
         for var_name, updates in spec.variants.items():
             # a variant's keys are dotted paths or whole sections (like --set controller={...})
             merged = {**spec.common, **scen.set, **updates}
-            progress(f"compare: {scen_name} / {var_name}")
-            exp = Experiment.build(load_config(base / scen.config, updates=merged))
             try:
-                result = exp.run()
-                metrics = summary(result)
-            except SimulationError as exc:
-                result = exc.result
-                metrics = summary(result) | {"status": "failed", "error": str(exc)}
-            results[scen_name][var_name] = result
-            rows.append({"scenario": scen_name, "variant": var_name, **metrics})
+                built[scen_name, var_name] = Experiment.build(
+                    load_config(base / scen.config, updates=merged)
+                )
+            except VoltarmError as exc:
+                raise ConfigError(f"compare {scen_name} / {var_name}: {exc}") from exc
+    rows: list[dict[str, Any]] = []
+    results: dict[str, dict[str, Any]] = {scen: {} for scen in spec.scenarios}
+    interrupted: BaseException | None = None
+    for (scen_name, var_name), exp in built.items():
+        progress(f"compare: {scen_name} / {var_name}")
+        try:
+            result = exp.run()
+            metrics = summary(result)
+        except SimulationError as exc:
+            result = exc.result
+            metrics = summary(result) | {"status": "failed", "error": str(exc)}
+            if isinstance(exc, RunInterruptedError):
+                interrupted = exc
+        results[scen_name][var_name] = result
+        rows.append({"scenario": scen_name, "variant": var_name, **metrics})
+        if interrupted is not None:
+            break
 
     def fill(folder: Path) -> None:
         keys = ["scenario", "variant"]
         (folder / "table.md").write_text(_table(rows, keys, METRIC_KEYS[:6]))
         _write_csv(folder / "table.csv", rows, keys)
         (folder / "spec.yaml").write_text(spec_path.read_text())
-        figures = folder / "figures"
-        figures.mkdir()
-        for scen_name, by_variant in results.items():
-            plot_overlays(by_variant, figures, scen_name)
         for scen_name, by_variant in results.items():
             for var_name, result in by_variant.items():
                 result.save(folder / f"{scen_name}__{var_name}.npz")
 
-    return StudyResult(write_folder(out, spec.name, fill), rows)
+    folder = write_folder(out, spec.name, fill)
+    try:  # the figures are an optional product: the table and the records are kept
+        figures = folder / "figures"
+        figures.mkdir(exist_ok=True)
+        for scen_name, by_variant in results.items():
+            statuses = {r["variant"]: r["status"] for r in rows if r["scenario"] == scen_name}
+            if by_variant:
+                plot_overlays(by_variant, figures, scen_name, statuses)
+    except Exception as exc:
+        progress(f"voltarm: warning: compare figures not written: {type(exc).__name__}: {exc}")
+    if interrupted is not None:
+        raise RunDirectoryError(
+            f"compare interrupted: the {len(rows)} runs done are kept in {folder}"
+        )
+    return StudyResult(folder, rows)
 
 
 # --- sweep -----------------------------------------------------------------------------------
@@ -246,15 +341,81 @@ def sweep_points(spec: SweepSpec) -> list[dict[str, Any]]:
     return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*spec.grid.values())]
 
 
-def point_id(point: Mapping[str, Any]) -> str:
-    """A stable name for a point: a hash of its sorted key-values."""
-    text = json.dumps(point, sort_keys=True, default=str)
+def point_id(point: Mapping[str, Any], identity: str = "") -> str:
+    """A stable name for a point: a hash of its sorted key-values and of ``identity`` (the
+    hash of the rest of the experiment: the spec's ``common`` and the base config's content,
+    :func:`sweep_identity`), so that a point of a changed experiment is never taken as done."""
+    text = json.dumps(point, sort_keys=True, default=str) + identity
     return hashlib.sha1(text.encode()).hexdigest()[:12]
 
 
-def _iter_done(points_dir: Path) -> Iterator[tuple[str, dict[str, Any]]]:
+def sweep_identity(spec: SweepSpec, config: Path) -> str:
+    """A hash of what every point shares: the base config file's bytes and the spec's
+    ``common`` updates."""
+    digest = hashlib.sha256(config.read_bytes() if config.is_file() else b"")
+    digest.update(json.dumps(spec.common, sort_keys=True, default=str).encode())
+    return digest.hexdigest()[:16]
+
+
+def _iter_done(
+    points_dir: Path, warn: Callable[[str], None] | None = None
+) -> Iterator[tuple[str, dict[str, Any]]]:
     for path in sorted(points_dir.glob("*.json")):
-        yield path.stem, json.loads(path.read_text())
+        try:
+            record = json.loads(path.read_text(encoding="utf-8"))
+            if not isinstance(record, dict):
+                raise ValueError("not a mapping")
+        except (ValueError, OSError) as exc:
+            if warn is not None:
+                warn(f"voltarm: warning: point file {path} is corrupt ({exc}); it is run again")
+                path.replace(path.with_suffix(".corrupt"))
+            continue
+        yield path.stem, record
+
+
+IDENTITY = "sweep.json"
+
+
+def _check_identity(folder: Path, spec: SweepSpec, identity: str, config: Path) -> None:
+    """Refuse to resume a sweep folder whose points come from another experiment."""
+    marker = folder / IDENTITY
+    if marker.is_file():
+        try:
+            old = json.loads(marker.read_text()).get("identity")
+        except (ValueError, OSError, AttributeError):
+            old = None
+        if old is not None and old != identity:
+            raise ConfigError(
+                f"sweep folder {str(folder)!r} holds a sweep of another experiment (the base "
+                f"config {config.name} or the spec's common part changed): give another name "
+                "or --out, or remove the folder to start again"
+            )
+    elif (folder / "points").is_dir() and any((folder / "points").glob("*.json")):
+        raise ConfigError(
+            f"sweep folder {str(folder)!r} holds points of an older voltarm whose experiment "
+            "cannot be checked: give another name or --out, or remove the folder"
+        )
+    facts = {"identity": identity, "config": str(config), "common": json_safe(spec.common)}
+    marker.write_text(json.dumps(facts, indent=2, default=str))
+
+
+def _connect(scheduler: str | None, workers: int | None) -> tuple[Any, Any]:
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler is None:
+        n = workers or os.cpu_count() or 1
+        cluster = LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0"
+        )
+        return Client(cluster), cluster
+    try:
+        return Client(scheduler, timeout=5), None
+    except Exception as exc:  # OSError, TimeoutError, ValueError of a garbage address, ...
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ConfigError(
+            f"--scheduler {scheduler!r}: cannot reach a Dask scheduler there ({reason}); give "
+            "its address as tcp://HOST:PORT, or leave --scheduler out for a local cluster"
+        ) from None
 
 
 def sweep(
@@ -264,56 +425,78 @@ def sweep(
     workers: int | None = None,
     limit: int | None = None,
     progress: bool = True,
+    retry_failed: bool = False,
+    warn: Callable[[str], None] | None = None,
 ) -> StudyResult:
     """Run (or resume) a sweep on Dask distributed.
 
     The sweep's folder is ``<out>/<name>``; each point's metrics are written to
     ``points/<id>.json`` as soon as it finishes, so a resumed sweep runs only the points not yet
-    there. A point whose run raised is recorded with its error. At the end (when every point is
-    done) the table and the plots of each metric against the swept keys are (re)written.
+    there. A point's id hashes its values, the spec's ``common`` part and the base config's
+    content; a resume whose base config or ``common`` changed is refused (``sweep.json`` keeps
+    what the folder's points were run with; the grid or the random sample may change). A point
+    whose run raised is recorded as ``failed`` with its error and is not run again unless
+    ``retry_failed`` (a ``diverged`` point is a result, not an accident, and is kept). A point
+    file that does not parse is named in a warning, set aside as ``.corrupt`` and run again. At
+    the end (when every point is done) the table and the plots of each metric against the swept
+    keys are (re)written; the table ends with how many points completed, diverged and failed.
 
     Args:
         spec_path: The sweep spec.
         out: Parent folder of the sweep's folder.
-        scheduler: Address of an existing Dask scheduler; default: a local cluster.
+        scheduler: Address of an existing Dask scheduler (5 s to connect); default: a local
+            cluster.
         workers: Worker processes of the local cluster (default: the machine's cores).
         limit: Run at most this many missing points now (the rest on a later resume).
         progress: Show a progress bar.
+        retry_failed: Run the points recorded as ``failed`` again.
+        warn: Where warnings go (default: stderr).
     """
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import as_completed
     from tqdm import tqdm
 
+    from voltarm.runs import check_parent
+
+    def _stderr(msg: str) -> None:
+        print(msg, file=sys.stderr)
+
+    warn = warn or _stderr
     spec_path = Path(spec_path)
     spec: SweepSpec = _read_spec(spec_path, SweepSpec)
-    config = str((spec_path.resolve().parent / spec.config).resolve())
+    config_path = (spec_path.resolve().parent / spec.config).resolve()
+    if not config_path.is_file():
+        raise ConfigError(f"{spec_path}: config: file not found: {str(config_path)!r}")
+    config = str(config_path)
     points = sweep_points(spec)
-    folder = Path(out) / spec.name
+    identity = sweep_identity(spec, config_path)
+    folder = check_parent(out) / spec.name
+    if folder.exists() and not folder.is_dir():
+        raise ConfigError(f"sweep folder {str(folder)!r} is a file")
     points_dir = folder / "points"
     points_dir.mkdir(parents=True, exist_ok=True)
+    _check_identity(folder, spec, identity, config_path)
     (folder / "spec.yaml").write_text(spec_path.read_text())
-    done = {pid for pid, _ in _iter_done(points_dir)}
-    todo = [p for p in points if point_id(p) not in done]
+    done = {pid for pid, rec in _iter_done(points_dir, warn)
+            if not (retry_failed and rec.get("status") == "failed")}  # fmt: skip
+    todo = [p for p in points if point_id(p, identity) not in done]
     if limit is not None:
         todo = todo[:limit]
     if todo:
-        cluster = None
-        if scheduler is None:
-            n = workers or os.cpu_count() or 1
-            cluster = LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0"
-            )
-        client = Client(scheduler or cluster)
+        client, cluster = _connect(scheduler, workers)
         try:
             futures = {
                 client.submit(run_point, config, {**spec.common, **p}, pure=False): p for p in todo
             }
-            bar = tqdm(total=len(points), initial=len(done), unit="run", desc=spec.name,
-                       disable=not progress)  # fmt: skip
+            bar = tqdm(total=len(points), initial=len(points) - len(todo), unit="run",
+                       desc=spec.name, disable=not progress)  # fmt: skip
             for future in as_completed(futures):
                 point = futures[future]
-                metrics = future.result()
+                try:
+                    metrics = future.result()
+                except Exception as exc:  # a worker lost: recorded, the sweep goes on
+                    metrics = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
                 record = {"point": point, **metrics}
-                target = points_dir / f"{point_id(point)}.json"
+                target = points_dir / f"{point_id(point, identity)}.json"
                 tmp = target.with_suffix(".partial")
                 tmp.write_text(
                     json.dumps(json_safe(record), indent=2, default=str, allow_nan=False)
@@ -325,11 +508,11 @@ def sweep(
             client.close()
             if cluster is not None:
                 cluster.close()
-    records = {pid: rec for pid, rec in _iter_done(points_dir)}
+    records = {pid: rec for pid, rec in _iter_done(points_dir, warn)}
     rows = [
-        {**p, **{k: v for k, v in records[point_id(p)].items() if k != "point"}}
+        {**p, **{k: v for k, v in records[point_id(p, identity)].items() if k != "point"}}
         for p in points
-        if point_id(p) in records
+        if point_id(p, identity) in records
     ]
     if len(rows) == len(points):
         keys = list(points[0])
@@ -337,5 +520,8 @@ def sweep(
         _write_csv(folder / "table.csv", rows, keys)
         from voltarm.analysis.plots import plot_sweep
 
-        plot_sweep(rows, keys, folder / "figures")
+        try:
+            plot_sweep(rows, keys, folder / "figures")
+        except Exception as exc:  # the figures are optional; the table is kept
+            warn(f"voltarm: warning: sweep figures not written: {type(exc).__name__}: {exc}")
     return StudyResult(folder, rows)

@@ -736,7 +736,10 @@ def tune(
             load_config(config, overrides, updates={**updates, **start})
         except ConfigError as exc:
             raise ConfigError(f"scenario {scen_name}: {exc}") from exc
-    folder = Path(out) / (name or loaded.name)
+    from voltarm.runs import check_parent
+    from voltarm.validation import check_name
+
+    folder = check_parent(out) / check_name(name or loaded.name, "tune name")
     folder.mkdir(parents=True, exist_ok=True)
     problem = {
         "config": loaded.raw,

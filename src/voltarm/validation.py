@@ -14,6 +14,7 @@ from __future__ import annotations
 import re
 import types
 import typing
+from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, model_validator
@@ -78,3 +79,15 @@ class StrictModel(BaseModel):
                 if field is not None and _has_bool(value) and not _allows_bool(field.annotation):
                     raise ValueError(f"{key}: a boolean ({value!r}) is not a number here")
         return data
+
+
+def read_text(path: Path, what: str) -> str:
+    """The text of a file, or a :class:`ConfigError` naming it (unreadable, not UTF-8 text)."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{what} {str(path)!r} is not UTF-8 text (a binary file?): byte {exc.start}"
+        ) from exc
+    except OSError as exc:
+        raise ConfigError(f"cannot read {what} {str(path)!r}: {exc.strerror or exc}") from exc

@@ -20,6 +20,7 @@ import numpy as np
 import yaml
 
 from voltarm.errors import ConfigError, MotorParameterError
+from voltarm.validation import read_text
 
 FloatArray = np.ndarray
 
@@ -188,7 +189,7 @@ class MotorBank:
         if not path.is_file():
             raise ConfigError(f"motor table not found: {str(path)!r}")
         try:
-            table = yaml.safe_load(path.read_text())
+            table = yaml.safe_load(read_text(path, "motor table"))
         except yaml.YAMLError as exc:
             raise ConfigError(f"motor table {str(path)!r} is not valid YAML: {exc}") from exc
         if not isinstance(table, dict):

@@ -141,28 +141,47 @@ def write_figures(result: SimResult, folder: str | Path) -> list[Path]:
     return written
 
 
-def plot_overlays(results: dict[str, SimResult], folder: Path, scenario: str) -> list[Path]:
-    """Overlay figures of several runs of one scenario: tracking error and motor voltages."""
+_STYLE = {"completed": "-", "diverged": "--", "failed": ":"}
+
+
+def plot_overlays(
+    results: dict[str, SimResult],
+    folder: Path,
+    scenario: str,
+    statuses: dict[str, str] | None = None,
+) -> list[Path]:
+    """Overlay figures of several runs of one scenario: tracking error and motor voltages. A
+    diverged run is drawn dashed, a failed one dotted, each labelled with its status."""
     folder.mkdir(parents=True, exist_ok=True)
+    statuses = statuses or {}
+
+    def label(name: str) -> str:
+        status = statuses.get(name, "completed")
+        return name if status == "completed" else f"{name} ({status})"
+
+    def style(name: str) -> str:
+        return _STYLE.get(statuses.get(name, "completed"), ":")
+
     fig = Figure(figsize=(8, 3.8), layout="constrained")
     ax = fig.subplots()
     for name, result in results.items():
         if len(result):
-            ax.semilogy(result.t, np.maximum(error_norm(result), 1e-12), lw=1.0, label=name)
+            ax.semilogy(result.t, np.maximum(error_norm(result), 1e-12), style(name), lw=1.0,
+                        label=label(name))  # fmt: skip
     ax.set_xlabel("time [s]")
     ax.set_ylabel("||X_d - X|| [m]")
     ax.grid(alpha=0.3, which="both")
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title(f"Tracking error, {scenario}")
     paths = [_save(fig, folder / f"error_{scenario}.png")]
-    n = max(r["v"].shape[1] for r in results.values() if len(r))
+    n = max((r["v"].shape[1] for r in results.values() if len(r)), default=1)
     fig = Figure(figsize=(8, 1.9 * n + 0.8), layout="constrained")
     axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
     for name, result in results.items():
         if not len(result):
             continue
         for i, ax in enumerate(axes):
-            ax.plot(result.t, result["v"][:, i], lw=0.8, label=name)
+            ax.plot(result.t, result["v"][:, i], style(name), lw=0.8, label=label(name))
     for i, ax in enumerate(axes):
         ax.set_ylabel(f"v{i + 1} [V]")
         ax.grid(alpha=0.3)
@@ -178,7 +197,9 @@ SWEEP_METRICS = ("tracking_rms_last_half_m", "voltage_max_abs_v", "saturation_fr
 
 def plot_sweep(rows: list[dict[str, Any]], keys: list[str], folder: Path) -> list[Path]:
     """Each metric against the swept values: a line per value of the second key (one or two
-    keys), and a heat map when two keys are swept. Failed points are left blank."""
+    keys), and a heat map when two keys are swept. A diverged point is drawn as a hollow red
+    circle (its value, where it has one), a failed point as a red cross on the axis; the legend
+    counts them. They are left blank in the heat map."""
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
 
@@ -200,12 +221,26 @@ def plot_sweep(rows: list[dict[str, Any]], keys: list[str], folder: Path) -> lis
             label = ", ".join(f"{k} = {g}" for k, g in zip(keys[1:], group, strict=True))
             ax.plot([float(r[x_key]) for r in members], [value(r, metric) for r in members],
                     "o-", ms=3, label=label or None)  # fmt: skip
+        marked = False
+        diverged = [r for r in rows if r.get("status") == "diverged"]
+        failed = [r for r in rows if r.get("status") not in ("completed", "diverged")]
+        if diverged:
+            ys = [float(r[metric]) if isinstance(r.get(metric), int | float) else np.nan
+                  for r in diverged]  # fmt: skip
+            ax.plot([float(r[x_key]) for r in diverged], ys, "o", mfc="none", mec="red", ms=7,
+                    label=f"diverged ({len(diverged)})")  # fmt: skip
+            marked = True
+        if failed:
+            ax.plot([float(r[x_key]) for r in failed], [0.0] * len(failed), "x", color="red",
+                    ms=7, transform=ax.get_xaxis_transform(), clip_on=False,
+                    label=f"failed ({len(failed)})")  # fmt: skip
+            marked = True
         ax.set_xlabel(x_key)
         ax.set_ylabel(metric)
         if metric.startswith("tracking"):
             ax.set_yscale("log")
         ax.grid(alpha=0.3, which="both")
-        if len(groups) > 1:
+        if len(groups) > 1 or marked:
             ax.legend(fontsize=7)
         paths.append(_save(fig, folder / f"{metric}.png"))
         if len(keys) == 2:

@@ -15,6 +15,7 @@ from pydantic import BaseModel, ValidationError
 from voltarm.config.schema import ExperimentConfig
 from voltarm.control import ControllerParams, controller_spec
 from voltarm.errors import ConfigError
+from voltarm.validation import read_text
 
 
 @dataclass(frozen=True)
@@ -205,7 +206,7 @@ def load_config(
     if not path.is_file():
         raise ConfigError(f"config file not found: {str(path)!r}")
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = yaml.safe_load(read_text(path, "config file"))
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML: {exc}".replace("\n", " ")) from exc
     if not isinstance(raw, dict):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -557,9 +558,14 @@ class Robot:
         if kind not in self._geometry:
             gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
             dirs = [str(p) for p in self.package_dirs]
-            full_geom = pin.buildGeomFromUrdf(
-                self.full_model, str(self.urdf_path), gtype, package_dirs=dirs
-            )
+            try:
+                full_geom = pin.buildGeomFromUrdf(
+                    self.full_model, str(self.urdf_path), gtype, package_dirs=dirs
+                )
+            except (ValueError, RuntimeError) as exc:  # e.g. "Mesh x.stl could not be found."
+                raise MalformedURDFError(
+                    str(self.urdf_path), f"its {kind} geometry cannot be loaded: {exc}"
+                ) from exc
             if self.locked_joint_ids:
                 _, geom = pin.buildReducedModel(
                     self.full_model, full_geom, list(self.locked_joint_ids),
@@ -569,6 +575,23 @@ class Robot:
                 geom = full_geom
             self._geometry[kind] = geom
         return self._geometry[kind]
+
+    def check_geometry(self, kind: str = "visual") -> None:
+        """Load the visual (or collision) geometry now and check that every mesh file it names
+        exists and can be read, so that a run's playback cannot fail on it after the run.
+
+        Raises:
+            MalformedURDFError: Naming the mesh that is missing or unreadable.
+        """
+        for obj in self.geometry(kind).geometryObjects:
+            mesh = str(getattr(obj, "meshPath", "") or "")
+            if not mesh or mesh.startswith(("BOX", "SPHERE", "CYLINDER", "CAPSULE")):
+                continue
+            path = Path(mesh)
+            if path.suffix and not (path.is_file() and os.access(path, os.R_OK)):
+                raise MalformedURDFError(
+                    str(self.urdf_path), f"mesh {mesh!r} of {obj.name!r} is missing or unreadable"
+                )
 
     # --- dynamics (eq. 1) -------------------------------------------------------------------
 

@@ -8,6 +8,8 @@ viewer script into one file that plays in a browser with no server.
 from __future__ import annotations
 
 import base64
+import contextlib
+import io
 import json
 import time
 from collections.abc import Callable
@@ -57,6 +59,23 @@ class Frames:
     x_actual: FloatArray
 
 
+#: The most frames a playback has (10 min at 30 frames/s): a higher rate is lowered to fit.
+MAX_FRAMES = 18_000
+
+
+def playback_fps(result: SimResult, fps: float) -> float:
+    """The frame rate a playback uses: ``fps``, but no more than one frame per recorded row
+    and no more than :data:`MAX_FRAMES` frames in all.
+
+    Raises:
+        RunDirectoryError: If ``fps`` is not a finite number > 0.
+    """
+    if not (np.isfinite(fps) and fps > 0):
+        raise RunDirectoryError(f"fps must be a finite number > 0, got {fps}")
+    end = max(len(result), 1) * result.record_period
+    return float(min(fps, 1.0 / result.record_period, (MAX_FRAMES - 1) / end))
+
+
 def resample(result: SimResult, fps: float) -> Frames:
     """Frames at ``fps`` from a result: the tick nearest below each frame time (zero-order hold);
     the frame at the run's very end uses the final state.
@@ -69,6 +88,7 @@ def resample(result: SimResult, fps: float) -> Frames:
         raise RunDirectoryError("the run recorded no tick; there is nothing to play")
     T = result.record_period
     end = n_ticks * T
+    fps = playback_fps(result, fps)
     n_frames = int(np.floor(end * fps + 1e-9)) + 1
     times = np.arange(n_frames) / fps
     idx = np.minimum(np.floor(times / T + 1e-9).astype(int), n_ticks - 1)
@@ -211,6 +231,7 @@ class ExportInfo:
     frames: int
     link_tracks: int
     view: View
+    note: str = ""
 
 
 def export_html(
@@ -233,6 +254,14 @@ def export_html(
         geometry: ``"visual"`` or ``"collision"`` meshes (collision meshes are lighter).
         title: Page title (default: the experiment's name).
     """
+    asked = fps
+    fps = playback_fps(result, fps) if len(result) else fps
+    note = (
+        ""
+        if fps == asked
+        else f"{asked:g} frames/s lowered to {fps:.4g} (the recorded rate, and "
+        f"{MAX_FRAMES} frames at most)"
+    )
     frames = resample(result, fps)
     visual = robot_visual(robot, geometry)
     vis, window = recording_visualizer()
@@ -257,15 +286,25 @@ def export_html(
     tmp = path.with_name(path.name + ".partial")
     tmp.write_text(html, encoding="utf-8")
     tmp.replace(path)
-    return ExportInfo(path, path.stat().st_size, len(frames.times), len(visual.moving_links), view)
+    return ExportInfo(
+        path, path.stat().st_size, len(frames.times), len(visual.moving_links), view, note
+    )
 
 
 # --- meshcat server ---------------------------------------------------------------------------
 
 
-def start_server() -> meshcat.Visualizer:
-    """Start a meshcat server (a subprocess) and return a visualizer connected to it."""
-    return meshcat.Visualizer()
+def start_server(host: str = "127.0.0.1") -> meshcat.Visualizer:
+    """Start a meshcat server (a child process listening on ``host`` only, see
+    :mod:`voltarm.viz.server`) and return a visualizer connected to it."""
+    from voltarm.viz.server import Server
+
+    server = Server(host)
+    with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL; we print ours
+        vis = meshcat.Visualizer(zmq_url=server.zmq_url)
+    vis.window.server_proc = server.proc
+    vis.window.web_url = server.web_url
+    return vis
 
 
 def play(
@@ -281,6 +320,7 @@ def play(
 ) -> int:
     """Play a run on a meshcat server at ``speed`` times real time, ``loops`` times (0: until
     interrupted). Returns the number of frames sent."""
+    fps = playback_fps(result, fps)
     frames = resample(result, fps)
     visual = robot_visual(robot, geometry)
     vis[ROOT].delete()
