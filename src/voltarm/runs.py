@@ -23,9 +23,10 @@ import contextlib
 import json
 import os
 import shutil
+import signal
 import tempfile
 import xml.etree.ElementTree as ET
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -184,6 +185,21 @@ def copy_robot(
 Product = Callable[[Path], Any]
 
 
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM (delivered when the block ends), where signals can be masked."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    try:
+        previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    except (AttributeError, ValueError, OSError):
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
 def write_products(
     folder: Path, summary: dict[str, Any], products: Mapping[str, Product]
 ) -> dict[str, str]:
@@ -259,7 +275,9 @@ def write_run(
 
     check_name(name, "run name")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    folder = write_folder(parent, f"{name}_{stamp}" + ("-failed" if failed else ""), fill, False)
+    with _signals_held():  # Ctrl-C or SIGTERM while the record is written acts after it
+        folder = write_folder(parent, f"{name}_{stamp}" + ("-failed" if failed else ""), fill,
+                              False)  # fmt: skip
     if products:
         write_products(folder, summary, products)
     return folder

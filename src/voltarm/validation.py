@@ -55,6 +55,23 @@ def _allows_bool(annotation: Any) -> bool:
     return False
 
 
+def _yaml_words(annotation: Any) -> dict[bool, str]:
+    """The words of a Literal field that YAML 1.1 reads as booleans (``off`` -> False)."""
+    found: dict[bool, str] = {}
+    stack = [annotation]
+    while stack:
+        a = stack.pop()
+        if typing.get_origin(a) is typing.Literal:
+            for word in typing.get_args(a):
+                if word in ("off", "no"):
+                    found[False] = word
+                elif word in ("on", "yes"):
+                    found[True] = word
+        else:
+            stack.extend(typing.get_args(a))
+    return found
+
+
 def _has_bool(value: Any) -> bool:
     if isinstance(value, bool):
         return True
@@ -74,10 +91,18 @@ class StrictModel(BaseModel):
     @classmethod
     def _no_bool_numbers(cls, data: Any) -> Any:
         if isinstance(data, dict):
-            for key, value in data.items():
+            for key, value in list(data.items()):
                 field = cls.model_fields.get(key) if isinstance(key, str) else None
-                if field is not None and _has_bool(value) and not _allows_bool(field.annotation):
-                    raise ValueError(f"{key}: a boolean ({value!r}) is not a number here")
+                if field is None or not _has_bool(value) or _allows_bool(field.annotation):
+                    continue
+                words = _yaml_words(field.annotation)
+                if isinstance(value, bool) and words.get(value):
+                    data = {**data, key: words[value]}  # YAML 1.1 read `off` as false
+                    continue
+                raise ValueError(
+                    f"{key}: a boolean ({value!r}) is not valid here (YAML reads yes, no, on, "
+                    "off, true and false as booleans: give a number, or quote a word)"
+                )
         return data
 
 

@@ -220,7 +220,39 @@ def _check_urdf(path: Path, package_dirs: Sequence[Path]) -> yourdfpy.URDF:
         raise MalformedURDFError(str(path), reasons or "yourdfpy validation failed")
     if desc.robot is None or not desc.robot.links:
         raise MalformedURDFError(str(path), "no <link> in the description")
+    _check_inertials(path, desc)
     return desc
+
+
+def _check_inertials(path: Path, desc: yourdfpy.URDF) -> None:
+    """Refuse a physically impossible ``<inertial>``: a negative or non-finite mass, or an
+    inertia matrix that is not symmetric positive semi-definite (a zero inertia, a point mass,
+    is accepted).
+
+    Raises:
+        MalformedURDFError: Naming the link.
+    """
+    for link in desc.robot.links:
+        inertial = link.inertial
+        if inertial is None:
+            continue
+        mass = float(inertial.mass) if inertial.mass is not None else 0.0
+        if not np.isfinite(mass) or mass < 0:
+            raise MalformedURDFError(
+                str(path), f"link {link.name!r} has mass {mass:g} kg: a mass must be >= 0"
+            )
+        inertia = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)),
+                             dtype=float)  # fmt: skip
+        if not np.all(np.isfinite(inertia)):
+            raise MalformedURDFError(str(path), f"link {link.name!r} has a non-finite inertia")
+        eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+        if eig[0] < -1e-9 * max(1.0, float(np.max(np.abs(eig)))):
+            raise MalformedURDFError(
+                str(path),
+                f"link {link.name!r} has an inertia matrix that is not positive semi-definite "
+                f"(eigenvalues {', '.join(f'{e:.3g}' for e in eig)} kg m^2): every principal "
+                "moment must be >= 0",
+            )
 
 
 def _refuse_active_mimics(desc: yourdfpy.URDF, locked: Mapping[str, float]) -> None:
