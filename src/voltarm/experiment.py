@@ -28,7 +28,7 @@ from voltarm.control import Controller, make_controller
 from voltarm.control.design import AutoGains, resolve_gains
 from voltarm.control.fuzzy_task_space import FuzzyTaskSpaceController, FuzzyTaskSpaceParams
 from voltarm.disturbances import Disturbance, Noise, PulseTrain, Sine, Step
-from voltarm.errors import ConfigError, InverseKinematicsError, TrajectoryError
+from voltarm.errors import ConfigError, InverseKinematicsError, TimingError, TrajectoryError
 from voltarm.plant import ElectricArm
 from voltarm.robot import Robot, Task
 from voltarm.robot.reach import PathCheck, check_path
@@ -41,6 +41,8 @@ FloatArray = np.ndarray
 
 #: ``outputs.record_every: auto`` keeps the record under this size.
 RECORD_BUDGET_BYTES = 256_000_000
+#: The most RK4 steps a run may take (ticks x substeps), refused before the run.
+MAX_PLANT_STEPS = 5_000_000_000
 #: No record may be larger than this (refused before the run).
 RECORD_MAX_BYTES = 4_000_000_000
 
@@ -223,6 +225,12 @@ class Experiment:
             T, plant_step=integ.step, substeps=None if integ.step else (integ.substeps or 4)
         )
         ticks = compute_ticks(cfg.duration, T)
+        if ticks * substeps > MAX_PLANT_STEPS:
+            raise TimingError(
+                f"{ticks} ticks x {substeps} RK4 substeps = {ticks * substeps:.3g} plant steps, "
+                f"more than the {MAX_PLANT_STEPS:.3g} a run may take; use fewer substeps or a "
+                "shorter duration"
+            )
         task = build_task(loaded, robot)
         trajectory = build_trajectory(cfg.trajectory)
         q0 = cls._initial_configuration(loaded, robot, task, trajectory)

@@ -103,7 +103,7 @@ class RandomSample(_Spec):
     """A seeded uniform sample of ``samples`` points in the given ranges."""
 
     samples: int = Field(gt=0, le=1_000_000)
-    seed: int = 0
+    seed: int = Field(default=0, ge=0, lt=2**63)
     ranges: dict[str, tuple[float, float]]
 
     @model_validator(mode="after")

@@ -66,8 +66,11 @@ def path_size(result: SimResult) -> float:
         return 0.0
     step = max(1, X_d.shape[0] // 2000)
     pts = X_d[::step]
-    diff = pts[:, None, :] - pts[None, :, :]
-    return float(np.sqrt(np.max(np.sum(diff**2, axis=-1))))
+    best = 0.0
+    for i in range(0, pts.shape[0], 256):  # in blocks: memory of 256 x n distances, not n x n
+        diff = pts[i : i + 256, None, :] - pts[None, :, :]
+        best = max(best, float(np.max(np.sum(diff**2, axis=-1))))
+    return float(np.sqrt(best))
 
 
 def divergence(result: SimResult, metrics: dict[str, Any]) -> str | None:

@@ -175,7 +175,9 @@ def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
         ConfigError: If the path goes through something that is not a section.
     """
     node: Any = raw
-    parts = [p for p in key.split(".") if p]
+    parts = [p for p in str(key).split(".") if p]
+    if not parts:
+        raise ConfigError(f"{key!r}: an empty key; give a dotted path such as controller.kp")
     for i, part in enumerate(parts[:-1]):
         if not isinstance(node, dict):
             raise ConfigError(f"{key}: {'.'.join(parts[:i])} is not a section")

@@ -21,6 +21,8 @@ from pydantic import (
 
 from voltarm.validation import StrictModel
 
+#: A random seed: numpy takes whole numbers in [0, 2^63).
+Seed = Annotated[int, Field(ge=0, lt=2**63 - 10**6)]
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Scalars = float | list[float]
 PerJoint = float | list[float] | dict[str, float]
@@ -191,7 +193,7 @@ class NoiseSection(_DisturbanceBase):
     experiment's seed."""
 
     type: Literal["noise"]
-    seed: int | None = None
+    seed: Seed | None = None
 
 
 DisturbanceSection = Annotated[
@@ -286,7 +288,7 @@ class ExperimentConfig(Section):
 
     name: str | None = None
     description: str = ""
-    seed: int = 0
+    seed: Seed = 0
     robot: RobotSection
     motors: Path | MotorTable | None = None
     task: TaskSection = TaskSection()
