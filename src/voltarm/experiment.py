@@ -40,7 +40,7 @@ from voltarm.uncertainty import Sensor, perturbed_motors, perturbed_rigid_body
 FloatArray = np.ndarray
 
 #: ``outputs.record_every: auto`` keeps the record under this size.
-RECORD_BUDGET_BYTES = 256_000_000
+RECORD_BUDGET_BYTES = 128_000_000
 #: The most RK4 steps a run may take (ticks x substeps), refused before the run.
 MAX_PLANT_STEPS = 5_000_000_000
 #: No record may be larger than this (refused before the run).

@@ -251,7 +251,7 @@ class OutputsSection(Section):
     playback: bool = True
     playback_fps: PositiveFloat = 30.0  # [frames/s]
     #: Keep every this many-th tick in results.npz; ``auto``: every tick while the record stays
-    #: under 256 MB, else the smallest step that keeps it there (a warning says so).
+    #: under 128 MB, else the smallest step that keeps it there (a warning says so).
     record_every: PositiveInt | Literal["auto"] = "auto"
 
 
