@@ -227,7 +227,8 @@ def _check_urdf(path: Path, package_dirs: Sequence[Path]) -> yourdfpy.URDF:
 def _check_inertials(path: Path, desc: yourdfpy.URDF) -> None:
     """Refuse a physically impossible ``<inertial>``: a negative or non-finite mass, or an
     inertia matrix that is not symmetric positive semi-definite (a zero inertia, a point mass,
-    is accepted).
+    is accepted, and so is rounding noise: an eigenvalue above -1e-6 kg m^2 or -1e-3 of the
+    largest).
 
     Raises:
         MalformedURDFError: Naming the link.
@@ -246,7 +247,8 @@ def _check_inertials(path: Path, desc: yourdfpy.URDF) -> None:
         if not np.all(np.isfinite(inertia)):
             raise MalformedURDFError(str(path), f"link {link.name!r} has a non-finite inertia")
         eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
-        if eig[0] < -1e-9 * max(1.0, float(np.max(np.abs(eig)))):
+        # tolerance: published URDFs carry rounding noise of ~1e-8 kg m^2 in tiny inertias
+        if eig[0] < -max(1e-6, 1e-3 * float(np.max(np.abs(eig)))):
             raise MalformedURDFError(
                 str(path),
                 f"link {link.name!r} has an inertia matrix that is not positive semi-definite "
