@@ -605,3 +605,13 @@ def test_issue11_sweep_counts_diverged_points(tmp_path: Path, capsys) -> None:
     assert ",reason," in csv_text.splitlines()[0]
     assert csv_text.rstrip().endswith("# 1 completed, 1 diverged, 0 failed")
     assert (tmp_path / "ur" / "figures" / "tracking_rms_last_half_m.png").is_file()
+
+
+def test_d8_noise_of_later_segments_is_new_noise() -> None:
+    from voltarm.disturbances import Noise
+
+    noise = Noise(2, 1.0, seed=3)
+    first = noise.sample(np.arange(0, 100) * 1e-3)
+    later = noise.sample(np.arange(100, 200) * 1e-3)
+    assert not np.allclose(first, later)
+    np.testing.assert_array_equal(first, Noise(2, 1.0, seed=3).sample(np.arange(0, 100) * 1e-3))

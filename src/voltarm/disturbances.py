@@ -123,7 +123,9 @@ class Sine(ProfileDisturbance):
 
 class Noise(Disturbance):
     """Seeded white Gaussian noise, one independent sample per tick and motor; ``amplitude`` is
-    the standard deviation [V]. The same seed and tick times give the same samples."""
+    the standard deviation [V]. The same seed and tick times give the same samples. Times that
+    start later than 0 (a later segment of a long run) draw from a stream keyed by the seed and
+    the first time, so the segments of a long run do not repeat each other's noise."""
 
     def __init__(
         self,
@@ -136,7 +138,9 @@ class Noise(Disturbance):
         self.seed = int(seed)
 
     def sample(self, t: FloatArray) -> FloatArray:
-        rng = np.random.default_rng(self.seed)
+        t = np.asarray(t)
+        start = round(float(t[0]) * 1e6) if t.shape[0] else 0
+        rng = np.random.default_rng(self.seed if start <= 0 else [self.seed, start])
         return rng.standard_normal((np.asarray(t).shape[0], self.n)) * self.mask[None, :]
 
 
