@@ -66,8 +66,11 @@ def path_size(result: SimResult) -> float:
         return 0.0
     step = max(1, X_d.shape[0] // 2000)
     pts = X_d[::step]
-    diff = pts[:, None, :] - pts[None, :, :]
-    return float(np.sqrt(np.max(np.sum(diff**2, axis=-1))))
+    best = 0.0
+    for i in range(0, pts.shape[0], 256):  # in blocks: memory of 256 x n distances, not n x n
+        diff = pts[i : i + 256, None, :] - pts[None, :, :]
+        best = max(best, float(np.max(np.sum(diff**2, axis=-1))))
+    return float(np.sqrt(best))
 
 
 def divergence(result: SimResult, metrics: dict[str, Any]) -> str | None:
@@ -135,7 +138,7 @@ def summary(result: SimResult) -> dict[str, Any]:
     each period) times the current, trapezoidal in the current within each period.
     """
     n_ticks = len(result)
-    T = result.sampling_period
+    T = result.record_period
     out: dict[str, Any] = {"status": result.meta.get("status", "completed")}
     if "gains" in result.meta:
         out["gains"] = result.meta["gains"]
@@ -162,7 +165,7 @@ def summary(result: SimResult) -> dict[str, Any]:
             ),
             "saturation_fraction": float(np.mean(np.any(np.abs(v_cmd) >= v_max, axis=1))),
             "energy_j": float(np.sum(result["v"] * 0.5 * (current + i_next)) * T),
-            "steps": int(n_ticks),
+            "steps": int(result.meta.get("ticks", n_ticks)),
             "wall_time_s": float(result.meta.get("wall_time_s", 0.0)),
         }
     )

@@ -15,6 +15,7 @@ from pydantic import BaseModel, ValidationError
 from voltarm.config.schema import ExperimentConfig
 from voltarm.control import ControllerParams, controller_spec
 from voltarm.errors import ConfigError
+from voltarm.validation import read_text
 
 
 @dataclass(frozen=True)
@@ -110,7 +111,11 @@ def _format(exc: ValidationError, model: type[BaseModel], prefix: str = "") -> s
         else:
             got = err.get("input")
             shown = repr(got) if not isinstance(got, dict | list) else type(got).__name__
-            lines.append(f"{path}: {err['msg']} (got {shown})")
+            msg = str(err["msg"]).removeprefix("Value error, ")
+            if err["type"] == "value_error" and isinstance(got, dict):
+                lines.append(f"{path}.{msg}" if path else msg)
+            else:
+                lines.append(f"{path}: {msg} (got {shown})")
     return "; ".join(dict.fromkeys(lines))
 
 
@@ -170,7 +175,9 @@ def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
         ConfigError: If the path goes through something that is not a section.
     """
     node: Any = raw
-    parts = [p for p in key.split(".") if p]
+    parts = [p for p in str(key).split(".") if p]
+    if not parts:
+        raise ConfigError(f"{key!r}: an empty key; give a dotted path such as controller.kp")
     for i, part in enumerate(parts[:-1]):
         if not isinstance(node, dict):
             raise ConfigError(f"{key}: {'.'.join(parts[:i])} is not a section")
@@ -201,7 +208,7 @@ def load_config(
     if not path.is_file():
         raise ConfigError(f"config file not found: {str(path)!r}")
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = yaml.safe_load(read_text(path, "config file"))
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML: {exc}".replace("\n", " ")) from exc
     if not isinstance(raw, dict):

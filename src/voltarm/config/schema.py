@@ -11,7 +11,6 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import (
-    BaseModel,
     ConfigDict,
     Field,
     NonNegativeFloat,
@@ -20,15 +19,18 @@ from pydantic import (
     model_validator,
 )
 
+from voltarm.validation import StrictModel
+
+#: A random seed: numpy takes whole numbers in [0, 2^63).
+Seed = Annotated[int, Field(ge=0, lt=2**63 - 10**6)]
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Scalars = float | list[float]
 PerJoint = float | list[float] | dict[str, float]
 
 
-class Section(BaseModel):
-    """Base of every section: unknown keys are errors, values are frozen."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class Section(StrictModel):
+    """Base of every section: unknown keys are errors, values are frozen, numbers finite and
+    never booleans (:class:`voltarm.validation.StrictModel`)."""
 
 
 # --- robot and motors -----------------------------------------------------------------------
@@ -193,7 +195,7 @@ class NoiseSection(_DisturbanceBase):
     experiment's seed."""
 
     type: Literal["noise"]
-    seed: int | None = None
+    seed: Seed | None = None
 
 
 DisturbanceSection = Annotated[
@@ -209,7 +211,7 @@ class IntegrationSection(Section):
     """Plant integration between ticks: RK4 with ``substeps`` steps, or a step length."""
 
     method: Literal["rk4"] = "rk4"
-    substeps: PositiveInt | None = None
+    substeps: Annotated[int, Field(ge=1, le=1_000_000)] | None = None
     step: PositiveFloat | None = None  # [s]
 
 
@@ -233,7 +235,7 @@ class MonitorSection(Section):
 
     joint_limits: bool = True
     check_path: bool = True
-    path_samples: PositiveInt = 200
+    path_samples: Annotated[int, Field(ge=1, le=100_000)] = 200
     singular_value_min: NonNegativeFloat = 1e-3  # [m/rad]
     saturation_max: float = Field(default=0.2, ge=0.0, le=1.0)  # share of ticks
     settle_time: NonNegativeFloat = 0.1  # [s]
@@ -250,6 +252,9 @@ class OutputsSection(Section):
     figures: bool = True
     playback: bool = True
     playback_fps: PositiveFloat = 30.0  # [frames/s]
+    #: Keep every this many-th tick in results.npz; ``auto``: every tick while the record stays
+    #: under 128 MB, else the smallest step that keeps it there (a warning says so).
+    record_every: PositiveInt | Literal["auto"] = "auto"
 
 
 class SensorSection(Section):
@@ -275,7 +280,7 @@ class UncertaintySection(Section):
 class ControllerSection(Section):
     """The controller: its registered ``type`` and that controller's parameters."""
 
-    model_config = ConfigDict(extra="allow", frozen=True)
+    model_config = ConfigDict(extra="allow", frozen=True, allow_inf_nan=False)
 
     type: str = "fuzzy_task_space"
 
@@ -285,7 +290,7 @@ class ExperimentConfig(Section):
 
     name: str | None = None
     description: str = ""
-    seed: int = 0
+    seed: Seed = 0
     robot: RobotSection
     motors: Path | MotorTable | None = None
     task: TaskSection = TaskSection()

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -219,7 +220,41 @@ def _check_urdf(path: Path, package_dirs: Sequence[Path]) -> yourdfpy.URDF:
         raise MalformedURDFError(str(path), reasons or "yourdfpy validation failed")
     if desc.robot is None or not desc.robot.links:
         raise MalformedURDFError(str(path), "no <link> in the description")
+    _check_inertials(path, desc)
     return desc
+
+
+def _check_inertials(path: Path, desc: yourdfpy.URDF) -> None:
+    """Refuse a physically impossible ``<inertial>``: a negative or non-finite mass, or an
+    inertia matrix that is not symmetric positive semi-definite (a zero inertia, a point mass,
+    is accepted, and so is rounding noise: an eigenvalue above -1e-6 kg m^2 or -1e-3 of the
+    largest).
+
+    Raises:
+        MalformedURDFError: Naming the link.
+    """
+    for link in desc.robot.links:
+        inertial = link.inertial
+        if inertial is None:
+            continue
+        mass = float(inertial.mass) if inertial.mass is not None else 0.0
+        if not np.isfinite(mass) or mass < 0:
+            raise MalformedURDFError(
+                str(path), f"link {link.name!r} has mass {mass:g} kg: a mass must be >= 0"
+            )
+        inertia = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)),
+                             dtype=float)  # fmt: skip
+        if not np.all(np.isfinite(inertia)):
+            raise MalformedURDFError(str(path), f"link {link.name!r} has a non-finite inertia")
+        eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+        # tolerance: published URDFs carry rounding noise of ~1e-8 kg m^2 in tiny inertias
+        if eig[0] < -max(1e-6, 1e-3 * float(np.max(np.abs(eig)))):
+            raise MalformedURDFError(
+                str(path),
+                f"link {link.name!r} has an inertia matrix that is not positive semi-definite "
+                f"(eigenvalues {', '.join(f'{e:.3g}' for e in eig)} kg m^2): every principal "
+                "moment must be >= 0",
+            )
 
 
 def _refuse_active_mimics(desc: yourdfpy.URDF, locked: Mapping[str, float]) -> None:
@@ -560,9 +595,14 @@ class Robot:
         if kind not in self._geometry:
             gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
             dirs = [str(p) for p in self.package_dirs]
-            full_geom = pin.buildGeomFromUrdf(
-                self.full_model, str(self.urdf_path), gtype, package_dirs=dirs
-            )
+            try:
+                full_geom = pin.buildGeomFromUrdf(
+                    self.full_model, str(self.urdf_path), gtype, package_dirs=dirs
+                )
+            except (ValueError, RuntimeError) as exc:  # e.g. "Mesh x.stl could not be found."
+                raise MalformedURDFError(
+                    str(self.urdf_path), f"its {kind} geometry cannot be loaded: {exc}"
+                ) from exc
             if self.locked_joint_ids:
                 _, geom = pin.buildReducedModel(
                     self.full_model, full_geom, list(self.locked_joint_ids),
@@ -572,6 +612,23 @@ class Robot:
                 geom = full_geom
             self._geometry[kind] = geom
         return self._geometry[kind]
+
+    def check_geometry(self, kind: str = "visual") -> None:
+        """Load the visual (or collision) geometry now and check that every mesh file it names
+        exists and can be read, so that a run's playback cannot fail on it after the run.
+
+        Raises:
+            MalformedURDFError: Naming the mesh that is missing or unreadable.
+        """
+        for obj in self.geometry(kind).geometryObjects:
+            mesh = str(getattr(obj, "meshPath", "") or "")
+            if not mesh or mesh.startswith(("BOX", "SPHERE", "CYLINDER", "CAPSULE")):
+                continue
+            path = Path(mesh)
+            if path.suffix and not (path.is_file() and os.access(path, os.R_OK)):
+                raise MalformedURDFError(
+                    str(self.urdf_path), f"mesh {mesh!r} of {obj.name!r} is missing or unreadable"
+                )
 
     # --- dynamics (eq. 1) -------------------------------------------------------------------
 
