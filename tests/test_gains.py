@@ -29,6 +29,7 @@ from voltarm.control.design import model_voltage_scale
 from voltarm.errors import SimulationError
 from voltarm.experiment import Experiment
 from voltarm.plant import ElectricArm
+from voltarm.robot.reach import _first_joint_height
 
 SIM1 = str(CONFIGS / "scara_sim1.yaml")
 UR5 = str(CONFIGS / "ur5_circle.yaml")
@@ -163,11 +164,72 @@ def test_one_tick_of_the_scaled_law_by_hand(compiled: bool) -> None:
     np.testing.assert_allclose(ctrl.telemetry["s"], expect_s, rtol=1e-10)
 
 
-def test_an_identity_voltage_scale_is_the_papers_law_to_the_bit() -> None:
+def _papers_law(record: Any, T: float) -> np.ndarray:
+    """The paper's law (16) with its estimator (22-24, 29) written out here from the paper,
+    on the SCARA's closed-form kinematics, tick by tick on the recorded measurements."""
+    import scara_closed_form as cf
+
+    kp, kd, alpha, scale = 388.0, 108.0, 0.285, 0.8
+    centers = np.array([0.1, 0.5, 5.0])  # e, ed, edd: c = sigma
+    ybar = np.zeros((3, 8))
+    rules = [[(rule >> j) & 1 for j in range(3)] for rule in range(8)]  # 1: the P set
+    v_prev = None
+    out = []
+    for k in range(len(record.t)):
+        q, qd = record["q"][k], record["qd"][k]
+        J = cf.jacobian(q)
+        V = J @ qd
+        A = np.zeros(3) if v_prev is None else (V - v_prev) / T
+        v_prev = V
+        e = record["X_d"][k] - cf.position(q)
+        ed = record["V_d"][k] - V
+        edd = record["A_d"][k] - A
+        Jh = scale * J
+        s = np.linalg.solve(Jh, edd + kd * ed + kp * e)
+        v = np.linalg.solve(Jh, record["A_d"][k] + kd * ed + kp * e)
+        for i in range(3):
+            u = np.array([e[i], ed[i], edd[i]])
+            log_mu = np.stack(
+                [-(((u + centers) / centers) ** 2), -(((u - centers) / centers) ** 2)]
+            )
+            log_z = np.array([sum(log_mu[bits[j], j] for j in range(3)) for bits in rules])
+            w = np.exp(log_z - log_z.max())
+            w /= w.sum()
+            v[i] += ybar[i] @ w
+            ybar[i] += alpha * w * s[i]
+        out.append(v)
+    return np.array(out)
+
+
+def test_the_default_law_is_the_papers_law_written_out_independently() -> None:
+    """``voltage_scale: 1`` (the default) is the paper's law: the compiled run's commanded
+    voltages equal the paper's equations evaluated here on the recorded measurements."""
+    result = _build(SIM1, {"duration": 1.0}).run()
+    expected = _papers_law(result, 1e-3)
+    np.testing.assert_allclose(result["v_cmd"], expected, rtol=1e-9, atol=1e-9)
+
+
+def test_an_identity_voltage_scale_is_the_default_law_to_the_bit() -> None:
     plain = _build(SIM1, {"duration": 1.0}).run()
     eye = _build(SIM1, {"duration": 1.0, "controller.voltage_scale": np.eye(3).tolist()}).run()
     for name in ("q", "qd", "I", "v_cmd", "ybar"):
         assert np.array_equal(plain[name], eye[name]), name
+
+
+def test_scaled_law_and_null_damping_agree_in_python_and_compiled() -> None:
+    """A full voltage scale and the null-space damping after tick 0: both ticks, same record."""
+    updates = {"duration": 0.3, "robot.name": "panda"}
+    fast = _build(CONFIGS / "panda_circle.yaml", updates)
+    slow = _build(CONFIGS / "panda_circle.yaml", updates)
+    assert fast.auto is not None and fast.auto.d_null > 0
+    assert np.count_nonzero(np.asarray(fast.auto.voltage_scale) - np.diag(
+        np.diag(fast.auto.voltage_scale))) > 0  # fmt: skip
+    slow.controller._params = None  # the Python tick, in the Python loop
+    a = fast.run()
+    b = slow.run()
+    assert a.meta["loop"] != b.meta["loop"]
+    for name in ("v_cmd", "q", "ybar"):
+        np.testing.assert_allclose(a[name], b[name], rtol=1e-8, atol=1e-9)
 
 
 # --- the linearised plant against the motor's closed form -------------------------------------
@@ -338,6 +400,14 @@ def test_gains_auto_tracks_on_the_first_run(arm: str, arm_files: dict[str, Path]
     assert metrics["gains"]["rule"] == exp.auto.rule
 
 
+def test_a_pose_task_whose_orientation_runs_away_is_diverged() -> None:
+    exp = _build(CONFIGS / "ur5_pose.yaml", {"duration": 1.0,
+                                              "monitor.orientation_error_max": 1e-7})  # fmt: skip
+    metrics = _run(exp)
+    assert metrics["status"] == "diverged"
+    assert "monitor.orientation_error_max" in metrics["reason"]
+
+
 def test_the_pose_task_tracks_under_a_millimetre_and_a_milliradian() -> None:
     exp = _build(CONFIGS / "ur5_pose.yaml", {})
     metrics = _run(exp)
@@ -391,8 +461,7 @@ def test_ready_is_dexterous_inside_the_limits_and_the_path_is_reachable(
         upper = np.where(np.isfinite(robot.upper_limits), robot.upper_limits, math.pi)
         margin = 0.1 * (upper - lower)
         assert np.all(q0 >= lower + margin - 1e-12) and np.all(q0 <= upper - margin + 1e-12)
-        _, _, J = exp.task.kinematics(q0)
-        _, _, Jn = exp.task.kinematics(robot.neutral())
-        s0 = np.linalg.svd(J, compute_uv=False)[-1]
-        assert s0 >= np.linalg.svd(Jn, compute_uv=False)[-1]
+        X, _, J = exp.task.kinematics(q0)
+        assert X[2] > _first_joint_height(robot)  # not down through the table
+        assert np.linalg.svd(J, compute_uv=False)[-1] > 0.05  # [m/rad]: far from singular
         assert exp.path_check is not None and np.min(exp.path_check.sigma_min) > 1e-3

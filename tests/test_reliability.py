@@ -591,7 +591,10 @@ def test_issue11_run_folder_is_a_whole_record(tmp_path: Path, capsys) -> None:
 
 def test_issue11_sweep_counts_diverged_points(tmp_path: Path, capsys) -> None:
     spec = {"name": "ur", "config": str(CONFIGS / "ur5_circle.yaml"),
-            "common": {"duration": 1.0, "monitor.stability_check": "off"},
+            "common": {"duration": 1.0, "monitor.stability_check": "off",
+                       # the paper's law and gains by hand, as ur5_circle had before gains: auto
+                       "controller.gains": "manual", "controller.kp": 388.0,
+                       "controller.kd": 108.0, "controller.null_space.gain": 20.0},
             "grid": {"controller.alpha": [0.05, 0.285]}}  # fmt: skip
     path = tmp_path / "ur.yaml"
     path.write_text(yaml.safe_dump(spec))

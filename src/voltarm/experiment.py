@@ -184,6 +184,14 @@ def _path_indices(check: PathCheck, count: int = 16) -> list[int]:
     return picked
 
 
+def _path_scale(trajectory: Trajectory, duration: float) -> tuple[float, float, float]:
+    """The desired path's bounding-box diagonal [m], largest speed [m/s] and acceleration
+    [m/s^2] over the run (1000 samples)."""
+    X, V, A = trajectory.evaluate(np.linspace(0.0, duration, 1001))
+    size = float(np.linalg.norm(np.ptp(X, axis=0)))
+    return size, float(np.max(np.linalg.norm(V, axis=1))), float(np.max(np.linalg.norm(A, axis=1)))
+
+
 def _along(check: PathCheck | None) -> list[FloatArray]:
     return [] if check is None else [check.q[i] for i in _path_indices(check)]
 
@@ -274,7 +282,10 @@ class Experiment:
         disturbances = build_disturbances(cfg.disturbance, robot.joint_names, cfg.seed)
         params, auto = loaded.controller, None
         if isinstance(params, FuzzyTaskSpaceParams):
-            params, auto = resolve_gains(params, robot, motors, task, T, q0, _along(path_check))
+            params, auto = resolve_gains(
+                params, robot, motors, task, T, q0, _along(path_check), _path_scale(trajectory,
+                cfg.duration),
+            )  # fmt: skip
         controller = make_controller(cfg.controller.type, robot, motors, T, params, task)
         return cls(
             loaded, robot, motors, arm, controller, trajectory, disturbances,
@@ -386,7 +397,13 @@ class Experiment:
             "task": {"type": self.task.kind, "axes": self.task.axes, "labels": self.task.labels},
             "monitor": {
                 key: getattr(cfg.monitor, key)
-                for key in ("saturation_max", "settle_time", "error_max_ratio", "error_min")
+                for key in (
+                    "saturation_max",
+                    "settle_time",
+                    "error_max_ratio",
+                    "error_min",
+                    "orientation_error_max",
+                )
             },
         }
         if self.auto is not None:

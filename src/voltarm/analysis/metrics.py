@@ -52,6 +52,7 @@ DIVERGENCE_DEFAULTS: dict[str, float] = {
     "settle_time": 0.1,
     "error_max_ratio": 1.0,
     "error_min": 0.01,
+    "orientation_error_max": 0.2,
 }
 
 #: The statuses of a run: it ran its horizon and tracked, ran it but went unstable, or stopped.
@@ -108,6 +109,12 @@ def divergence(result: SimResult, metrics: dict[str, Any]) -> str | None:
             f"{1e3 * bound:.4g} mm (monitor.error_max_ratio = {limits['error_max_ratio']:g} times "
             f"the path's size of {1e3 * size:.4g} mm, at least monitor.error_min = "
             f"{1e3 * float(limits['error_min']):g} mm)"
+        )
+    turned = metrics.get("orientation_max_last_half_rad")
+    if turned is not None and turned > float(limits["orientation_error_max"]):
+        return (
+            f"the orientation error reached {turned:.4g} rad in the second half, beyond "
+            f"monitor.orientation_error_max = {float(limits['orientation_error_max']):g} rad"
         )
     return None
 

@@ -227,7 +227,8 @@ class MonitorSection(Section):
     loop went unstable: when a motor sat at its voltage limit in more than ``saturation_max`` of
     the ticks after ``settle_time``, or when the largest task error of the second half exceeds
     ``error_max_ratio`` times the size of the desired path (the largest distance between two of
-    its points), or ``error_min`` if that is larger.
+    its points), or ``error_min`` if that is larger, or (a pose task) when its orientation error
+    in the second half exceeds ``orientation_error_max``.
 
     Before the run, ``voltarm run`` linearises the closed loop (``voltarm check``) and warns when
     it is predicted unstable; ``stability_check: strict`` refuses such a run, ``off`` skips it.
@@ -241,6 +242,7 @@ class MonitorSection(Section):
     settle_time: NonNegativeFloat = 0.1  # [s]
     error_max_ratio: PositiveFloat = 1.0  # times the path's size
     error_min: PositiveFloat = 0.01  # [m]
+    orientation_error_max: PositiveFloat = 0.2  # [rad], pose tasks
     stability_check: Literal["warn", "strict", "off"] = "warn"
 
 

@@ -41,6 +41,13 @@ default) is the paper's law exactly; the shipped SCARA configs keep it.
    :data:`FACTORS` (1/2, then 2, then smaller): kd, alpha and d_null by the factor, kp and
    k_null by its square.
 
+7. The premise sets (``membership``) must be wide against the errors: narrow sets make the
+   estimator's output change steeply with the errors, a feedback of its own (0.3 times the
+   paper's sets made the SO-101 leave a joint limit, 0.1 times made the UR5 diverge), while
+   sets 1 to 10 times the paper's tracked identically to 0.1 um on the UR5, the SO-101 and the
+   SCARA. So the paper's sets (e 0.1, ed 0.5, edd 5) are kept, and widened in proportion where
+   the path is larger, faster or accelerates harder than the paper's circle; never narrowed.
+
 Values that the configuration sets explicitly are kept; the chosen ones are stated in the run's
 ``config.yaml`` and ``summary.json``.
 """
@@ -48,7 +55,7 @@ Values that the configuration sets explicitly are kept; the chosen ones are stat
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -154,6 +161,7 @@ class AutoGains:
     spectral_radius_worst: float
     rule: str
     decays: bool = True
+    membership: tuple[float, ...] = ()
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready."""
@@ -164,7 +172,7 @@ class AutoGains:
             "null_space_damping": self.d_null, "backoffs": self.backoffs,
             "spectral_radius": self.spectral_radius,
             "spectral_radius_worst": self.spectral_radius_worst, "rule": self.rule,
-            "decays": self.decays,
+            "decays": self.decays, "membership": list(self.membership),
         }  # fmt: skip
 
 
@@ -278,6 +286,7 @@ def resolve_gains(
     sampling_period: float,
     q0: FloatArray,
     configurations: Sequence[FloatArray] = (),
+    path_scale: tuple[float, float, float] | None = None,
 ) -> tuple[Any, AutoGains | None]:
     """The paper's controller's parameters with ``gains: auto`` and ``voltage_scale: model``
     resolved to numbers at the initial configuration.
@@ -285,6 +294,8 @@ def resolve_gains(
     Args:
         params: :class:`~voltarm.control.fuzzy_task_space.FuzzyTaskSpaceParams`.
         robot, motors, task, sampling_period, q0, configurations: As for :func:`auto_gains`.
+        path_scale: The desired path's size [m] (its bounding box's diagonal), largest speed
+            [m/s] and largest acceleration [m/s^2], for the premise sets (rule 7).
 
     Returns:
         The resolved parameters and, with ``gains: auto``, what was chosen.
@@ -316,10 +327,41 @@ def resolve_gains(
         damping=float(params.damping), fixed=fixed, configurations=configurations,
     )  # fmt: skip
     null = ns.model_copy(update={"gain": chosen.k_null, "damping": chosen.d_null})
-    resolved = params.model_copy(
-        update={
-            "kp": chosen.kp, "kd": chosen.kd, "alpha": chosen.alpha,
-            "voltage_scale": [list(row) for row in chosen.voltage_scale], "null_space": null,
+    update: dict[str, Any] = {
+        "kp": chosen.kp, "kd": chosen.kd, "alpha": chosen.alpha,
+        "voltage_scale": [list(row) for row in chosen.voltage_scale], "null_space": null,
+    }  # fmt: skip
+    if "membership" not in params.model_fields_set and path_scale is not None:
+        widths = premise_widths(path_scale)
+        sets = {
+            name: {"center": width, "width": width}
+            for name, width in zip(("e", "ed", "edd"), widths, strict=True)
         }
-    )  # fmt: skip
-    return resolved, chosen
+        update["membership"] = type(params.membership).model_validate(sets)
+        said = ", ".join(
+            f"{name} {w:.3g}" for name, w in zip(("e", "ed", "edd"), widths, strict=True)
+        )
+        chosen = replace(chosen, rule=chosen.rule + f"; premise sets {said} (rule 7)",
+                         membership=widths)  # fmt: skip
+    return params.model_copy(update=update), chosen
+
+
+#: The paper's premise sets (c = sigma) for its circle: e [m], ed [m/s], edd [m/s^2].
+PAPER_SETS = (0.1, 0.5, 5.0)
+#: The paper's circle (radius 0.1 m, 6 s a lap): bounding-box diagonal [m], speed [m/s],
+#: acceleration [m/s^2].
+PAPER_PATH = (0.2 * 2**0.5, 0.1 * 3.141592653589793 / 3, 0.1 * (3.141592653589793 / 3) ** 2)
+
+
+def premise_widths(path_scale: tuple[float, float, float]) -> tuple[float, float, float]:
+    """Rule 7: the paper's premise sets, widened in proportion to the path's size, speed and
+    acceleration where they exceed the paper's circle's, never narrowed.
+
+    Args:
+        path_scale: The path's bounding-box diagonal [m], largest speed [m/s] and largest
+            acceleration [m/s^2].
+    """
+    return tuple(
+        float(base * max(1.0, value / ref))
+        for base, value, ref in zip(PAPER_SETS, path_scale, PAPER_PATH, strict=True)
+    )  # type: ignore[return-value]
