@@ -47,9 +47,6 @@ def test_task_position_and_jacobian(scara: Robot, states: list) -> None:
     for q, _ in states:
         np.testing.assert_allclose(scara.task_position(q), cf.position(q), atol=TOL, rtol=0)
         np.testing.assert_allclose(scara.task_jacobian(q), cf.jacobian(q), atol=TOL, rtol=0)
-        x, J = scara.task_kinematics(q)
-        np.testing.assert_allclose(x, cf.position(q), atol=TOL, rtol=0)
-        np.testing.assert_allclose(J, cf.jacobian(q), atol=TOL, rtol=0)
 
 
 def test_bias_acceleration_closed_form(scara: Robot, states: list) -> None:

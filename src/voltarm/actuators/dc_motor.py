@@ -236,18 +236,9 @@ class MotorBank:
         """Rotor inertia seen at the joint, ``J / r^2`` [kg m^2 or kg]."""
         return self.J / self.r**2
 
-    @property
-    def electrical_time_constant(self) -> FloatArray:
-        """``L / R`` [s]."""
-        return self.L / self.R
-
     def saturate(self, v: FloatArray) -> FloatArray:
         """The amplifier: commanded voltage -> applied voltage, clipped to ``±v_max`` [V]."""
         return np.minimum(np.maximum(v, -self.v_max), self.v_max)
-
-    def joint_torque(self, current: FloatArray, qd: FloatArray) -> FloatArray:
-        """Torque the motor delivers to the joint after the gear, ``Km I / r - B qd / r^2``."""
-        return self.Km * current / self.r - self.B * qd / self.r**2
 
     def table(self) -> str:
         """A plain-text table of the parameters, one row per joint."""

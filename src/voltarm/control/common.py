@@ -46,7 +46,7 @@ def inverse(J: FloatArray, rhs: FloatArray, damping: float) -> FloatArray:
     return damped_solve(J, rhs, damping)
 
 
-def task_telemetry(m: int, n: int) -> dict[str, FloatArray]:
+def task_telemetry(m: int) -> dict[str, FloatArray]:
     """The signals every task-space controller publishes."""
     return {
         "X": np.zeros(3),
@@ -83,7 +83,7 @@ class TaskController(Controller):
         self.params = params
         self.task = task if task is not None else Task(robot)
         self.errors = TaskErrors(self.task, sampling_period)
-        self.telemetry = task_telemetry(self.task.m, robot.nv)
+        self.telemetry = task_telemetry(self.task.m)
 
     def reset(self) -> None:
         """Forget the previous task velocity."""

@@ -113,10 +113,6 @@ class AdaptiveFuzzyEstimator:
         """Center-average defuzzification (eq. 23) from normalised strengths, (n,)."""
         return np.einsum("il,il->i", self.ybar, w)
 
-    def __call__(self, u: FloatArray) -> FloatArray:
-        """``f(u)`` (eq. 23), (n,)."""
-        return self.output(self.weights(u))
-
     # --- adaptation ---------------------------------------------------------------------------
 
     def update(self, w: FloatArray, s: FloatArray) -> None:

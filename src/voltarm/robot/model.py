@@ -651,15 +651,6 @@ class Robot:
         q = self._check("q", q, self.nq)
         return np.array(pin.computeGeneralizedGravity(self.model, self.data, q))
 
-    def energy(self, q: FloatArray, qd: FloatArray) -> tuple[float, float]:
-        """Kinetic and potential energy of the rigid bodies [J] (no rotor inertia)."""
-        q = self._check("q", q, self.nq)
-        qd = self._check("qd", qd, self.nv)
-        D = self.mass_matrix(q)
-        kinetic = 0.5 * float(qd @ D @ qd)
-        potential = float(pin.computePotentialEnergy(self.model, self.data, q))
-        return kinetic, potential
-
     # --- task kinematics (eqs. 9-10) --------------------------------------------------------
 
     def task_position(self, q: FloatArray) -> FloatArray:
@@ -679,21 +670,6 @@ class Robot:
         q = self._check("q", q, self.nq)
         J = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)
         return np.array(J[:3])
-
-    def task_kinematics(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Task position and linear Jacobian in one kinematics pass.
-
-        Args:
-            q: Joint positions [rad or m] (not checked: this is the controller's hot path).
-
-        Returns:
-            ``(X, J)``: position [m], 3, and Jacobian, 3 x n.
-        """
-        model, data = self.model, self.data
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacement(model, data, self.frame_id)
-        J = pin.getFrameJacobian(model, data, self.frame_id, _LWA)
-        return np.array(data.oMf[self.frame_id].translation), np.array(J[:3])
 
     def task_bias_acceleration(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """``Jdot(q, qd) qd`` [m/s^2], 3: the task point's acceleration when qdd = 0 (eq. 10)."""
