@@ -14,14 +14,16 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
 from voltarm.actuators import MotorBank
 from voltarm.errors import ConfigError
-from voltarm.kernels.loop import ControllerKernel
 from voltarm.robot import Robot, Task
+
+if TYPE_CHECKING:  # the abstract interface does not depend on the compiled loop
+    from voltarm.kernels.loop import ControllerKernel
 from voltarm.validation import StrictModel
 
 FloatArray = np.ndarray
