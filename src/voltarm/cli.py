@@ -15,8 +15,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from voltarm.errors import ConfigError, UnstableLoopError, VoltarmError
 
 #: Exit status of a run that diverged, or of a loop predicted unstable.
@@ -34,6 +32,8 @@ def _parse_assignments(items: Sequence[str], what: str) -> dict[str, str]:
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from voltarm.actuators import MotorBank
     from voltarm.robot import ARMS, Robot
 
@@ -81,10 +81,10 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    import numpy as np
     from tqdm import tqdm
 
     from voltarm.analysis import format_table, summary
-    from voltarm.analysis.plots import write_figures
     from voltarm.config import load_config
     from voltarm.errors import SimulationError
     from voltarm.experiment import Experiment
@@ -146,6 +146,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     def extras(folder: Path) -> None:
         if cfg.outputs.figures and not args.no_figures:
+            from voltarm.analysis.plots import write_figures  # matplotlib: 0.4 s to import
+
             write_figures(result, folder / FIGURES)
         if cfg.outputs.playback and not args.no_playback and len(result) > 0:
             from voltarm.viz import export_html

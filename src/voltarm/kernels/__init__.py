@@ -1,1 +1,35 @@
-"""Compiled kernels of the hot paths (numba)."""
+"""Compiled kernels of the hot paths (numba).
+
+Numba caches the compiled kernels on disk (``cache=True``). By default it writes the cache into
+``__pycache__`` beside the sources, which fails in a read-only install and mixes build products
+into the source tree; voltarm points it at a per-user cache folder instead
+(``platformdirs.user_cache_dir("voltarm")/numba``), unless ``NUMBA_CACHE_DIR`` is already set.
+This module is imported before any kernel module imports numba, and the setting is an
+environment variable, so Dask worker processes started from here share the same cache.
+"""
+
+from __future__ import annotations
+
+import os
+
+
+def default_cache_dir() -> str:
+    """The numba cache folder voltarm uses when ``NUMBA_CACHE_DIR`` is not set."""
+    from platformdirs import user_cache_dir
+
+    return os.path.join(user_cache_dir("voltarm", appauthor=False), "numba")
+
+
+def cache_dir() -> str:
+    """The numba cache folder in use (``NUMBA_CACHE_DIR``, set here when it was not)."""
+    return os.environ["NUMBA_CACHE_DIR"]
+
+
+if not os.environ.get("NUMBA_CACHE_DIR"):
+    os.environ["NUMBA_CACHE_DIR"] = default_cache_dir()
+    import sys
+
+    if "numba" in sys.modules:  # imported before voltarm: numba read its config already
+        from numba.core import config as _numba_config
+
+        setattr(_numba_config, "CACHE_DIR", os.environ["NUMBA_CACHE_DIR"])  # noqa: B010

@@ -14,10 +14,10 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
-import yourdfpy
 
 from voltarm.errors import (
     FrameNotFoundError,
@@ -30,6 +30,9 @@ from voltarm.errors import (
     URDFNotFoundError,
 )
 from voltarm.robot.sources import example_robot_data_share, example_robot_urdf
+
+if TYPE_CHECKING:
+    import yourdfpy  # imported when a URDF is parsed: it imports trimesh (0.5 s)
 
 FloatArray = np.ndarray
 
@@ -202,6 +205,8 @@ def _check_urdf(path: Path, package_dirs: Sequence[Path]) -> yourdfpy.URDF:
 
     def handler(fname: str) -> str:
         return _resolve_package_path(fname, package_dirs, urdf_dir)
+
+    import yourdfpy
 
     yd_logger = logging.getLogger("yourdfpy")
     previous = yd_logger.level
