@@ -179,13 +179,25 @@ def _inverse_apply(
     Jh: np.ndarray, rhs: np.ndarray, exact: bool, damping: float
 ) -> np.ndarray:  # pragma: no cover - compiled
     """``Jh^-1 rhs`` (exact) or the damped least-squares ``Jh^+ rhs``."""
-    m, n = Jh.shape
     if exact:
         return _solve(Jh, rhs)
+    return _damped_apply(Jh, rhs, damping)
+
+
+# A kernel called from another kernel with a constant argument (``True``, ``0``) is compiled
+# once per constant (numba types it as a literal): the calls below pass variables, not
+# constants, so that each kernel is compiled once (it saves about a second of the first run).
+@njit(cache=True, error_model="numpy")
+def _damped_apply(
+    Jh: np.ndarray, rhs: np.ndarray, damping: float
+) -> np.ndarray:  # pragma: no cover - compiled
+    """The damped least-squares ``Jh^+ rhs``."""
+    m, n = Jh.shape
     lam2 = damping * damping
-    if m <= n:
-        return _transpose_apply(Jh, _solve(_gram(Jh, True, lam2), rhs))
-    return _solve(_gram(Jh, False, lam2), _transpose_apply(Jh, rhs))
+    rows = m <= n  # a variable, not a literal: one compilation of _gram
+    if rows:
+        return _transpose_apply(Jh, _solve(_gram(Jh, rows, lam2), rhs))
+    return _solve(_gram(Jh, rows, lam2), _transpose_apply(Jh, rhs))
 
 
 @njit(cache=True, error_model="numpy")
@@ -293,7 +305,8 @@ def fuzzy_position_tick(
     if first:
         st.flags[0] = 0.0
         if prm.k_null > 0.0 and st.flags[1] > 0.5:
-            st.q_null[:] = q
+            for i in range(q.shape[0]):  # a loop: a slice copy compiles numba's shape error
+                st.q_null[i] = q[i]
             st.flags[1] = 0.0
     sol = _inverse_apply(Jh, rhs, prm.exact, prm.damping)
     centers, inv_sigma, bits, ybar = prm.centers, prm.inv_sigma, prm.bits, st.ybar
@@ -346,7 +359,7 @@ def fuzzy_position_tick(
         log.s[k, i] = s
         log.f[k, i] = f
     if prm.k_null > 0.0:
-        P = _inverse_apply(Jh, Jh, False, prm.damping)
+        P = _damped_apply(Jh, Jh, prm.damping)
         posture = np.empty(n)
         for i in range(n):
             acc = 0.0

@@ -329,9 +329,13 @@ def _inertia_to_parent_add(
     With ``Ia = [[A, B], [B^T, C]]`` rotated to the parent's axes (``a = R A R^T`` and so on)
     and ``P = [p]x``: ``C' = c``, ``B' = b + P c``, ``A' = a + P b^T + (P b^T)^T - P c P``.
     """
-    a00, a01, a02, _, a11, a12, _, _, a22 = _sandwich(R, i, Ia, 0, 0)  # symmetric
-    b00, b01, b02, b10, b11, b12, b20, b21, b22 = _sandwich(R, i, Ia, 0, 3)
-    c00, c01, c02, c10, c11, c12, c20, c21, c22 = _sandwich(R, i, Ia, 3, 3)
+    # The block offsets 0 and 3 as variables, not constants: numba compiles a kernel called with
+    # a constant once per constant (as a literal type), here three times.
+    three = p.shape[1]
+    zero = three - three
+    a00, a01, a02, _, a11, a12, _, _, a22 = _sandwich(R, i, Ia, zero, zero)  # symmetric
+    b00, b01, b02, b10, b11, b12, b20, b21, b22 = _sandwich(R, i, Ia, zero, three)
+    c00, c01, c02, c10, c11, c12, c20, c21, c22 = _sandwich(R, i, Ia, three, three)
     p0, p1, p2 = p[i, 0], p[i, 1], p[i, 2]
     # P c: column k is p x c[:, k]
     q00, q10, q20 = p1 * c20 - p2 * c10, p2 * c00 - p0 * c20, p0 * c10 - p1 * c00
@@ -542,8 +546,10 @@ def frame_kinematics(
                     + Rw[f, a, 2] * frame_rot[2, b]
                 )
     else:
-        Rf[:] = frame_rot
-        pf[:] = frame_pos
+        for a in range(3):  # loops: a slice copy compiles numba's shape-mismatch message
+            pf[a] = frame_pos[a]
+            for b in range(3):
+                Rf[a, b] = frame_rot[a, b]
     J = np.zeros((6, n))
     k = frame_joint
     while k >= 0:
