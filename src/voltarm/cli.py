@@ -108,13 +108,23 @@ def _cmd_run(args: argparse.Namespace) -> int:
         if mode == "strict":
             raise UnstableLoopError(f"refused before the run: {report.reason}")
         print(f"voltarm: warning: {report.reason}", file=sys.stderr, flush=True)
-    bar = tqdm(
-        total=exp.ticks, unit="tick", desc=loaded.name, file=sys.stderr,
-        disable=args.quiet, mininterval=0.5, leave=False,
-    )  # fmt: skip
+    from voltarm.warmup import kernels_cached
+
+    if not kernels_cached():
+        print(
+            "compiling the simulation kernels, first run only (`voltarm warmup` does it ahead)",
+            flush=True,
+        )
+    # The bar starts at the first chunk of ticks, after the kernels are loaded or compiled, so
+    # that its rate and remaining time are the simulation's.
+    bars: list[Any] = []
 
     def progress(done: int, total: int) -> None:
-        bar.update(done - bar.n)
+        if not bars:
+            bar = tqdm(total=total, initial=done, unit="tick", desc=loaded.name, leave=False,
+                       file=sys.stderr, disable=args.quiet, mininterval=0.5)  # fmt: skip
+            bars.append(bar)
+        bars[0].update(done - bars[0].n)
 
     live = None
     if args.live:
@@ -136,7 +146,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         error = exc
         result = exc.result
     finally:
-        bar.close()
+        for bar in bars:
+            bar.close()
     metrics = summary(result)
     metrics["experiment"] = loaded.name
     if report is not None:
@@ -249,6 +260,14 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     print(f"tune folder: {result.folder}")
     if result.best is not None:
         print(f"tuned experiment: {result.folder / 'tuned.yaml'}")
+    return 0
+
+
+def _cmd_warmup(args: argparse.Namespace) -> int:
+    from voltarm.warmup import warmup
+
+    seconds = warmup(args.config)
+    print(f"kernels ready in {seconds:.1f} s; runs load them from the cache from now on")
     return 0
 
 
@@ -427,6 +446,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="refuse the run (exit 3) when the linearised loop is predicted unstable",
     )  # fmt: skip
     run.set_defaults(func=_cmd_run)
+
+    wup = sub.add_parser(
+        "warmup", help="compile the simulation kernels now (the first run does it otherwise)"
+    )
+    wup.add_argument("config", nargs="?", help="experiment YAML (default: a small built-in one)")
+    wup.set_defaults(func=_cmd_warmup)
 
     chk = sub.add_parser(
         "check", help="predict from the linearised sampled-data loop whether a run will be stable"

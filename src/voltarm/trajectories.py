@@ -11,7 +11,6 @@ from abc import ABC, abstractmethod
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from voltarm.errors import TrajectoryError
 
@@ -206,6 +205,8 @@ class Waypoints(Trajectory):
             raise TrajectoryError(f"waypoint times must increase strictly, got {ts.tolist()}")
         self.points = pts
         self.times = ts
+        from scipy.interpolate import CubicSpline  # 0.6 s to import: only for waypoints
+
         self._spline = CubicSpline(ts, pts, axis=0, bc_type="clamped")
         self._d1 = self._spline.derivative(1)
         self._d2 = self._spline.derivative(2)

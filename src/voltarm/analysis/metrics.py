@@ -66,8 +66,12 @@ def path_size(result: SimResult) -> float:
         return 0.0
     step = max(1, X_d.shape[0] // 2000)
     pts = X_d[::step]
-    diff = pts[:, None, :] - pts[None, :, :]
-    return float(np.sqrt(np.max(np.sum(diff**2, axis=-1))))
+    pts = pts - pts.mean(axis=0)  # centred: the expanded form below then loses no digits
+    # |a - b|^2 = |a|^2 + |b|^2 - 2 a.b: a 2000 x 2000 matrix, not the (2000, 2000, 3) array of
+    # the differences (96 MB, 0.3 s per run)
+    sq = np.einsum("ij,ij->i", pts, pts)
+    d2 = sq[:, None] + sq[None, :] - 2.0 * (pts @ pts.T)
+    return float(np.sqrt(max(float(np.max(d2)), 0.0)))
 
 
 def divergence(result: SimResult, metrics: dict[str, Any]) -> str | None:
