@@ -191,16 +191,116 @@ def _resolve_package_path(filename: str, package_dirs: Sequence[Path], urdf_dir:
     return str(path if path.is_absolute() else urdf_dir / path)
 
 
-def _check_urdf(path: Path, package_dirs: Sequence[Path]) -> yourdfpy.URDF:
-    """Parse and validate a URDF with yourdfpy; return the parsed description.
+@dataclass(frozen=True)
+class URDFMimic:
+    """A joint's ``<mimic>``: leader joint, multiplier, offset (None where the URDF omits it)."""
+
+    joint: str
+    multiplier: float | None
+    offset: float | None
+
+
+@dataclass(frozen=True)
+class URDFJoint:
+    """What voltarm reads of a URDF ``<joint>`` beyond Pinocchio's model."""
+
+    name: str
+    type: str
+    child: str
+    mimic: URDFMimic | None
+
+
+@dataclass(frozen=True)
+class URDFLink:
+    """A URDF ``<link>``: its name and whether it has an ``<inertial>`` (None if not)."""
+
+    name: str
+    inertial: bool | None
+
+
+@dataclass(frozen=True)
+class URDFSummary:
+    """The ``<robot>`` of a validated URDF: its joints and links."""
+
+    joints: tuple[URDFJoint, ...]
+    links: tuple[URDFLink, ...]
+
+
+@dataclass(frozen=True)
+class URDFDescription:
+    """What voltarm keeps of a URDF validated by yourdfpy (``.robot.joints``, ``.robot.links``).
+
+    yourdfpy imports trimesh (half a second), so a validated description is cached by the
+    file's content (:func:`_check_urdf`): a run of an unchanged URDF does not import either.
+    """
+
+    robot: URDFSummary
+
+    @classmethod
+    def from_yourdfpy(cls, desc: yourdfpy.URDF) -> URDFDescription:
+        def mimic(j: object) -> URDFMimic | None:
+            m = getattr(j, "mimic", None)
+            return None if m is None else URDFMimic(m.joint, m.multiplier, m.offset)
+
+        joints = tuple(URDFJoint(j.name, j.type, j.child, mimic(j)) for j in desc.robot.joints)
+        links = tuple(
+            URDFLink(lk.name, None if lk.inertial is None else True) for lk in desc.robot.links
+        )
+        return cls(URDFSummary(joints, links))
+
+    def to_json(self) -> str:
+        import json
+        from dataclasses import asdict
+
+        return json.dumps(asdict(self))
+
+    @classmethod
+    def from_json(cls, text: str) -> URDFDescription:
+        import json
+
+        raw = json.loads(text)["robot"]
+        joints = tuple(
+            URDFJoint(j["name"], j["type"], j["child"],
+                      URDFMimic(**j["mimic"]) if j["mimic"] is not None else None)
+            for j in raw["joints"]
+        )  # fmt: skip
+        links = tuple(URDFLink(lk["name"], lk["inertial"]) for lk in raw["links"])
+        return cls(URDFSummary(joints, links))
+
+
+def _description_cache(data: bytes) -> Path | None:
+    """Where the validated description of a URDF with these bytes is cached (None: nowhere)."""
+    import hashlib
+    import os
+
+    try:
+        from platformdirs import user_cache_dir
+    except ImportError:  # pragma: no cover - a dependency
+        return None
+    folder = os.environ.get("VOLTARM_URDF_CACHE") or os.path.join(
+        user_cache_dir("voltarm", appauthor=False), "urdf"
+    )
+    return Path(folder) / (hashlib.sha256(data).hexdigest()[:32] + ".json")
+
+
+def _check_urdf(path: Path, package_dirs: Sequence[Path]) -> URDFDescription:
+    """Parse and validate a URDF with yourdfpy; return what voltarm needs of the description.
+
+    The validation depends on the file's content only (meshes are not loaded), so its result is
+    cached by content in the user cache folder; a URDF seen before skips yourdfpy.
 
     Raises:
         MalformedURDFError: If the XML does not parse or the description is incomplete.
     """
     try:
-        ET.parse(path)
+        data = path.read_bytes()
+        ET.fromstring(data)
     except ET.ParseError as exc:
         raise MalformedURDFError(str(path), f"XML does not parse: {exc}") from exc
+    cached = _description_cache(data)
+    if cached is not None and cached.is_file():
+        with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
+            return URDFDescription.from_json(cached.read_text())
     urdf_dir = path.parent
 
     def handler(fname: str) -> str:
@@ -224,10 +324,21 @@ def _check_urdf(path: Path, package_dirs: Sequence[Path]) -> yourdfpy.URDF:
         raise MalformedURDFError(str(path), reasons or "yourdfpy validation failed")
     if desc.robot is None or not desc.robot.links:
         raise MalformedURDFError(str(path), "no <link> in the description")
-    return desc
+    out = URDFDescription.from_yourdfpy(desc)
+    if cached is not None:
+        import os
+        import tempfile
+
+        with contextlib.suppress(OSError):  # a read-only cache folder: validate every time
+            cached.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=cached.parent, suffix=".tmp")
+            with os.fdopen(fd, "w") as fh:
+                fh.write(out.to_json())
+            os.replace(tmp, cached)
+    return out
 
 
-def _refuse_active_mimics(desc: yourdfpy.URDF, locked: Mapping[str, float]) -> None:
+def _refuse_active_mimics(desc: URDFDescription, locked: Mapping[str, float]) -> None:
     """Refuse a ``<mimic>`` joint that is not locked: its own motor would drive it freely.
 
     Raises:
@@ -246,7 +357,7 @@ def _refuse_active_mimics(desc: yourdfpy.URDF, locked: Mapping[str, float]) -> N
         )
 
 
-def _massless_joints(model: pin.Model, desc: yourdfpy.URDF | None) -> dict[str, str]:
+def _massless_joints(model: pin.Model, desc: URDFDescription | None) -> dict[str, str]:
     """Active joints whose whole moving subtree has no mass and no inertia, name -> why.
 
     Such a joint has no inertia of its own (a zero row and column of D). Massless links on fixed
@@ -318,7 +429,7 @@ class Robot:
         locked_joints: Mapping[str, float] | None = None,
         full_model: pin.Model | None = None,
         reference_configuration: FloatArray | None = None,
-        description: yourdfpy.URDF | None = None,
+        description: URDFDescription | None = None,
     ) -> None:
         self.model = model
         self.data = model.createData()
