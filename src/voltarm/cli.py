@@ -46,38 +46,60 @@ def _cmd_info(args: argparse.Namespace) -> int:
         probe = Robot.from_urdf(urdf, end_effector=_default_frame(urdf), locked_joints=locked)
         ee = args.end_effector or probe.end_effector
         robot = probe if ee == probe.end_effector else Robot.from_urdf(urdf, ee, locked)
-    motors_file = Path(args.motors) if args.motors else urdf.parent / "motors.yaml"
     np.set_printoptions(precision=5, suppress=True, linewidth=100)
+    q = np.array([float(s) for s in args.q.split(",")]) if args.q else robot.neutral()
+    if q.shape != (robot.nq,):
+        raise ConfigError(f"--q needs {robot.nq} comma-separated values, got {q.size}")
 
     print(f"robot      {robot.name}  ({urdf})")
     print(f"active     {robot.nv} joints; locked: {robot.locked_joints or 'none'}")
-    print(f"task frame {robot.end_effector}")
+    print(f"task frame {robot.end_effector}  (the task point is this frame's origin)")
+    hint = robot.axis_hint(q)
+    if hint:
+        print(f"warning:   {hint[2:]}")
     print()
     w = max([14, *(len(j.name) + 2 for j in robot.joints)])
-    print(f"{'joint':<{w}}{'type':<12}{'lower':>9}{'upper':>9}{'effort':>9}{'velocity':>10}")
+    wt = max([12, *(len(j.kind) + 2 for j in robot.joints)])
+    print(f"{'joint':<{w}}{'type':<{wt}}{'lower':>10}{'upper':>10}{'effort':>10}{'velocity':>10}")
     for j in robot.joints:
         print(
-            f"{j.name:<{w}}{j.kind:<12}{j.lower:>9.4g}{j.upper:>9.4g}{j.effort:>9.4g}"
+            f"{j.name:<{w}}{j.kind:<{wt}}{j.lower:>10.4g}{j.upper:>10.4g}{j.effort:>10.4g}"
             f"{j.velocity:>10.4g}"
         )
     print()
     print("frames     " + ", ".join(robot.frame_names))
     print()
-    if motors_file.is_file():
-        motors = MotorBank.from_yaml(motors_file, robot.joint_names)
-        print(f"motors ({motors_file})")
-        print(motors.table())
+    # The motors a run uses: the table the config names, else the default sized from the
+    # effort limits (a motors.yaml beside the URDF is not read by a run unless named).
+    if args.motors:
+        motors = MotorBank.from_yaml(args.motors, robot.joint_names)
+        print(f"motors ({args.motors})")
     else:
-        print(f"motors     no motor table ({motors_file} not found)")
+        motors = MotorBank.for_effort_limits(robot.joint_names, [j.effort for j in robot.joints])
+        print(
+            "motors     the default of a run without a motors: section (the reference motor, "
+            "gears sized from the effort limits)"
+        )
+        beside = urdf.parent / "motors.yaml"
+        if beside.is_file():
+            print(
+                f"           {beside} is used only by a config that names it "
+                f"(motors: {beside.name}); voltarm info --motors {beside} shows it"
+            )
+    print(motors.table())
     print()
-    q = np.array([float(s) for s in args.q.split(",")]) if args.q else robot.neutral()
-    if q.shape != (robot.nq,):
-        raise ConfigError(f"--q needs {robot.nq} comma-separated values, got {q.size}")
     print(f"at q = {q}  [rad, m]")
     print(f"task position X(q) [m]\n{robot.task_position(q)}")
     print(f"D(q) [kg m^2, kg]\n{robot.mass_matrix(q)}")
     print(f"G(q) [N m, N]\n{robot.gravity(q)}")
     return 0
+
+
+def _robot_label(loaded: Any) -> str:
+    """The arm as the config names it (``robot.name``, or the URDF file's stem), not the
+    ``<robot name>`` inside the URDF (e.g. ``UF_ROBOT`` for an xArm)."""
+    sec = loaded.config.robot
+    return str(sec.name) if sec.name else Path(sec.urdf).stem
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -95,7 +117,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     cfg = loaded.config
     parent = Path(args.out) if args.out else (cfg.outputs.dir or Path("runs"))
     print(
-        f"{loaded.name}: {exp.robot.name} ({exp.robot.nv} joints), controller "
+        f"{loaded.name}: {_robot_label(loaded)} ({exp.robot.nv} joints), controller "
         f"{exp.controller.name}, T = {cfg.sampling_period:g} s, {cfg.duration:g} s "
         f"({exp.ticks} ticks, RK4 x {exp.substeps})",
         flush=True,
@@ -194,7 +216,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     exp = Experiment.build(loaded)
     cfg = loaded.config
     print(
-        f"{loaded.name}: {exp.robot.name} ({exp.robot.nv} joints), controller "
+        f"{loaded.name}: {_robot_label(loaded)} ({exp.robot.nv} joints), controller "
         f"{exp.controller.name}, T = {cfg.sampling_period:g} s"
     )
     if exp.auto is not None:
@@ -285,6 +307,14 @@ def _run_robot(folder: Path) -> Any:
     return build_robot(load_config(folder / CONFIG))
 
 
+def _geometry_note(robot: Any, geometry: str) -> None:
+    from voltarm.viz.scene import drawable_geometry
+
+    _, note = drawable_geometry(robot, geometry)
+    if note:
+        print(f"voltarm: note: {note}", file=sys.stderr)
+
+
 def _cmd_export(args: argparse.Namespace) -> int:
     from voltarm.runs import load_run
     from voltarm.viz import export_html
@@ -292,6 +322,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     folder = Path(args.run_dir)
     result, _ = load_run(folder)
     robot = _run_robot(folder)
+    _geometry_note(robot, args.geometry)
     info = export_html(
         result, robot, Path(args.html), fps=args.fps, speed=args.speed, geometry=args.geometry
     )
@@ -309,6 +340,7 @@ def _cmd_play(args: argparse.Namespace) -> int:
     folder = Path(args.run_dir)
     result, _ = load_run(folder)
     robot = _run_robot(folder)
+    _geometry_note(robot, args.geometry)
     vis = start_server()
     print(f"meshcat: {vis.url()}  (Ctrl-C to stop)", flush=True)
     with contextlib.suppress(KeyboardInterrupt):
@@ -367,7 +399,10 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument(
         "--lock", action="append", default=[], metavar="JOINT=VALUE", help="lock a joint"
     )
-    info.add_argument("--motors", help="motor table YAML (default: motors.yaml beside the URDF)")
+    info.add_argument(
+        "--motors",
+        help="motor table YAML (default: the motors a run uses without a motors: section)",
+    )
     info.add_argument("--q", help="configuration, comma-separated (default: neutral)")
     info.set_defaults(func=_cmd_info)
 
@@ -397,7 +432,8 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--scheduler", help="address of an existing Dask scheduler")
     tun.add_argument(
         "--set", action="append", default=[], metavar="KEY.PATH=VALUE",
-        help="override a config value for every trial (kept in tuned.yaml)",
+        help="override a config value for every trial (kept in tuned.yaml; paths are relative "
+        "to the config file)",
     )  # fmt: skip
     tun.add_argument(
         "--param", action="append", default=[], metavar="KEY=LOW:HIGH[:log][:zero]",
@@ -430,7 +466,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument(
         "--set", action="append", default=[], metavar="KEY.PATH=VALUE",
-        help="override a config value, e.g. --set controller.alpha=0",
+        help="override a config value, e.g. --set controller.alpha=0 (a path, e.g. robot.urdf or "
+        "motors, is relative to the config file; --set robot.urdf=FILE replaces robot.name)",
     )  # fmt: skip
     run.add_argument("--no-figures", action="store_true", help="skip the figures")
     run.add_argument("--no-playback", action="store_true", help="skip playback.html")
@@ -459,7 +496,8 @@ def build_parser() -> argparse.ArgumentParser:
     chk.add_argument("config", help="experiment YAML (see configs/)")
     chk.add_argument(
         "--set", action="append", default=[], metavar="KEY.PATH=VALUE",
-        help="override a config value, e.g. --set controller.gains=auto",
+        help="override a config value, e.g. --set controller.gains=auto (paths are relative to "
+        "the config file)",
     )  # fmt: skip
     chk.set_defaults(func=_cmd_check)
 

@@ -9,6 +9,7 @@ import numpy as np
 import pinocchio as pin
 
 from voltarm.actuators import MotorBank
+from voltarm.actuators.dc_motor import PARAMETERS
 from voltarm.analysis.stability import LoopGains, StabilityReport, check_loop
 from voltarm.config import LoadedConfig
 from voltarm.config.schema import (
@@ -58,7 +59,18 @@ def build_motors(loaded: LoadedConfig, robot: Robot) -> MotorBank:
     if motors is None:
         return MotorBank.for_effort_limits(robot.joint_names, [j.effort for j in robot.joints])
     if isinstance(motors, MotorTable):
-        return MotorBank.from_mapping(motors.model_dump(), robot.joint_names, source="motors")
+        given = {k: v for k, v in motors.model_dump().items() if k != "file" and v is not None}
+        if motors.file is None and len(given) == len(PARAMETERS):
+            return MotorBank.from_mapping(given, robot.joint_names, source="motors")
+        # a partial table: its entries on top of the file's, or of the default motors
+        base = (
+            MotorBank.from_yaml(motors.file, robot.joint_names)
+            if motors.file is not None
+            else MotorBank.for_effort_limits(robot.joint_names, [j.effort for j in robot.joints])
+        )
+        table: dict[str, Any] = {p: getattr(base, p).tolist() for p in PARAMETERS}
+        table.update(given)
+        return MotorBank.from_mapping(table, robot.joint_names, source="motors")
     return MotorBank.from_yaml(motors, robot.joint_names)
 
 
@@ -175,6 +187,33 @@ def _along(check: PathCheck | None) -> list[FloatArray]:
     return [] if check is None else [check.q[i] for i in _path_indices(check)]
 
 
+def _check_initial_limits(loaded: LoadedConfig, robot: Robot, q0: FloatArray) -> None:
+    """Refuse an initial configuration outside the joint limits, naming the joint (the run
+    would otherwise stop at its first period with "left its limits").
+
+    Raises:
+        ConfigError: Naming the joint, its value, its limits and where q0 came from.
+    """
+    init = loaded.config.robot.initial
+    if init.q == "neutral" or (init.q is None and loaded.config.trajectory.relative):
+        source = "the neutral configuration (robot.initial.q: neutral)"
+    elif init.q is not None:
+        source = "robot.initial.q"
+    else:
+        source = (
+            "the inverse kinematics of the path's first point (robot.initial.ik_seed picks the "
+            "branch, or give robot.initial.q)"
+        )
+    for j, value in zip(robot.joints, q0, strict=False):
+        if not j.lower - 1e-9 <= value <= j.upper + 1e-9:
+            unit = "m" if j.kind == "prismatic" else "rad"
+            raise ConfigError(
+                f"robot.initial: joint {j.name!r} starts at {value:.6g} {unit}, outside its "
+                f"limits [{j.lower:.6g}, {j.upper:.6g}] {unit}; q0 comes from {source} "
+                "(monitor.joint_limits: false runs it anyway)"
+            )
+
+
 @dataclass
 class Experiment:
     """Everything a run needs, built from a :class:`LoadedConfig`.
@@ -221,6 +260,8 @@ class Experiment:
         task = build_task(loaded, robot)
         trajectory = build_trajectory(cfg.trajectory)
         q0 = cls._initial_configuration(loaded, robot, task, trajectory)
+        if cfg.monitor.joint_limits:
+            _check_initial_limits(loaded, robot, q0)
         if cfg.trajectory.relative:
             trajectory = starting_at(trajectory, robot.task_position(q0))
         if task.kind == "pose" and cfg.task.orientation_rpy_deg is None:

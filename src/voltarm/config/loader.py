@@ -94,23 +94,60 @@ def _valid_keys(model: type[BaseModel], loc: Sequence[int | str]) -> list[str]:
     return keys
 
 
+def _model_names(model: type[BaseModel], seen: set[str] | None = None) -> set[str]:
+    """The class names of a model and of every section under it."""
+    seen = set() if seen is None else seen
+    if model.__name__ not in seen:
+        seen.add(model.__name__)
+        for f in model.model_fields.values():
+            for sub in _unwrap(f.annotation):
+                _model_names(sub, seen)
+    return seen
+
+
+_TYPE_TAGS = {"float", "int", "str", "bool", "list", "dict", "none", "bytes", "tuple", "set"}
+
+
+def _drop_union_tags(loc: Sequence[int | str], model: type[BaseModel]) -> tuple[int | str, ...]:
+    """``loc`` without the union members pydantic names in it (``MotorTable``, ``float``,
+    ``list[float]``, ``lax-or-strict[...]``): internals, not keys of the experiment."""
+    names = _model_names(model)
+    return tuple(
+        item
+        for item in loc
+        if not (
+            isinstance(item, str)
+            and (item in names or item in _TYPE_TAGS or any(c in item for c in "[](),-"))
+        )
+    )
+
+
 def _format(exc: ValidationError, model: type[BaseModel], prefix: str = "") -> str:
-    lines = []
+    found: dict[str, list[str]] = {}  # path -> messages (several: the members of a union)
+    got_of: dict[str, str] = {}
     for err in exc.errors():
-        loc = tuple(err["loc"])
+        raw_loc = tuple(err["loc"])
+        loc = _drop_union_tags(raw_loc, model)
         path = _loc_path(loc)
         if prefix:
             path = f"{prefix}.{path}" if path else prefix
         if err["type"] == "extra_forbidden":
             valid = _valid_keys(model, loc)
             hint = f" (valid keys: {', '.join(valid)})" if valid else ""
-            lines.append(f"{path}: unknown key{hint}")
+            found.setdefault(path, []).append(f"unknown key{hint}")
         elif err["type"] == "missing":
-            lines.append(f"{path}: required key is missing")
+            found.setdefault(path, []).append("required key is missing")
         else:
             got = err.get("input")
-            shown = repr(got) if not isinstance(got, dict | list) else type(got).__name__
-            lines.append(f"{path}: {err['msg']} (got {shown})")
+            got_of[path] = repr(got) if not isinstance(got, dict | list) else type(got).__name__
+            found.setdefault(path, []).append(str(err["msg"]))
+    # A union reports every member: where one member failed deeper (motors.r of an inline
+    # table), the shallower failures of the others (motors: not a path) are noise.
+    paths = [p for p in found if not any(q != p and q.startswith(p + ".") for q in found)]
+    lines = []
+    for path in paths:
+        msg = " / ".join(dict.fromkeys(found[path]))
+        lines.append(f"{path}: {msg}" + (f" (got {got_of[path]})" if path in got_of else ""))
     return "; ".join(dict.fromkeys(lines))
 
 
@@ -125,6 +162,7 @@ def _set_override(raw: dict[str, Any], assignment: str) -> None:
         value = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ConfigError(f"--set {key}: value {text!r} is not valid YAML: {exc}") from exc
+    _motor_table_on_top(raw, parts)
     node: Any = raw
     for i, part in enumerate(parts[:-1]):
         if isinstance(node, list) and part.isdigit() and int(part) < len(node):
@@ -132,7 +170,9 @@ def _set_override(raw: dict[str, Any], assignment: str) -> None:
             continue
         if not isinstance(node, dict):
             raise ConfigError(f"--set {key}: {'.'.join(parts[: i + 1])} is not a section")
-        node = node.setdefault(part, {})
+        if node.get(part) is None:  # missing or null: a new section
+            node[part] = {}
+        node = node[part]
     last = parts[-1]
     if isinstance(node, list) and last.isdigit() and int(last) < len(node):
         node[int(last)] = value
@@ -140,6 +180,38 @@ def _set_override(raw: dict[str, Any], assignment: str) -> None:
         node[last] = value
     else:
         raise ConfigError(f"--set {key}: {'.'.join(parts[:-1])} is not a section")
+
+
+def _motor_table_on_top(raw: dict[str, Any], parts: Sequence[str]) -> None:
+    """``motors.r=...`` when ``motors:`` names a file: the file becomes the base of a partial
+    table (:class:`~voltarm.config.schema.MotorTable`), so that the entry is set on top of it."""
+    if len(parts) > 1 and parts[0] == "motors" and isinstance(raw.get("motors"), str):
+        raw["motors"] = {"file": raw["motors"]}
+
+
+#: The keys of ``robot:`` that belong to one arm, dropped when ``--set`` switches the arm.
+_ARM_KEYS = ("end_effector", "locked_joints", "initial", "package_dirs")
+
+
+def _switch_robot(raw: dict[str, Any], overrides: Sequence[str]) -> None:
+    """``--set robot.urdf=FILE`` on a config with ``robot.name`` (or the reverse) switches the
+    arm: the other source and the keys of the previous arm (task frame, locked joints, initial
+    state, package folders) are dropped, unless the same ``--set`` list gives them again."""
+    robot = raw.get("robot")
+    if not isinstance(robot, dict):
+        return
+    keys = {a.split("=", 1)[0].strip() for a in overrides if "=" in a}
+    for source, other in (("urdf", "name"), ("name", "urdf")):
+        if f"robot.{source}" not in keys or robot.get(other) is None:
+            continue
+        value = next(a.split("=", 1)[1] for a in reversed(overrides)
+                     if a.split("=", 1)[0].strip() == f"robot.{source}")  # fmt: skip
+        if value.strip() in ("", "null", "~"):
+            continue
+        robot.pop(other, None)
+        for key in _ARM_KEYS:
+            if not any(k == f"robot.{key}" or k.startswith(f"robot.{key}.") for k in keys):
+                robot.pop(key, None)
 
 
 def _resolve(base: Path, value: Any) -> Any:
@@ -158,6 +230,8 @@ def _resolve_paths(raw: dict[str, Any], base: Path) -> None:
             robot["package_dirs"] = [_resolve(base, p) for p in robot["package_dirs"]]
     if isinstance(raw.get("motors"), str):
         raw["motors"] = _resolve(base, raw["motors"])
+    elif isinstance(raw.get("motors"), dict) and isinstance(raw["motors"].get("file"), str):
+        raw["motors"]["file"] = _resolve(base, raw["motors"]["file"])
     outputs = raw.get("outputs")
     if isinstance(outputs, dict) and outputs.get("dir"):
         outputs["dir"] = _resolve(base, outputs["dir"])
@@ -171,6 +245,7 @@ def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
     """
     node: Any = raw
     parts = [p for p in key.split(".") if p]
+    _motor_table_on_top(raw, parts)
     for i, part in enumerate(parts[:-1]):
         if not isinstance(node, dict):
             raise ConfigError(f"{key}: {'.'.join(parts[:i])} is not a section")
@@ -206,6 +281,7 @@ def load_config(
         raise ConfigError(f"{path}: not valid YAML: {exc}".replace("\n", " ")) from exc
     if not isinstance(raw, dict):
         raise ConfigError(f"{path}: an experiment must be a mapping of sections")
+    _switch_robot(raw, overrides)
     for assignment in overrides:
         _set_override(raw, assignment)
     for key, value in (updates or {}).items():

@@ -77,16 +77,23 @@ class RobotSection(Section):
 
 class MotorTable(Section):
     """A motor table inline; each entry a scalar (every joint), one value per active joint, or a
-    mapping joint name -> value."""
+    mapping joint name -> value.
 
-    R: PerJoint  # [ohm]
-    L: PerJoint  # [H]
-    Kb: PerJoint  # [V s/rad]
-    Km: PerJoint  # [N m/A]
-    J: PerJoint  # [kg m^2]
-    B: PerJoint  # [N m s/rad]
-    r: PerJoint  # [-] (m/rad for prismatic joints)
-    v_max: PerJoint  # [V]
+    A partial table overrides the entries it gives on top of ``file`` (a motor table YAML,
+    relative to the config file) or, without it, of the default motors of the arm (the
+    reference motor, gears sized from the effort limits): ``--set motors.r=0.01`` changes the
+    gears only, whether ``motors:`` named a file or was left out.
+    """
+
+    file: Path | None = None
+    R: PerJoint | None = None  # [ohm]
+    L: PerJoint | None = None  # [H]
+    Kb: PerJoint | None = None  # [V s/rad]
+    Km: PerJoint | None = None  # [N m/A]
+    J: PerJoint | None = None  # [kg m^2]
+    B: PerJoint | None = None  # [N m s/rad]
+    r: PerJoint | None = None  # [-] (m/rad for prismatic joints)
+    v_max: PerJoint | None = None  # [V]
 
 
 class TaskSection(Section):

@@ -794,4 +794,29 @@ class Robot:
             f"inverse kinematics of frame {self.end_effector!r} did not reach "
             f"{np.round(target, 6).tolist()} m within the joint limits "
             f"(residual {err:.3g} m after {max_iter} iterations); the point may be out of reach"
+            + self.axis_hint(start)
+        )
+
+    def joints_on_task_point(self, q: FloatArray, tol: float = 1e-9) -> list[str]:
+        """The revolute joints whose axis passes through the task point at q (they cannot move
+        it: a zero column of the task Jacobian, a singularity from the start)."""
+        J = self.task_jacobian(q)
+        scale = max(1.0, float(np.max(np.abs(J))) if J.size else 1.0)
+        return [
+            j.name
+            for k, j in enumerate(self.joints)
+            if j.kind in ("revolute", "continuous") and float(np.linalg.norm(J[:, k])) < tol * scale
+        ]
+
+    def axis_hint(self, q: FloatArray) -> str:
+        """``"; ..."``: why the task point may be stuck, when a joint axis passes through it."""
+        on = self.joints_on_task_point(q)
+        if not on:
+            return ""
+        names = ", ".join(repr(n) for n in on)
+        which = f"joint {names}, which cannot" if len(on) == 1 else f"joints {names}, which cannot"
+        return (
+            f"; the task point is the origin of frame {self.end_effector!r}, which lies on the "
+            f"axis of {which} move it (singular from the start): the likely cause; choose a "
+            "frame away from the axis (robot.end_effector)"
         )

@@ -64,6 +64,7 @@ def check_path(
             raise TrajectoryError(
                 f"the desired path is out of reach {where}: inverse kinematics of "
                 f"{task.robot.end_effector!r} stops {err:.3g} short within the joint limits"
+                + task.robot.axis_hint(q)
             )
         _, _, J = task.kinematics(q)
         s = float(np.linalg.svd(J, compute_uv=False)[-1])
@@ -71,7 +72,7 @@ def check_path(
             raise TrajectoryError(
                 f"the desired path passes through a singularity {where}: the smallest singular "
                 f"value of the task Jacobian is {s:.3g} < {singular_value_min:g} "
-                "(monitor.singular_value_min)"
+                "(monitor.singular_value_min)" + task.robot.axis_hint(q)
             )
         qs.append(q.copy())
         sig.append(s)

@@ -90,13 +90,34 @@ class RobotVisual:
         return [np.array(self.data.oMf[i].homogeneous) for i in self.frame_ids]
 
 
+def drawable_geometry(robot: Robot, geometry: str = "visual") -> tuple[str, str | None]:
+    """The geometry to draw for the one asked, and a note when it is not the one asked: a URDF
+    without ``<collision>`` tags is drawn with its visual geometry.
+
+    Raises:
+        RobotModelError: If the URDF has neither visual nor collision geometry.
+    """
+    from voltarm.errors import RobotModelError
+
+    if len(robot.geometry(geometry).geometryObjects) > 0:
+        return geometry, None
+    other = "visual" if geometry == "collision" else "collision"
+    if len(robot.geometry(other).geometryObjects) == 0:
+        raise RobotModelError(
+            f"{str(robot.urdf_path)!r} has no <visual> or <collision> geometry to draw"
+        )
+    return other, f"{str(robot.urdf_path)!r} has no <{geometry}> geometry: drawing its <{other}>"
+
+
 def robot_visual(robot: Robot, geometry: str = "visual") -> RobotVisual:
     """Collect the robot's visual parts from Pinocchio's geometry model of its URDF.
 
     Args:
         robot: The arm.
-        geometry: ``"visual"`` (default) or ``"collision"`` meshes (lighter files).
+        geometry: ``"visual"`` (default) or ``"collision"`` meshes (lighter files); without
+            that kind of tag in the URDF, the other (:func:`drawable_geometry`).
     """
+    geometry, _ = drawable_geometry(robot, geometry)
     geom = robot.geometry(geometry)
     model = robot.model
     parts: list[VisualPart] = []
