@@ -298,6 +298,9 @@ def sweep(
     if todo:
         cluster = None
         if scheduler is None:
+            from voltarm.warmup import compile_before_workers
+
+            compile_before_workers(config, {**spec.common, **todo[0]}, log=tqdm.write)
             n = workers or os.cpu_count() or 1
             cluster = LocalCluster(
                 n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0"

@@ -519,6 +519,9 @@ def _run_trials(
         return
     cluster = None
     if scheduler is None:
+        from voltarm.warmup import compile_before_workers
+
+        compile_before_workers(config, dict(next(iter(scenarios.values()), {})), log=tqdm.write)
         n = workers or os.cpu_count() or 1
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                dashboard_address=":0")  # fmt: skip

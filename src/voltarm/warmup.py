@@ -14,6 +14,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 #: The experiment warmup simulates when given none: a few ticks of the paper's controller on
 #: an arm of example-robot-data, so that it runs from an installed package.
@@ -78,3 +79,24 @@ def warmup(config: str | Path | None = None, log: Callable[[str], None] = print)
                      sampling_period=cfg.sampling_period, substeps=exp.substeps, x0=exp.x0,
                      compiled=False)  # fmt: skip
     return time.perf_counter() - t0
+
+
+def compile_before_workers(
+    config: str | Path, updates: dict[str, Any], log: Callable[[str], None] = print
+) -> None:
+    """Compile the kernels of one point of a study in this process, before a local Dask
+    cluster starts, when they are not cached: the workers then load them from the shared cache
+    (:func:`voltarm.kernels.cache_dir`) instead of each compiling them at once on its first
+    point. A point that does not build (a bad setting) is left to the workers to record."""
+    from voltarm.config import load_config
+    from voltarm.errors import VoltarmError
+    from voltarm.experiment import Experiment
+
+    if kernels_cached():
+        return
+    log("compiling the simulation kernels once, before the workers start (first run only)")
+    try:
+        exp = Experiment.build(load_config(config, updates={**updates, "duration": 0.005}))
+        exp.run()
+    except VoltarmError:
+        pass
