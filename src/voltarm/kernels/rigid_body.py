@@ -111,6 +111,17 @@ def workspace(n: int) -> Workspace:  # pragma: no cover - compiled
     )  # fmt: skip
 
 
+def new_workspace(n: int) -> Workspace:
+    """:func:`workspace` allocated from Python: the same arrays (C-contiguous float64, so the
+    kernels see the same types) without compiling an allocator (0.4 s of a first run)."""
+    return Workspace(
+        np.zeros((n, 3, 3)), np.zeros((n, 3)), np.zeros((n + 1, 6)), np.zeros((n, 6)),
+        np.zeros((n, 6, 6)), np.zeros((n, 6)), np.zeros((n, 6)), np.zeros(n), np.zeros(n),
+        np.zeros((n + 1, 6)), np.zeros((6, 6)), np.zeros(6),
+        np.zeros(n), np.zeros(n), np.zeros(3 * n), np.zeros((4, 3 * n)),
+    )  # fmt: skip
+
+
 @dataclass(frozen=True)
 class KinematicTree:
     """A Pinocchio model in flat arrays for the kernels (index i = joint i + 1 of Pinocchio).

@@ -26,7 +26,7 @@ from voltarm.errors import (
     TimingError,
 )
 from voltarm.kernels import loop as compiled_loop
-from voltarm.kernels.rigid_body import workspace
+from voltarm.kernels.rigid_body import new_workspace
 from voltarm.plant import ElectricArm
 from voltarm.sim.result import SimResult
 from voltarm.trajectories import Trajectory
@@ -170,7 +170,7 @@ class _CompiledRun:
         )  # fmt: skip
         self.refs = compiled_loop.Path(*(np.ascontiguousarray(a, dtype=float) for a in path))
         self.record = compiled_loop.StateLog(*state_log)
-        self.ws = workspace(n)
+        self.ws = new_workspace(n)
         self._ticks(0, 0)  # no tick: loads the code
 
     def _ticks(self, k0: int, k1: int) -> tuple[int, int]:
