@@ -48,7 +48,12 @@ def test_numba_cache_goes_to_the_user_cache_folder_not_the_source_tree(tmp_path:
     # XDG_CACHE_HOME is where platformdirs puts user caches on Linux
     out = _python(code, _env(XDG_CACHE_HOME=str(tmp_path / "xdg"))).strip()
     if sys.platform.startswith("linux"):
-        assert Path(out) == tmp_path / "xdg" / "voltarm" / "numba"
+        assert Path(out).parent == tmp_path / "xdg" / "voltarm" / "numba"
+    # one folder per version of the kernels' sources: numba does not see an edit of a kernel
+    # that a cached kernel of another file calls
+    from voltarm.kernels import _sources_digest
+
+    assert Path(out).name == _sources_digest() and len(_sources_digest()) == 16
     written = _cache_files(Path(out))
     assert any("amplifier_into" in p.name for p in written)
     assert _cache_files(SRC) == before  # nothing new beside the sources

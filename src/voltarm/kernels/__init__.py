@@ -3,7 +3,8 @@
 Numba caches the compiled kernels on disk (``cache=True``). By default it writes the cache into
 ``__pycache__`` beside the sources, which fails in a read-only install and mixes build products
 into the source tree; voltarm points it at a per-user cache folder instead
-(``platformdirs.user_cache_dir("voltarm")/numba``), unless ``NUMBA_CACHE_DIR`` is already set.
+(``platformdirs.user_cache_dir("voltarm")/numba/<hash of the kernels' sources>``), unless
+``NUMBA_CACHE_DIR`` is already set.
 This module is imported before any kernel module imports numba, and the setting is an
 environment variable, so Dask worker processes started from here share the same cache.
 """
@@ -13,11 +14,30 @@ from __future__ import annotations
 import os
 
 
+def _sources_digest() -> str:
+    """A hash of the kernels' source files.
+
+    Numba invalidates a cached kernel when its own file changes, not when a kernel it calls
+    (in another file) does: ``closed_loop`` in ``loop.py`` would keep the code of an edited
+    ``rigid_body.py``. A cache folder per version of the kernels' sources avoids that.
+    """
+    import hashlib
+
+    digest = hashlib.sha256()
+    folder = os.path.dirname(os.path.abspath(__file__))
+    for name in sorted(os.listdir(folder)):
+        if name.endswith(".py"):
+            with open(os.path.join(folder, name), "rb") as fh:
+                digest.update(name.encode() + b"\0" + fh.read())
+    return digest.hexdigest()[:16]
+
+
 def default_cache_dir() -> str:
-    """The numba cache folder voltarm uses when ``NUMBA_CACHE_DIR`` is not set."""
+    """The numba cache folder voltarm uses when ``NUMBA_CACHE_DIR`` is not set: one per
+    version of the kernels' sources, under the user cache folder."""
     from platformdirs import user_cache_dir
 
-    return os.path.join(user_cache_dir("voltarm", appauthor=False), "numba")
+    return os.path.join(user_cache_dir("voltarm", appauthor=False), "numba", _sources_digest())
 
 
 def cache_dir() -> str:
