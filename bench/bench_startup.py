@@ -11,6 +11,9 @@ load average is printed with them, since shared machines make single timings noi
     python bench/bench_startup.py --json after.json                      # this checkout
     python bench/bench_startup.py --root /path/to/old/checkout --json before.json
     python bench/bench_startup.py --compare before.json after.json       # the table
+
+``bench/results/startup_{before,after}.json`` are issue 14's measurements (before: the
+checkout at 3f89613; after: this branch), on a 2-core machine shared with other jobs.
     python bench/bench_startup.py --tests="-q -n auto"                   # also the test suite
 
 Not a test: timings depend on the machine.
