@@ -114,3 +114,31 @@ def test_warmup_command_leaves_the_kernels_cached(capsys: pytest.CaptureFixture)
     out = capsys.readouterr().out
     assert "compiling the simulation kernels into" in out and "kernels ready in" in out
     assert kernels_cached()
+
+
+@pytest.mark.parametrize("cached", [False, True])
+def test_a_local_study_compiles_the_kernels_once_before_its_workers(
+    cached: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import voltarm.experiment
+    import voltarm.warmup
+
+    built: list[str] = []
+    real = voltarm.experiment.Experiment.build
+
+    def spy(loaded: object) -> object:
+        built.append(loaded.config.name)  # type: ignore[attr-defined]
+        return real(loaded)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(voltarm.warmup, "kernels_cached", lambda: cached)
+    monkeypatch.setattr(voltarm.experiment.Experiment, "build", staticmethod(spy))
+    lines: list[str] = []
+    voltarm.warmup.compile_before_workers(
+        str(CONFIGS / "scara_sim1.yaml"), {"controller.alpha": 0.1}, log=lines.append
+    )
+    assert built == ([] if cached else ["scara_sim1"])
+    assert bool(lines) != cached
+    # a point that does not build is left to the workers to record
+    voltarm.warmup.compile_before_workers(
+        str(CONFIGS / "scara_sim1.yaml"), {"controller.kp": -1.0}, log=lines.append
+    )
