@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from voltarm.errors import ConfigError, UnstableLoopError, VoltarmError
 
@@ -37,6 +36,8 @@ def _parse_assignments(items: Sequence[str], what: str) -> dict[str, str]:
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from voltarm.actuators import MotorBank
     from voltarm.robot import ARMS, Robot
 
@@ -49,33 +50,48 @@ def _cmd_info(args: argparse.Namespace) -> int:
         probe = Robot.from_urdf(urdf, end_effector=_default_frame(urdf), locked_joints=locked)
         ee = args.end_effector or probe.end_effector
         robot = probe if ee == probe.end_effector else Robot.from_urdf(urdf, ee, locked)
-    motors_file = Path(args.motors) if args.motors else urdf.parent / "motors.yaml"
     np.set_printoptions(precision=5, suppress=True, linewidth=100)
+    q = np.array([float(s) for s in args.q.split(",")]) if args.q else robot.neutral()
+    if q.shape != (robot.nq,):
+        raise ConfigError(f"--q needs {robot.nq} comma-separated values, got {q.size}")
 
     print(f"robot      {robot.name}  ({urdf})")
     print(f"active     {robot.nv} joints; locked: {robot.locked_joints or 'none'}")
-    print(f"task frame {robot.end_effector}")
+    print(f"task frame {robot.end_effector}  (the task point is this frame's origin)")
+    hint = robot.axis_hint(q)
+    if hint:
+        print(f"warning:   {hint[2:]}")
     print()
     w = max([14, *(len(j.name) + 2 for j in robot.joints)])
-    print(f"{'joint':<{w}}{'type':<12}{'lower':>9}{'upper':>9}{'effort':>9}{'velocity':>10}")
+    wt = max([12, *(len(j.kind) + 2 for j in robot.joints)])
+    print(f"{'joint':<{w}}{'type':<{wt}}{'lower':>10}{'upper':>10}{'effort':>10}{'velocity':>10}")
     for j in robot.joints:
         print(
-            f"{j.name:<{w}}{j.kind:<12}{j.lower:>9.4g}{j.upper:>9.4g}{j.effort:>9.4g}"
+            f"{j.name:<{w}}{j.kind:<{wt}}{j.lower:>10.4g}{j.upper:>10.4g}{j.effort:>10.4g}"
             f"{j.velocity:>10.4g}"
         )
     print()
     print("frames     " + ", ".join(robot.frame_names))
     print()
-    if motors_file.is_file():
-        motors = MotorBank.from_yaml(motors_file, robot.joint_names)
-        print(f"motors ({motors_file})")
-        print(motors.table())
+    # The motors a run uses: the table the config names, else the default sized from the
+    # effort limits (a motors.yaml beside the URDF is not read by a run unless named).
+    if args.motors:
+        motors = MotorBank.from_yaml(args.motors, robot.joint_names)
+        print(f"motors ({args.motors})")
     else:
-        print(f"motors     no motor table ({motors_file} not found)")
+        motors = MotorBank.for_effort_limits(robot.joint_names, [j.effort for j in robot.joints])
+        print(
+            "motors     the default of a run without a motors: section (the reference motor, "
+            "gears sized from the effort limits)"
+        )
+        beside = urdf.parent / "motors.yaml"
+        if beside.is_file():
+            print(
+                f"           {beside} is used only by a config that names it "
+                f"(motors: {beside.name}); voltarm info --motors {beside} shows it"
+            )
+    print(motors.table())
     print()
-    q = np.array([float(s) for s in args.q.split(",")]) if args.q else robot.neutral()
-    if q.shape != (robot.nq,):
-        raise ConfigError(f"--q needs {robot.nq} comma-separated values, got {q.size}")
     print(f"at q = {q}  [rad, m]")
     print(f"task position X(q) [m]\n{robot.task_position(q)}")
     print(f"D(q) [kg m^2, kg]\n{robot.mass_matrix(q)}")
@@ -85,6 +101,8 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 def _motor_table(motors: Any) -> dict[str, Any]:
     """A motor bank as the mapping of a ``motors.yaml``."""
+    import numpy as np
+
     from voltarm.actuators.dc_motor import PARAMETERS
 
     return {p: np.asarray(getattr(motors, p)).tolist() for p in PARAMETERS} | {
@@ -97,11 +115,18 @@ def _user_urdf(exp: Any) -> Path | None:
     return None if exp.loaded.config.robot.name is not None else Path(exp.robot.urdf_path)
 
 
+def _robot_label(loaded: Any) -> str:
+    """The arm as the config names it (``robot.name``, or the URDF file's stem), not the
+    ``<robot name>`` inside the URDF (e.g. ``UF_ROBOT`` for an xArm)."""
+    sec = loaded.config.robot
+    return str(sec.name) if sec.name else Path(sec.urdf).stem
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    import numpy as np
     from tqdm import tqdm
 
     from voltarm.analysis import format_table, summary
-    from voltarm.analysis.plots import write_figures
     from voltarm.config import load_config
     from voltarm.errors import RunInterruptedError, SimulationError
     from voltarm.experiment import Experiment
@@ -118,7 +143,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if playback or args.live:
         exp.robot.check_geometry("visual")  # a missing mesh is refused now, not after the run
     print(
-        f"{loaded.name}: {exp.robot.name} ({exp.robot.nv} joints), controller "
+        f"{loaded.name}: {_robot_label(loaded)} ({exp.robot.nv} joints), controller "
         f"{exp.controller.name}, T = {cfg.sampling_period:g} s, {cfg.duration:g} s "
         f"({exp.ticks} ticks, RK4 x {exp.substeps})",
         flush=True,
@@ -143,13 +168,23 @@ def _cmd_run(args: argparse.Namespace) -> int:
         if mode == "strict":
             raise UnstableLoopError(f"refused before the run: {report.reason}")
         print(f"voltarm: warning: {report.reason}", file=sys.stderr, flush=True)
-    bar = tqdm(
-        total=exp.ticks, unit="tick", desc=loaded.name, file=sys.stderr,
-        disable=args.quiet, mininterval=0.5, leave=False,
-    )  # fmt: skip
+    from voltarm.warmup import kernels_cached
+
+    if not kernels_cached():
+        print(
+            "compiling the simulation kernels, first run only (`voltarm warmup` does it ahead)",
+            flush=True,
+        )
+    # The bar starts at the first chunk of ticks, after the kernels are loaded or compiled, so
+    # that its rate and remaining time are the simulation's.
+    bars: list[Any] = []
 
     def progress(done: int, total: int) -> None:
-        bar.update(done - bar.n)
+        if not bars:
+            bar = tqdm(total=total, initial=done, unit="tick", desc=loaded.name, leave=False,
+                       file=sys.stderr, disable=args.quiet, mininterval=0.5)  # fmt: skip
+            bars.append(bar)
+        bars[0].update(done - bars[0].n)
 
     live = None
     if args.live:
@@ -173,7 +208,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         error = exc
         result = exc.result
     finally:
-        bar.close()
+        for bar in bars:
+            bar.close()
     metrics = summary(result)
     metrics["experiment"] = loaded.name
     if report is not None:
@@ -183,7 +219,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     products: dict[str, Any] = {}
     if cfg.outputs.figures and not args.no_figures:
-        products[FIGURES] = lambda path: write_figures(result, path)
+
+        def figures(path: Path) -> None:
+            from voltarm.analysis.plots import write_figures  # matplotlib: 0.4 s to import
+
+            write_figures(result, path)
+
+        products[FIGURES] = figures
     if playback and len(result) > 0:
         from voltarm.viz import export_html
 
@@ -222,7 +264,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     exp = Experiment.build(loaded)
     cfg = loaded.config
     print(
-        f"{loaded.name}: {exp.robot.name} ({exp.robot.nv} joints), controller "
+        f"{loaded.name}: {_robot_label(loaded)} ({exp.robot.nv} joints), controller "
         f"{exp.controller.name}, T = {cfg.sampling_period:g} s"
     )
     if exp.auto is not None:
@@ -291,6 +333,14 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_warmup(args: argparse.Namespace) -> int:
+    from voltarm.warmup import warmup
+
+    seconds = warmup(args.config)
+    print(f"kernels ready in {seconds:.1f} s; runs load them from the cache from now on")
+    return 0
+
+
 def _run_robot(folder: Path) -> Any:
     """The robot a run folder simulated, rebuilt from its resolved ``config.yaml`` and the copy
     of its URDF in ``robot/`` (so that it works after the source URDF changed or vanished)."""
@@ -333,6 +383,14 @@ def _check_html_target(html: Path, folder: Path) -> Path:
     return html
 
 
+def _geometry_note(robot: Any, geometry: str) -> None:
+    from voltarm.viz.scene import drawable_geometry
+
+    _, note = drawable_geometry(robot, geometry)
+    if note:
+        print(f"voltarm: note: {note}", file=sys.stderr)
+
+
 def _cmd_export(args: argparse.Namespace) -> int:
     from voltarm.runs import load_run
     from voltarm.viz import export_html
@@ -341,6 +399,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     result, _ = load_run(folder)
     html = _check_html_target(Path(args.html), folder)
     robot = _run_robot(folder)
+    _geometry_note(robot, args.geometry)
     info = export_html(result, robot, html, fps=args.fps, speed=args.speed, geometry=args.geometry)
     print(
         f"wrote {info.path} ({info.size_bytes / 1e6:.2f} MB, {info.frames} frames, "
@@ -358,6 +417,7 @@ def _cmd_play(args: argparse.Namespace) -> int:
     folder = Path(args.run_dir)
     result, _ = load_run(folder)
     robot = _run_robot(folder)
+    _geometry_note(robot, args.geometry)
     vis = start_server(args.host)
     print(f"meshcat: {vis.url()}  (Ctrl-C to stop)", flush=True)
     with contextlib.suppress(KeyboardInterrupt):
@@ -388,7 +448,7 @@ def _positive(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-    if not (value > 0 and np.isfinite(value)):
+    if not (value > 0 and math.isfinite(value)):
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
     return value
 
@@ -411,7 +471,7 @@ def _non_negative(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-    if not (value >= 0 and np.isfinite(value)):
+    if not (value >= 0 and math.isfinite(value)):
         raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
     return value
 
@@ -448,7 +508,10 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument(
         "--lock", action="append", default=[], metavar="JOINT=VALUE", help="lock a joint"
     )
-    info.add_argument("--motors", help="motor table YAML (default: motors.yaml beside the URDF)")
+    info.add_argument(
+        "--motors",
+        help="motor table YAML (default: the motors a run uses without a motors: section)",
+    )
     info.add_argument("--q", help="configuration, comma-separated (default: neutral)")
     info.set_defaults(func=_cmd_info)
 
@@ -484,7 +547,8 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--scheduler", help="address of an existing Dask scheduler")
     tun.add_argument(
         "--set", action="append", default=[], metavar="KEY.PATH=VALUE",
-        help="override a config value for every trial (kept in tuned.yaml)",
+        help="override a config value for every trial (kept in tuned.yaml; paths are relative "
+        "to the config file)",
     )  # fmt: skip
     tun.add_argument(
         "--param", action="append", default=[], metavar="KEY=LOW:HIGH[:log][:zero]",
@@ -517,7 +581,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument(
         "--set", action="append", default=[], metavar="KEY.PATH=VALUE",
-        help="override a config value, e.g. --set controller.alpha=0",
+        help="override a config value, e.g. --set controller.alpha=0 (a path, e.g. robot.urdf or "
+        "motors, is relative to the config file; --set robot.urdf=FILE replaces robot.name)",
     )  # fmt: skip
     run.add_argument("--no-figures", action="store_true", help="skip the figures")
     run.add_argument("--no-playback", action="store_true", help="skip playback.html")
@@ -536,13 +601,20 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     run.set_defaults(func=_cmd_run)
 
+    wup = sub.add_parser(
+        "warmup", help="compile the simulation kernels now (the first run does it otherwise)"
+    )
+    wup.add_argument("config", nargs="?", help="experiment YAML (default: a small built-in one)")
+    wup.set_defaults(func=_cmd_warmup)
+
     chk = sub.add_parser(
         "check", help="predict from the linearised sampled-data loop whether a run will be stable"
     )
     chk.add_argument("config", help="experiment YAML (see configs/)")
     chk.add_argument(
         "--set", action="append", default=[], metavar="KEY.PATH=VALUE",
-        help="override a config value, e.g. --set controller.gains=auto",
+        help="override a config value, e.g. --set controller.gains=auto (paths are relative to "
+        "the config file)",
     )  # fmt: skip
     chk.set_defaults(func=_cmd_check)
 

@@ -482,6 +482,10 @@ def sweep(
     if limit is not None:
         todo = todo[:limit]
     if todo:
+        if scheduler is None:
+            from voltarm.warmup import compile_before_workers
+
+            compile_before_workers(config, {**spec.common, **todo[0]}, log=tqdm.write)
         client, cluster = _connect(scheduler, workers)
         try:
             futures = {

@@ -15,10 +15,10 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
-import yourdfpy
 
 from voltarm.errors import (
     FrameNotFoundError,
@@ -31,6 +31,9 @@ from voltarm.errors import (
     URDFNotFoundError,
 )
 from voltarm.robot.sources import example_robot_data_share, example_robot_urdf
+
+if TYPE_CHECKING:
+    import yourdfpy  # imported when a URDF is parsed: it imports trimesh (0.5 s)
 
 FloatArray = np.ndarray
 
@@ -189,20 +192,122 @@ def _resolve_package_path(filename: str, package_dirs: Sequence[Path], urdf_dir:
     return str(path if path.is_absolute() else urdf_dir / path)
 
 
-def _check_urdf(path: Path, package_dirs: Sequence[Path]) -> yourdfpy.URDF:
-    """Parse and validate a URDF with yourdfpy; return the parsed description.
+@dataclass(frozen=True)
+class URDFMimic:
+    """A joint's ``<mimic>``: leader joint, multiplier, offset (None where the URDF omits it)."""
+
+    joint: str
+    multiplier: float | None
+    offset: float | None
+
+
+@dataclass(frozen=True)
+class URDFJoint:
+    """What voltarm reads of a URDF ``<joint>`` beyond Pinocchio's model."""
+
+    name: str
+    type: str
+    child: str
+    mimic: URDFMimic | None
+
+
+@dataclass(frozen=True)
+class URDFLink:
+    """A URDF ``<link>``: its name and whether it has an ``<inertial>`` (None if not)."""
+
+    name: str
+    inertial: bool | None
+
+
+@dataclass(frozen=True)
+class URDFSummary:
+    """The ``<robot>`` of a validated URDF: its joints and links."""
+
+    joints: tuple[URDFJoint, ...]
+    links: tuple[URDFLink, ...]
+
+
+@dataclass(frozen=True)
+class URDFDescription:
+    """What voltarm keeps of a URDF validated by yourdfpy (``.robot.joints``, ``.robot.links``).
+
+    yourdfpy imports trimesh (half a second), so a validated description is cached by the
+    file's content (:func:`_check_urdf`): a run of an unchanged URDF does not import either.
+    """
+
+    robot: URDFSummary
+
+    @classmethod
+    def from_yourdfpy(cls, desc: yourdfpy.URDF) -> URDFDescription:
+        def mimic(j: object) -> URDFMimic | None:
+            m = getattr(j, "mimic", None)
+            return None if m is None else URDFMimic(m.joint, m.multiplier, m.offset)
+
+        joints = tuple(URDFJoint(j.name, j.type, j.child, mimic(j)) for j in desc.robot.joints)
+        links = tuple(
+            URDFLink(lk.name, None if lk.inertial is None else True) for lk in desc.robot.links
+        )
+        return cls(URDFSummary(joints, links))
+
+    def to_json(self) -> str:
+        import json
+        from dataclasses import asdict
+
+        return json.dumps(asdict(self))
+
+    @classmethod
+    def from_json(cls, text: str) -> URDFDescription:
+        import json
+
+        raw = json.loads(text)["robot"]
+        joints = tuple(
+            URDFJoint(j["name"], j["type"], j["child"],
+                      URDFMimic(**j["mimic"]) if j["mimic"] is not None else None)
+            for j in raw["joints"]
+        )  # fmt: skip
+        links = tuple(URDFLink(lk["name"], lk["inertial"]) for lk in raw["links"])
+        return cls(URDFSummary(joints, links))
+
+
+def _description_cache(data: bytes) -> Path | None:
+    """Where the validated description of a URDF with these bytes is cached (None: nowhere)."""
+    import hashlib
+    import os
+
+    try:
+        from platformdirs import user_cache_dir
+    except ImportError:  # pragma: no cover - a dependency
+        return None
+    folder = os.environ.get("VOLTARM_URDF_CACHE") or os.path.join(
+        user_cache_dir("voltarm", appauthor=False), "urdf"
+    )
+    return Path(folder) / (hashlib.sha256(data).hexdigest()[:32] + ".json")
+
+
+def _check_urdf(path: Path, package_dirs: Sequence[Path]) -> URDFDescription:
+    """Parse and validate a URDF with yourdfpy; return what voltarm needs of the description.
+
+    The validation depends on the file's content only (meshes are not loaded), so its result is
+    cached by content in the user cache folder; a URDF seen before skips yourdfpy.
 
     Raises:
         MalformedURDFError: If the XML does not parse or the description is incomplete.
     """
     try:
-        ET.parse(path)
+        data = path.read_bytes()
+        ET.fromstring(data)
     except ET.ParseError as exc:
         raise MalformedURDFError(str(path), f"XML does not parse: {exc}") from exc
+    cached = _description_cache(data)
+    if cached is not None and cached.is_file():
+        with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
+            return URDFDescription.from_json(cached.read_text())
     urdf_dir = path.parent
 
     def handler(fname: str) -> str:
         return _resolve_package_path(fname, package_dirs, urdf_dir)
+
+    import yourdfpy
 
     yd_logger = logging.getLogger("yourdfpy")
     previous = yd_logger.level
@@ -221,7 +326,18 @@ def _check_urdf(path: Path, package_dirs: Sequence[Path]) -> yourdfpy.URDF:
     if desc.robot is None or not desc.robot.links:
         raise MalformedURDFError(str(path), "no <link> in the description")
     _check_inertials(path, desc)
-    return desc
+    out = URDFDescription.from_yourdfpy(desc)
+    if cached is not None:
+        import os
+        import tempfile
+
+        with contextlib.suppress(OSError):  # a read-only cache folder: validate every time
+            cached.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=cached.parent, suffix=".tmp")
+            with os.fdopen(fd, "w") as fh:
+                fh.write(out.to_json())
+            os.replace(tmp, cached)
+    return out
 
 
 def _check_inertials(path: Path, desc: yourdfpy.URDF) -> None:
@@ -257,7 +373,7 @@ def _check_inertials(path: Path, desc: yourdfpy.URDF) -> None:
             )
 
 
-def _refuse_active_mimics(desc: yourdfpy.URDF, locked: Mapping[str, float]) -> None:
+def _refuse_active_mimics(desc: URDFDescription, locked: Mapping[str, float]) -> None:
     """Refuse a ``<mimic>`` joint that is not locked: its own motor would drive it freely.
 
     Raises:
@@ -276,7 +392,7 @@ def _refuse_active_mimics(desc: yourdfpy.URDF, locked: Mapping[str, float]) -> N
         )
 
 
-def _massless_joints(model: pin.Model, desc: yourdfpy.URDF | None) -> dict[str, str]:
+def _massless_joints(model: pin.Model, desc: URDFDescription | None) -> dict[str, str]:
     """Active joints whose whole moving subtree has no mass and no inertia, name -> why.
 
     Such a joint has no inertia of its own (a zero row and column of D). Massless links on fixed
@@ -348,7 +464,7 @@ class Robot:
         locked_joints: Mapping[str, float] | None = None,
         full_model: pin.Model | None = None,
         reference_configuration: FloatArray | None = None,
-        description: yourdfpy.URDF | None = None,
+        description: URDFDescription | None = None,
     ) -> None:
         self.model = model
         self.data = model.createData()
@@ -714,4 +830,29 @@ class Robot:
             f"inverse kinematics of frame {self.end_effector!r} did not reach "
             f"{np.round(target, 6).tolist()} m within the joint limits "
             f"(residual {err:.3g} m after {max_iter} iterations); the point may be out of reach"
+            + self.axis_hint(start)
+        )
+
+    def joints_on_task_point(self, q: FloatArray, tol: float = 1e-9) -> list[str]:
+        """The revolute joints whose axis passes through the task point at q (they cannot move
+        it: a zero column of the task Jacobian, a singularity from the start)."""
+        J = self.task_jacobian(q)
+        scale = max(1.0, float(np.max(np.abs(J))) if J.size else 1.0)
+        return [
+            j.name
+            for k, j in enumerate(self.joints)
+            if j.kind in ("revolute", "continuous") and float(np.linalg.norm(J[:, k])) < tol * scale
+        ]
+
+    def axis_hint(self, q: FloatArray) -> str:
+        """``"; ..."``: why the task point may be stuck, when a joint axis passes through it."""
+        on = self.joints_on_task_point(q)
+        if not on:
+            return ""
+        names = ", ".join(repr(n) for n in on)
+        which = f"joint {names}, which cannot" if len(on) == 1 else f"joints {names}, which cannot"
+        return (
+            f"; the task point is the origin of frame {self.end_effector!r}, which lies on the "
+            f"axis of {which} move it (singular from the start): the likely cause; choose a "
+            "frame away from the axis (robot.end_effector)"
         )

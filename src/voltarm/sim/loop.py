@@ -27,7 +27,7 @@ from voltarm.errors import (
     TimingError,
 )
 from voltarm.kernels import loop as compiled_loop
-from voltarm.kernels.rigid_body import workspace
+from voltarm.kernels.rigid_body import new_workspace
 from voltarm.plant import ElectricArm
 from voltarm.sim.result import SimResult
 from voltarm.trajectories import Trajectory
@@ -189,7 +189,7 @@ class _CompiledRun:
             np.array(hi, dtype=float) if check_joint_limits else np.full(n, np.inf),
             T / substeps, substeps, float(singular_value_min),
         )  # fmt: skip
-        self.ws = workspace(n)
+        self.ws = new_workspace(n)
 
     def segment(
         self,
