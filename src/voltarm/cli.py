@@ -492,6 +492,14 @@ def _count(text: str) -> int:
     return value
 
 
+def _add_set(parser: argparse.ArgumentParser, what: str) -> None:
+    """The ``--set KEY.PATH=VALUE`` option of the commands that read an experiment."""
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="KEY.PATH=VALUE",
+        help=f"{what}; a path value (robot.urdf, motors, ...) is relative to the config file",
+    )  # fmt: skip
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``voltarm`` command."""
     parser = argparse.ArgumentParser(
@@ -545,11 +553,7 @@ def build_parser() -> argparse.ArgumentParser:
     where = tun.add_mutually_exclusive_group()
     where.add_argument("--workers", type=_count, help="local worker processes (default: cores)")
     where.add_argument("--scheduler", help="address of an existing Dask scheduler")
-    tun.add_argument(
-        "--set", action="append", default=[], metavar="KEY.PATH=VALUE",
-        help="override a config value for every trial (kept in tuned.yaml; paths are relative "
-        "to the config file)",
-    )  # fmt: skip
+    _add_set(tun, "override a config value for every trial (kept in tuned.yaml)")
     tun.add_argument(
         "--param", action="append", default=[], metavar="KEY=LOW:HIGH[:log][:zero]",
         help="a key to search and its range (repeatable; default: controller kp, kd, alpha)",
@@ -579,11 +583,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--out", help="folder that holds the run folders (default: outputs.dir or runs/)"
     )
-    run.add_argument(
-        "--set", action="append", default=[], metavar="KEY.PATH=VALUE",
-        help="override a config value, e.g. --set controller.alpha=0 (a path, e.g. robot.urdf or "
-        "motors, is relative to the config file; --set robot.urdf=FILE replaces robot.name)",
-    )  # fmt: skip
+    _add_set(run, "override a config value, e.g. --set controller.alpha=0 (--set robot.urdf=FILE "
+             "replaces robot.name)")  # fmt: skip
     run.add_argument("--no-figures", action="store_true", help="skip the figures")
     run.add_argument("--no-playback", action="store_true", help="skip playback.html")
     run.add_argument("--live", action="store_true", help="stream the run to a meshcat server")
@@ -611,11 +612,7 @@ def build_parser() -> argparse.ArgumentParser:
         "check", help="predict from the linearised sampled-data loop whether a run will be stable"
     )
     chk.add_argument("config", help="experiment YAML (see configs/)")
-    chk.add_argument(
-        "--set", action="append", default=[], metavar="KEY.PATH=VALUE",
-        help="override a config value, e.g. --set controller.gains=auto (paths are relative to "
-        "the config file)",
-    )  # fmt: skip
+    _add_set(chk, "override a config value, e.g. --set controller.gains=auto")
     chk.set_defaults(func=_cmd_check)
 
     for name, helptext in (
