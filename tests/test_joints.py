@@ -23,6 +23,7 @@ from voltarm.config import load_config
 from voltarm.control.task_pd import TaskPDController, TaskPDParams
 from voltarm.errors import UnsupportedJointError
 from voltarm.experiment import Experiment
+from voltarm.plants import CompiledArm, PinocchioArm
 from voltarm.robot import ARMS
 from voltarm.robot.sources import example_robot_data_share, example_robot_urdf
 from voltarm.sim import simulate
@@ -162,7 +163,7 @@ def test_a_simulated_motion_equals_the_revolute_copy_and_raw_pinocchio(
     arm_c = ElectricArm(cont, motors, backend=backend)
     arm_r = ElectricArm(rev, motors, backend=backend)
     assert arm_c.backend == backend
-    assert (arm_c.kernel_model is not None) == (backend == "compiled")
+    assert isinstance(arm_c, CompiledArm) == (backend == "compiled")
     T, sub = 1e-3, 4
     x_c = x_r = arm_c.initial_state([0.4, -1.0], [2.0, 0.0])
     x_raw = x_c.copy()
@@ -260,7 +261,7 @@ def test_the_kinova_runs_on_the_compiled_path() -> None:
         warnings.simplefilter("error")  # no fallback warning
         exp = Experiment.build(load_config(CONFIGS / "scara_sim1.yaml", overrides))
         result = exp.run()
-    assert exp.arm.backend == "compiled" and exp.arm.kernel_model is not None
+    assert exp.arm.backend == "compiled" and isinstance(exp.arm, CompiledArm)
     assert result.completed and len(result) == 300
     assert result.meta["loop"] == "compiled" and result.meta["plant_backend"] == "compiled"
     assert np.all(np.isfinite(result["q"]))
@@ -392,7 +393,7 @@ def test_a_joint_the_kernels_do_not_cover_takes_the_pinocchio_path(tmp_path: Pat
     motors = MotorBank.for_effort_limits(robot.joint_names, [10.0, 10.0])
     with pytest.warns(RuntimeWarning, match=r"joint 'screw' is a JointModelHelicalUnaligned"):
         arm = ElectricArm(robot, motors)
-    assert arm.backend == "pinocchio" and arm.kernel_model is None
+    assert arm.backend == "pinocchio" and isinstance(arm, PinocchioArm)
     assert "Pinocchio backend instead of the compiled one" in arm.backend_reason
     # its derivative is Pinocchio's ABA with the rotors as armature (docs/model.md)
     x = arm.initial_state([0.3, -0.7], [0.5, 1.0], [1.0, -2.0])

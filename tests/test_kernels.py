@@ -10,6 +10,7 @@ import pytest
 
 from conftest import SCARA_URDF
 from voltarm import Robot
+from voltarm.errors import BackendError
 from voltarm.kernels.fuzzy import smallest_singular_value
 from voltarm.kernels.rigid_body import KinematicTree, aba, frame_kinematics
 
@@ -52,8 +53,9 @@ def test_kernels_match_pinocchio(name: str) -> None:
 def test_unsupported_joint_is_refused() -> None:
     model = pin.Model()
     model.addJoint(0, pin.JointModelSpherical(), pin.SE3.Identity(), "ball")
-    with pytest.raises(ValueError, match="not supported"):
+    with pytest.raises(BackendError, match="not supported") as info:
         KinematicTree.from_pinocchio(model)
+    assert info.value.joint == "ball"
 
 
 @pytest.mark.parametrize("shape", [(3, 3), (2, 3), (3, 7), (6, 6), (6, 7), (7, 3)])

@@ -12,21 +12,22 @@ from voltarm import ElectricArm
 from voltarm.config import load_config
 from voltarm.errors import JointLimitError, TimingError
 from voltarm.experiment import Experiment
+from voltarm.plants import PinocchioArm
 from voltarm.sim import SimResult, compute_substeps, compute_ticks, simulate
 from voltarm.trajectories import Line
 
 
-class RecordingArm(ElectricArm):
+class RecordingArm(PinocchioArm):
     """The real plant (Pinocchio backend, whose derivative is a Python method), recording the
     input of every derivative evaluation."""
 
     def __init__(self, *args: object) -> None:
-        super().__init__(*args, backend="pinocchio")  # type: ignore[arg-type]
+        super().__init__(*args)  # type: ignore[arg-type]
         self.inputs: list[np.ndarray] = []
 
-    def _derivative(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def derivative_for_input(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         self.inputs.append(np.array(u))
-        return super()._derivative(x, u)
+        return super().derivative_for_input(x, u)
 
 
 def _experiment(*overrides: str) -> Experiment:

@@ -8,6 +8,7 @@ import pytest
 import scara_closed_form as cf
 from conftest import SCARA_URDF
 from voltarm import Robot
+from voltarm.robot import Task
 
 N_STATES = 200
 TOL = 1e-9
@@ -66,7 +67,7 @@ def test_bias_acceleration_closed_form(scara: Robot, states: list) -> None:
 
 def test_inverse_kinematics_elbow_branch(scara: Robot) -> None:
     target = np.array([0.65, 0.65, 0.0])
-    q = scara.inverse_kinematics(target, q0=np.array([0.0, 1.0, 0.2]))
+    q = Task(scara).inverse_kinematics(target, q0=np.array([0.0, 1.0, 0.2]))
     assert q[1] > 0
     np.testing.assert_allclose(cf.position(q), target, atol=1e-10)
 

@@ -74,6 +74,26 @@ class UnsupportedJointError(RobotModelError):
     """A joint type voltarm does not drive with a motor (e.g. continuous or floating joints)."""
 
 
+class BackendError(VoltarmError):
+    """A plant backend is unknown, or cannot simulate this model (``joint`` names the joint the
+    compiled kernels do not cover)."""
+
+    def __init__(self, message: str, joint: str | None = None) -> None:
+        self.joint = joint
+        super().__init__(message)
+
+
+class TaskError(VoltarmError):
+    """A task definition that voltarm does not know (its ``field`` is ``"type"`` or
+    ``"axes"``; the configuration layer adds the key ``task.<field>``)."""
+
+    def __init__(self, field: str, value: object, hint: str) -> None:
+        self.field = field
+        self.value = value
+        self.hint = hint
+        super().__init__(f"task {field} {value!r}: {hint}")
+
+
 class UnknownRobotError(RobotModelError):
     """A robot name that is not among the example-robot-data arms voltarm knows."""
 

@@ -29,8 +29,15 @@ from voltarm.control import Controller, make_controller
 from voltarm.control.design import AutoGains, resolve_gains
 from voltarm.control.fuzzy_task_space import FuzzyTaskSpaceController, FuzzyTaskSpaceParams
 from voltarm.disturbances import Disturbance, Noise, PulseTrain, Sine, Step
-from voltarm.errors import ConfigError, InverseKinematicsError, TimingError, TrajectoryError
-from voltarm.plant import ElectricArm
+from voltarm.errors import (
+    BackendError,
+    ConfigError,
+    InverseKinematicsError,
+    TaskError,
+    TimingError,
+    TrajectoryError,
+)
+from voltarm.plants import ElectricArm
 from voltarm.robot import Robot, Task
 from voltarm.robot.reach import PathCheck, check_path, ready_configurations
 from voltarm.sim import SimResult, compute_substeps, compute_ticks, simulate
@@ -105,11 +112,13 @@ def build_plant(
             raise ConfigError(f"uncertainty.{key}: friction must be >= 0")
         return arr.copy()
 
-    arm = ElectricArm(
-        robot, plant_motors, rigid_body=rigid,
-        viscous=per_joint(unc.viscous_friction, "viscous_friction"),
-        coulomb=per_joint(unc.coulomb_friction, "coulomb_friction"),
-    )  # fmt: skip
+    viscous = per_joint(unc.viscous_friction, "viscous_friction")
+    coulomb = per_joint(unc.coulomb_friction, "coulomb_friction")
+    try:
+        arm = ElectricArm(robot, plant_motors, backend=loaded.config.integration.backend,
+                          rigid_body=rigid, viscous=viscous, coulomb=coulomb)  # fmt: skip
+    except BackendError as exc:
+        raise BackendError(f"integration.backend: {exc}", joint=exc.joint) from exc
     s = unc.sensor
     sensor = Sensor(robot.nv, s.noise_q, s.noise_qd, s.quantization, s.delay_ticks,
                     seed=loaded.config.seed + 7)  # fmt: skip
@@ -119,7 +128,10 @@ def build_plant(
 def build_task(loaded: LoadedConfig, robot: Robot) -> Task:
     """The tracked coordinates of the ``task`` section (orientation fixed later for a pose)."""
     sec = loaded.config.task
-    task = Task(robot, sec.type, sec.axes)
+    try:
+        task = Task(robot, sec.type, sec.axes)
+    except TaskError as exc:
+        raise ConfigError(f"task.{exc.field}: {exc.value!r}; {exc.hint}") from exc
     if sec.orientation_rpy_deg is not None:
         task.set_orientation(pin.rpy.rpyToMatrix(*np.radians(sec.orientation_rpy_deg)))
     return task
@@ -392,7 +404,7 @@ class Experiment:
                 if err > 1e-6:
                     raise InverseKinematicsError(f"pose residual {err:.3g}")
                 return q0
-            return robot.inverse_kinematics(x_start, seed)
+            return Task(robot).inverse_kinematics(x_start, seed)
         except InverseKinematicsError as exc:
             raise ConfigError(
                 f"robot.initial: the path's first point is not reachable: {exc}"

@@ -92,6 +92,9 @@ NOTES: dict[str, str] = {
     "integration.substeps": "RK4 steps per sampling period (4 when neither this nor `step` is "
     "given).",
     "integration.step": "Or the RK4 step; it must divide the sampling period.",
+    "integration.backend": "The plant: `compiled` (numba kernels; refused, naming the joint, when "
+    "they do not cover one), `pinocchio` (the reference, from Python), or `auto`: compiled when "
+    "it can, else Pinocchio, saying why in one line.",
     "monitor.joint_limits": "Stop the run when a joint leaves its position limits.",
     "monitor.check_path": "Check before the run that the path is reachable.",
     "monitor.path_samples": "Instants of the path checked before the run.",

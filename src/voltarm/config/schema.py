@@ -215,9 +215,11 @@ DisturbanceSection = Annotated[
 
 
 class IntegrationSection(Section):
-    """Plant integration between ticks: RK4 with ``substeps`` steps, or a step length."""
+    """Plant integration between ticks: RK4 with ``substeps`` steps, or a step length, in the
+    plant that ``backend`` chooses."""
 
     method: Literal["rk4"] = "rk4"
+    backend: Literal["auto", "compiled", "pinocchio"] = "auto"
     substeps: Annotated[int, Field(ge=1, le=1_000_000)] | None = None
     step: PositiveFloat | None = None  # [s]
 

@@ -7,9 +7,10 @@ axes, placements, inertias, armature) and compute, without leaving compiled code
 
 - :func:`aba`: the articulated-body algorithm (Featherstone), joint accelerations from torques;
 - :func:`frame_kinematics`: the world pose of a frame and its world-aligned Jacobian;
-- :func:`electric_rk4`: RK4 steps of the electrically driven arm (docs/model.md).
+- :func:`rk4_steps`, :func:`advance_period_into`: RK4 steps and one sampling period (amplifier,
+  RK4, state checks) of the electrically driven arm (docs/model.md).
 
-The model travels as named tuples of arrays (:class:`Tree`, :class:`Circuit`) and the scratch
+The model travels as named tuples of arrays (:class:`Tree`, :class:`Drive`) and the scratch
 memory as a :class:`Workspace` allocated once per run, so the inner loops neither allocate nor
 unpack long argument lists. The ABA keeps each joint's placement as a rotation and a translation
 and transforms the articulated inertias to the parent in 3 x 3 blocks (``X^T I X`` with
@@ -29,12 +30,23 @@ import pinocchio as pin
 from numba import njit
 from numba.core.cpu import CPUTargetOptions
 
+from voltarm.errors import BackendError
+from voltarm.robot.joints import classify_joint
+from voltarm.status import Status
+
 REVOLUTE = 0
 PRISMATIC = 1
-#: Velocity scale of the smooth Coulomb friction ``F_c tanh(qd / eps)`` [rad/s or m/s].
+#: Velocity scale of the smooth Coulomb friction ``F_c tanh(qd / eps)`` [rad/s or m/s]. The one
+#: definition (compiled into the kernels; :class:`voltarm.plants.ElectricModel` re-exports it).
 FRICTION_EPS = 1e-3
+#: A joint is outside its limits when it passes them by more than this [rad or m]. The one
+#: definition, like :data:`FRICTION_EPS`.
+LIMIT_TOLERANCE = 1e-9
 
-_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
+# The status codes the kernels return, as plain integers (numba freezes them at compile time).
+_OK = int(Status.OK)
+_NON_FINITE_STATE = int(Status.NON_FINITE_STATE)
+_JOINT_LIMIT = int(Status.JOINT_LIMIT)
 
 
 class Tree(NamedTuple):
@@ -61,8 +73,9 @@ class Tree(NamedTuple):
     gravity: np.ndarray
 
 
-class Circuit(NamedTuple):
-    """Per-joint coefficients of the motor circuits and joint friction (docs/model.md).
+class Drive(NamedTuple):
+    """Per-joint coefficients of the drive: motor circuit, rotor damping and joint friction, as
+    the kernels take them (built by :meth:`voltarm.plants.ElectricModel.drive`; docs/model.md).
 
     Attributes:
         km_r: ``Km / r`` [N m/A]. b_r2: ``B / r^2`` [N m s/rad]. kb_r: ``Kb / r`` [V s/rad].
@@ -77,6 +90,11 @@ class Circuit(NamedTuple):
     inv_l: np.ndarray
     fv: np.ndarray
     fc: np.ndarray
+
+
+#: The former name of :class:`Drive` (it holds friction as well as the circuit), kept while
+#: :mod:`voltarm.kernels.loop` imports it.
+Circuit = Drive
 
 
 class Workspace(NamedTuple):
@@ -155,7 +173,8 @@ class KinematicTree:
         """Read a model whose joints are all 1-DOF revolute or prismatic.
 
         Raises:
-            ValueError: On any other joint type (the caller falls back to Pinocchio).
+            BackendError: On any other joint type, naming the joint (the plant's backend choice
+                falls back to Pinocchio, or refuses with ``backend="compiled"``).
         """
         n = model.njoints - 1
         parent = np.empty(n, dtype=np.int64)
@@ -169,26 +188,21 @@ class KinematicTree:
         for i in range(n):
             jid = i + 1
             joint = model.joints[jid]
-            if joint.idx_q != i or joint.idx_v != i:
-                raise ValueError(
-                    f"joint {model.names[jid]!r} ({joint.shortname()}, nq={joint.nq}, "
-                    f"nv={joint.nv}): the compiled kernels need 1-DOF joints in model order"
+            jc = classify_joint(joint)
+            if joint.idx_q != i or joint.idx_v != i or (jc.axis is not None and not jc.is_axial):
+                raise BackendError(
+                    f"joint {model.names[jid]!r} ({jc.short_name}, nq={jc.nq}, nv={jc.nv}): "
+                    "the compiled kernels need 1-DOF joints in model order",
+                    joint=str(model.names[jid]),
                 )
-            short = joint.shortname()
-            kind = short.replace("JointModel", "")
-            if kind in ("RX", "RY", "RZ"):
-                jtype[i], axis[i] = REVOLUTE, _AXES[kind[1]]
-            elif kind in ("PX", "PY", "PZ"):
-                jtype[i], axis[i] = PRISMATIC, _AXES[kind[1]]
-            elif kind == "RevoluteUnaligned":
-                jtype[i], axis[i] = REVOLUTE, np.array(joint.extract().axis)
-            elif kind == "PrismaticUnaligned":
-                jtype[i], axis[i] = PRISMATIC, np.array(joint.extract().axis)
-            else:
-                raise ValueError(
-                    f"joint {model.names[jid]!r} is a {short}: not supported by the compiled "
-                    "kernels (they cover revolute and prismatic joints, aligned or not)"
+            if jc.axis is None:
+                raise BackendError(
+                    f"joint {model.names[jid]!r} is a {jc.short_name}: not supported by the "
+                    "compiled kernels (they cover revolute and prismatic joints, aligned or not)",
+                    joint=str(model.names[jid]),
                 )
+            jtype[i] = REVOLUTE if jc.kind == "revolute" else PRISMATIC
+            axis[i] = jc.axis
             parent[i] = model.parents[jid] - 1
             placement = model.jointPlacements[jid]
             rot[i] = placement.rotation
@@ -581,35 +595,37 @@ def frame_kinematics(
 
 @_no_alloc
 def _electric_derivative_into(
-    x: np.ndarray, u: np.ndarray, tree: Tree, circuit: Circuit, ws: Workspace, out: np.ndarray
+    x: np.ndarray, u: np.ndarray, tree: Tree, drive: Drive, ws: Workspace, out: np.ndarray
 ) -> None:  # pragma: no cover - compiled
-    """``out = xdot`` of the electric arm for the circuit input ``u = v - phi`` (docs/model.md)."""
+    """``out = xdot`` of the electric arm for the circuit input ``u = v - phi`` (docs/model.md).
+    The friction is ``fv qd + fc tanh(qd / FRICTION_EPS)``, as
+    :meth:`voltarm.plants.ElectricModel.friction`."""
     n = u.shape[0]
     tau = ws.tau
     for k in range(n):
         w = x[n + k]
         current = x[2 * n + k]
-        friction = circuit.fv[k] * w
-        if circuit.fc[k] != 0.0:
-            friction += circuit.fc[k] * np.tanh(w / FRICTION_EPS)
-        tau[k] = circuit.km_r[k] * current - circuit.b_r2[k] * w - friction
+        friction = drive.fv[k] * w
+        if drive.fc[k] != 0.0:
+            friction += drive.fc[k] * np.tanh(w / FRICTION_EPS)
+        tau[k] = drive.km_r[k] * current - drive.b_r2[k] * w - friction
         out[k] = w
-        out[2 * n + k] = (u[k] - circuit.res[k] * current - circuit.kb_r[k] * w) * circuit.inv_l[k]
+        out[2 * n + k] = (u[k] - drive.res[k] * current - drive.kb_r[k] * w) * drive.inv_l[k]
     _aba_into(x, tau, tree, ws, out)
 
 
 @njit(cache=True, error_model="numpy")
 def electric_derivative(
-    x: np.ndarray, u: np.ndarray, tree: tuple, circuit: tuple
+    x: np.ndarray, u: np.ndarray, tree: tuple, drive: tuple
 ) -> np.ndarray:  # pragma: no cover - compiled
     """``xdot`` of the electric arm for the circuit input ``u = v - phi`` (docs/model.md).
 
-    The entry points called from Python (this one, :func:`electric_rk4`,
-    :func:`electric_advance`) take the :class:`Tree` and the :class:`Circuit` as plain tuples:
+    The entry points called from Python (this one, :func:`rk4`, :func:`advance_period`) take
+    the :class:`Tree` and the :class:`Drive` as plain tuples:
     numba types a named tuple argument in Python, at about 0.4 us per field and call.
     """
     out = np.empty(x.shape[0])
-    _electric_derivative_into(x, u, Tree(*tree), Circuit(*circuit), workspace(u.shape[0]), out)
+    _electric_derivative_into(x, u, Tree(*tree), Drive(*drive), workspace(u.shape[0]), out)
     return out
 
 
@@ -620,7 +636,7 @@ def rk4_into(
     h: float,
     substeps: int,
     tree: Tree,
-    circuit: Circuit,
+    drive: Drive,
     ws: Workspace,
 ) -> None:  # pragma: no cover - compiled
     """Advance y in place by ``substeps`` classic RK4 steps of length h, u held."""
@@ -630,27 +646,27 @@ def rk4_into(
     half = 0.5 * h
     sixth = h / 6.0
     for _ in range(substeps):
-        _electric_derivative_into(y, u, tree, circuit, ws, k1)
+        _electric_derivative_into(y, u, tree, drive, ws, k1)
         for i in range(m):
             stage[i] = y[i] + half * k1[i]
-        _electric_derivative_into(stage, u, tree, circuit, ws, k2)
+        _electric_derivative_into(stage, u, tree, drive, ws, k2)
         for i in range(m):
             stage[i] = y[i] + half * k2[i]
-        _electric_derivative_into(stage, u, tree, circuit, ws, k3)
+        _electric_derivative_into(stage, u, tree, drive, ws, k3)
         for i in range(m):
             stage[i] = y[i] + h * k3[i]
-        _electric_derivative_into(stage, u, tree, circuit, ws, k4)
+        _electric_derivative_into(stage, u, tree, drive, ws, k4)
         for i in range(m):
             y[i] += sixth * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
 
 
 @njit(cache=True, error_model="numpy")
-def electric_rk4(
-    x: np.ndarray, u: np.ndarray, h: float, substeps: int, tree: tuple, circuit: tuple
+def rk4(
+    x: np.ndarray, u: np.ndarray, h: float, substeps: int, tree: tuple, drive: tuple
 ) -> np.ndarray:  # pragma: no cover - compiled
     """``substeps`` classic RK4 steps of length h from x with the circuit input u held."""
     y = x.copy()
-    rk4_into(y, u, h, substeps, Tree(*tree), Circuit(*circuit), workspace(u.shape[0]))
+    rk4_into(y, u, h, substeps, Tree(*tree), Drive(*drive), workspace(u.shape[0]))
     return y
 
 
@@ -666,7 +682,7 @@ def amplifier_into(v: np.ndarray, v_max: np.ndarray, out: np.ndarray) -> bool:  
 
 
 @_no_alloc
-def period_into(
+def advance_period_into(
     y: np.ndarray,
     v: np.ndarray,
     phi: np.ndarray,
@@ -675,31 +691,37 @@ def period_into(
     h: float,
     substeps: int,
     tree: Tree,
-    circuit: Circuit,
+    drive: Drive,
     ws: Workspace,
 ) -> int:  # pragma: no cover - compiled
     """One sampling period, in place: the circuit sees the applied voltage ``v`` (after
     :func:`amplifier_into`) minus ``phi``, RK4 advances y; then y is checked.
 
     Returns:
-        0 fine, 1 non-finite, 2 a joint outside ``[lower, upper]`` (by more than 1e-9).
+        A :class:`voltarm.status.Status` code: ``OK``, ``NON_FINITE_STATE``, or ``JOINT_LIMIT``
+        (a joint outside ``[lower, upper]`` by more than :data:`LIMIT_TOLERANCE`).
     """
     n = v.shape[0]
     u = ws.u_in
     for k in range(n):
         u[k] = v[k] - phi[k]
-    rk4_into(y, u, h, substeps, tree, circuit, ws)
+    rk4_into(y, u, h, substeps, tree, drive, ws)
     for k in range(y.shape[0]):
         if not np.isfinite(y[k]):
-            return 1
+            return _NON_FINITE_STATE
     for k in range(n):
-        if y[k] < lower[k] - 1e-9 or y[k] > upper[k] + 1e-9:
-            return 2
-    return 0
+        if y[k] < lower[k] - LIMIT_TOLERANCE or y[k] > upper[k] + LIMIT_TOLERANCE:
+            return _JOINT_LIMIT
+    return _OK
+
+
+#: The former name of :func:`advance_period_into`, kept while :mod:`voltarm.kernels.loop`
+#: imports it.
+period_into = advance_period_into
 
 
 @njit(cache=True, error_model="numpy")
-def electric_advance(
+def advance_period(
     x: np.ndarray,
     v: np.ndarray,
     phi: np.ndarray,
@@ -709,12 +731,13 @@ def electric_advance(
     h: float,
     substeps: int,
     tree: tuple,
-    circuit: tuple,
+    drive: tuple,
 ) -> tuple[np.ndarray, int]:  # pragma: no cover - compiled
-    """The amplifier, then :func:`period_into` on a copy of x: the new state and the status."""
+    """The amplifier, then :func:`advance_period_into` on a copy of x: the new state and the
+    status (the compiled plant's :meth:`~voltarm.plants.CompiledArm.advance`)."""
     applied = np.empty(v.shape[0])
     amplifier_into(v, v_max, applied)
     y = x.copy()
-    status = period_into(y, applied, phi, lower, upper, h, substeps, Tree(*tree),
-                         Circuit(*circuit), workspace(v.shape[0]))  # fmt: skip
+    status = advance_period_into(y, applied, phi, lower, upper, h, substeps, Tree(*tree),
+                         Drive(*drive), workspace(v.shape[0]))  # fmt: skip
     return y, status

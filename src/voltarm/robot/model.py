@@ -22,7 +22,6 @@ import pinocchio as pin
 
 from voltarm.errors import (
     FrameNotFoundError,
-    InverseKinematicsError,
     JointNotFoundError,
     MalformedURDFError,
     RobotModelError,
@@ -30,6 +29,7 @@ from voltarm.errors import (
     UnsupportedJointError,
     URDFNotFoundError,
 )
+from voltarm.robot.joints import classify_joint
 from voltarm.robot.sources import example_robot_data_share, example_robot_urdf
 
 if TYPE_CHECKING:
@@ -69,15 +69,6 @@ _UNBOUNDED_TO_BOUNDED = {
     "JointModelRUBX": pin.JointModelRX,
     "JointModelRUBY": pin.JointModelRY,
     "JointModelRUBZ": pin.JointModelRZ,
-}
-
-#: The 1-DOF joints of a URDF, by Pinocchio's short name. Any other 1-DOF joint of a model built
-#: by hand (a helical joint, say) reports its own short name as its kind.
-_KINDS = {
-    **{f"JointModelR{a}": "revolute" for a in "XYZ"},
-    "JointModelRevoluteUnaligned": "revolute",
-    **{f"JointModelP{a}": "prismatic" for a in "XYZ"},
-    "JointModelPrismaticUnaligned": "prismatic",
 }
 
 
@@ -610,7 +601,8 @@ class Robot:
         infos = []
         for jid in range(1, m.njoints):
             joint = m.joints[jid]
-            short = joint.shortname()
+            jc = classify_joint(joint)
+            short = jc.short_name
             if joint.nq != 1 or joint.nv != 1:
                 what = {"JointModelFreeFlyer": "a floating base"}.get(short, f"a {short}")
                 raise UnsupportedJointError(
@@ -620,7 +612,7 @@ class Robot:
                     "the URDF, or replace it by a chain of 1-DOF joints"
                 )
             i = joint.idx_q
-            kind = _KINDS.get(short, short.replace("JointModel", "").lower())
+            kind = jc.kind
             if (
                 kind == "revolute"
                 and np.isinf(m.lowerPositionLimit[i])
@@ -794,44 +786,6 @@ class Robot:
         pin.forwardKinematics(self.model, self.data, q, qd, self._zeros)
         acc = pin.getFrameClassicalAcceleration(self.model, self.data, self.frame_id, _LWA)
         return np.array(acc.linear)
-
-    def inverse_kinematics(
-        self,
-        target: FloatArray,
-        q0: FloatArray | None = None,
-        *,
-        tol: float = 1e-10,
-        max_iter: int = 200,
-        damping: float = 1e-6,
-    ) -> FloatArray:
-        """Joint positions that put the task point at ``target`` (damped Newton, within limits).
-
-        Args:
-            target: Desired task position [m], 3.
-            q0: Starting guess; it selects the branch (e.g. the SCARA's elbow sign).
-            tol: Position tolerance [m].
-            max_iter: Iteration limit.
-            damping: Levenberg-Marquardt damping [m].
-
-        Returns:
-            The joint positions.
-
-        Raises:
-            InverseKinematicsError: If the target is not reached within the joint limits.
-        """
-        from voltarm.robot.task import Task  # the one damped-Newton solver, on the position
-
-        target = self._check("target", target, 3)
-        start = self.neutral() if q0 is None else self._check("q0", q0, self.nq)
-        q, err = Task(self).solve(target, start, tol=tol, max_iter=max_iter, damping=damping)
-        if err < tol:
-            return q
-        raise InverseKinematicsError(
-            f"inverse kinematics of frame {self.end_effector!r} did not reach "
-            f"{np.round(target, 6).tolist()} m within the joint limits "
-            f"(residual {err:.3g} m after {max_iter} iterations); the point may be out of reach"
-            + self.axis_hint(start)
-        )
 
     def joints_on_task_point(self, q: FloatArray, tol: float = 1e-9) -> list[str]:
         """The revolute joints whose axis passes through the task point at q (they cannot move

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from voltarm.errors import ConfigError
+from voltarm.errors import InverseKinematicsError, StateError, TaskError
 from voltarm.robot.model import Robot
 
 FloatArray = np.ndarray
@@ -60,7 +60,10 @@ def damped_solve(J: FloatArray, rhs: FloatArray, damping: float) -> FloatArray:
 
 
 class Task:
-    """The tracked coordinates of a robot's task frame.
+    """The tracked coordinates of a robot's task frame: their kinematics and inverse kinematics.
+
+    It keeps its own ``pinocchio.Data`` (the robot's dynamics use the robot's), so a task and
+    the robot never overwrite each other's intermediate results.
 
     Args:
         robot: The arm (its ``end_effector`` is the task frame).
@@ -70,7 +73,7 @@ class Task:
             :meth:`set_orientation` (e.g. from the initial configuration).
 
     Raises:
-        ConfigError: On an unknown kind or axes.
+        TaskError: On an unknown kind or axes.
     """
 
     def __init__(
@@ -81,12 +84,12 @@ class Task:
         orientation: FloatArray | None = None,
     ) -> None:
         if kind not in ("position", "pose"):
-            raise ConfigError(f"task.type: {kind!r}; valid types: position, pose")
+            raise TaskError("type", kind, "valid types: position, pose")
         axes = "".join(axes)
         if kind == "pose":
             axes = "xyz"
         if not axes or any(a not in AXES for a in axes) or len(set(axes)) != len(axes):
-            raise ConfigError(f"task.axes: {axes!r}; give a subset of 'xyz', e.g. 'xy'")
+            raise TaskError("axes", axes, "give a subset of 'xyz', e.g. 'xy'")
         self.robot = robot
         self.kind = kind
         self.axes = axes
@@ -94,7 +97,7 @@ class Task:
         self.m = len(axes) + (3 if kind == "pose" else 0)
         self.R_desired = np.eye(3) if orientation is None else np.array(orientation, dtype=float)
         self._model = robot.model
-        self._data = robot.data
+        self._data = robot.model.createData()
         self._fid = robot.frame_id
 
     @property
@@ -180,3 +183,42 @@ class Task:
                 break
             q = np.clip(q + damped_solve(-dedq, e, damping), lo, hi)
         return q, err
+
+    def inverse_kinematics(
+        self,
+        target: FloatArray,
+        q0: FloatArray | None = None,
+        *,
+        tol: float = 1e-10,
+        max_iter: int = 200,
+        damping: float = 1e-6,
+    ) -> FloatArray:
+        """Joint positions that put the task point at ``target`` (damped Newton, within limits).
+
+        Args:
+            target: Desired task position [m], 3.
+            q0: Starting guess; it selects the branch (e.g. the SCARA's elbow sign).
+            tol: Residual tolerance [m, rad].
+            max_iter: Iteration limit.
+            damping: Levenberg-Marquardt damping [m].
+
+        Returns:
+            The joint positions.
+
+        Raises:
+            InverseKinematicsError: If the target is not reached within the joint limits.
+        """
+        robot = self.robot
+        target = np.asarray(target, dtype=float).reshape(-1)
+        if target.shape != (3,):
+            raise StateError(f"target must have shape (3,), got {target.shape}")
+        start = robot.neutral() if q0 is None else np.asarray(q0, dtype=float)
+        q, err = self.solve(target, start, tol=tol, max_iter=max_iter, damping=damping)
+        if err < tol:
+            return q
+        raise InverseKinematicsError(
+            f"inverse kinematics of frame {robot.end_effector!r} did not reach "
+            f"{np.round(target, 6).tolist()} m within the joint limits "
+            f"(residual {err:.3g} m after {max_iter} iterations); the point may be out of reach"
+            + robot.axis_hint(start)
+        )

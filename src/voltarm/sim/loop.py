@@ -1,5 +1,12 @@
 """The discrete-time loop: controller at the ticks, zero-order hold, RK4 plant in between.
 
+One driver (:func:`simulate`) runs any :class:`~voltarm.plants.Plant` with any controller: the
+ticks go in chunks either through Python (:class:`_PythonTicks`: the controller's ``step``, the
+plant's ``advance``) or through the compiled loop (:class:`_CompiledTicks`,
+:func:`voltarm.kernels.loop.closed_loop`); both return at the first problem with a
+:class:`~voltarm.status.Status`, and the driver alone calls back, reports progress and turns a
+status into its exception (:func:`stop_error`).
+
 Time is counted in integer ticks ``k``; the tick time is ``t_k = k T``, never a running sum. The
 first controller update happens at ``t = 0`` with the initial state (as Drake's periodic discrete
 updates do). Over ``[t_k, t_{k+1})`` the applied voltage and the disturbance are held constant and
@@ -28,8 +35,9 @@ from voltarm.errors import (
 )
 from voltarm.kernels import loop as compiled_loop
 from voltarm.kernels.rigid_body import new_workspace
-from voltarm.plant import ElectricArm
+from voltarm.plants import CompiledPlant, Plant
 from voltarm.sim.result import SimResult
+from voltarm.status import Status
 from voltarm.trajectories import Trajectory
 from voltarm.uncertainty import Sensor
 
@@ -119,48 +127,148 @@ def compute_ticks(duration: float, sampling_period: float) -> int:
     return int(n)
 
 
-def _voltage_error(t: float) -> NonFiniteStateError:
-    return NonFiniteStateError(f"the controller's voltage became non-finite at t = {t:.6g} s")
-
-
-def _singularity_error(t: float, sigma: float, limit: float) -> SingularityError:
-    return SingularityError(
-        f"the arm came too close to a singularity at t = {t:.6g} s: smallest singular value "
-        f"of the task Jacobian {sigma:.3g} < {limit:g} (monitor.singular_value_min)"
-    )
-
-
-def _raise_state_error(
+def stop_error(
     status: int,
+    k: int,
+    T: float,
+    plant: Plant,
     x: FloatArray,
-    n: int,
-    lo: FloatArray,
-    hi: FloatArray,
-    names: list[str],
-    t: float,
-    arm: ElectricArm,
-) -> None:
-    if status == 1:
-        where = arm._describe(np.flatnonzero(~np.isfinite(x)))
-        raise NonFiniteStateError(f"the plant state became non-finite at t = {t:.6g} s: {where}")
-    q = x[:n]
-    j = int(np.flatnonzero((q < lo - 1e-9) | (q > hi + 1e-9))[0])
-    raise JointLimitError(
-        f"joint {names[j]!r} left its limits at t = {t:.6g} s: "
-        f"q = {q[j]:.6g}, limits [{lo[j]:g}, {hi[j]:g}]"
-    )
+    sigma: float = float("nan"),
+    singular_value_min: float = 0.0,
+) -> SimulationError:
+    """The exception of a run that stopped at tick k with ``status`` (the one translation of a
+    :class:`~voltarm.status.Status`, for both loops).
+
+    Args:
+        status: Not ``OK``.
+        k: The tick that stopped. The controller's stops happen at ``t_k = k T``, the plant's
+            at the end of the period, ``t_{k+1}``.
+        T: Sampling period [s].
+        plant: The plant, which names the state entries and the joint limits.
+        x: The state: the offending one after a plant stop.
+        sigma: The task Jacobian's smallest singular value at tick k (``SINGULAR``).
+        singular_value_min: The monitor's limit (``SINGULAR``).
+    """
+    if status == Status.NON_FINITE_VOLTAGE:
+        return NonFiniteStateError(
+            f"the controller's voltage became non-finite at t = {k * T:.6g} s"
+        )
+    if status == Status.SINGULAR:
+        return SingularityError(
+            f"the arm came too close to a singularity at t = {k * T:.6g} s: smallest singular "
+            f"value of the task Jacobian {sigma:.3g} < {singular_value_min:g} "
+            "(monitor.singular_value_min)"
+        )
+    t = (k + 1) * T
+    if status == Status.NON_FINITE_STATE:
+        where = plant.describe_state(np.flatnonzero(~np.isfinite(x)))
+        return NonFiniteStateError(f"the plant state became non-finite at t = {t:.6g} s: {where}")
+    if status == Status.JOINT_LIMIT:
+        q = x[: plant.n]
+        j = plant.limit_violation(q)
+        assert j is not None, "JOINT_LIMIT without a joint outside its limits"
+        lo, hi = plant.joint_limits(j)
+        name = plant.description.joint_names[j]
+        return JointLimitError(
+            f"joint {name!r} left its limits at t = {t:.6g} s: "
+            f"q = {q[j]:.6g}, limits [{lo:g}, {hi:g}]"
+        )
+    return SimulationError(f"the run stopped at t = {k * T:.6g} s with status {status}")
+
+
+def sensor_allows_compiled_loop(measure: Callable[..., Any] | None) -> bool:
+    """Whether the compiled loop can run with the sensor: only an ideal one (no noise,
+    quantisation or delay: ``measure`` is None), which is all the compiled loop models."""
+    return measure is None
 
 
 @dataclass
 class _Cursor:
-    """Where a run is: the tick being computed, and the state that stopped it (if any)."""
+    """Where a run is: the tick being computed."""
 
     k: int = 0
-    x: FloatArray | None = None
 
 
-class _CompiledRun:
-    """The ticks of one run in :func:`voltarm.kernels.loop.closed_loop`, segment by segment.
+class _PythonTicks:
+    """Ticks in Python: record, the controller's ``step``, the checks, ``plant.advance``."""
+
+    def __init__(
+        self,
+        plant: Plant,
+        controller: Controller,
+        measure: Callable[[FloatArray, FloatArray], tuple[FloatArray, FloatArray]] | None,
+        x: FloatArray,
+        T: float,
+        substeps: int,
+        check_joint_limits: bool,
+        singular_value_min: float,
+        logs: dict[str, FloatArray],
+        tel_pairs: list[tuple[FloatArray, FloatArray]],
+        cursor: _Cursor,
+    ) -> None:
+        self.plant, self.measure, self.x, self.T = plant, measure, x, T
+        self.substeps, self.check_joint_limits = substeps, check_joint_limits
+        self.singular_value_min = singular_value_min
+        self.logs, self.tel_pairs, self.cursor = logs, tel_pairs, cursor
+        self.ctrl_step = controller.step
+        self.sigma_now = controller.telemetry.get("sigma_min") if singular_value_min > 0 else None
+        self.k_first = 0
+
+    def segment(
+        self, k_first: int, path: tuple[FloatArray, FloatArray, FloatArray, FloatArray]
+    ) -> None:
+        """The segment starting at tick ``k_first``: desired path and disturbance, per row."""
+        self.k_first = k_first
+        self.X_d, self.V_d, self.A_d, self.phi = path
+
+    def sigma(self, j: int) -> float:
+        """The smallest singular value at the stopped tick."""
+        return float("nan") if self.sigma_now is None else float(self.sigma_now)
+
+    def ticks(self, j0: int, j1: int) -> tuple[int, int]:
+        """Rows ``j0 .. j1 - 1`` of the segment: ``(j1, OK)`` or the row and status of a stop
+        (``self.x``: the state, the offending one after a plant stop)."""
+        plant, measure, T, n = self.plant, self.measure, self.T, self.plant.n
+        logs = self.logs
+        q_log, qd_log, i_log, vc_log, v_log = (logs[k] for k in ("q", "qd", "I", "v_cmd", "v"))
+        X_d, V_d, A_d, phi = self.X_d, self.V_d, self.A_d, self.phi
+        advance, amplifier, ctrl_step = plant.advance, plant.amplifier, self.ctrl_step
+        sigma, sigma_min = self.sigma_now, self.singular_value_min
+        substeps, check = self.substeps, self.check_joint_limits
+        x = self.x
+        for j in range(j0, j1):
+            k = self.k_first + j
+            self.cursor.k = k
+            q = x[:n]
+            qd = x[n : 2 * n]
+            q_log[j] = q
+            qd_log[j] = qd
+            i_log[j] = x[2 * n :]
+            if measure is not None:
+                q_m, qd_m = measure(q, qd)
+                v_cmd = ctrl_step(k * T, q_m, qd_m, X_d[j], V_d[j], A_d[j])
+            else:
+                v_cmd = ctrl_step(k * T, q, qd, X_d[j], V_d[j], A_d[j])
+            vc_log[j] = v_cmd
+            v_log[j] = amplifier(v_cmd)
+            for log, arr in self.tel_pairs:
+                log[j] = arr
+            if not np.isfinite(v_cmd).all():
+                self.x = x
+                return j, Status.NON_FINITE_VOLTAGE
+            if sigma is not None and sigma < sigma_min:
+                self.x = x
+                return j, Status.SINGULAR
+            x, status = advance(x, v_cmd, phi[j], T, substeps, check)
+            if status:
+                self.x = x
+                return j, status
+        self.x = x
+        return j1, Status.OK
+
+
+class _CompiledTicks:
+    """Ticks in :func:`voltarm.kernels.loop.closed_loop`, the state advanced in place.
 
     Building it loads the compiled loop (from numba's cache, or compiling it on a new
     machine), so that the run's wall time is the simulation's own.
@@ -168,95 +276,79 @@ class _CompiledRun:
 
     def __init__(
         self,
-        arm: ElectricArm,
+        plant: CompiledPlant,
+        kernel: compiled_loop.ControllerKernel,
         x: FloatArray,
         T: float,
         substeps: int,
         check_joint_limits: bool,
         singular_value_min: float,
-    ) -> None:
-        n = arm.n
-        self.arm, self.x, self.T = arm, x, T
-        self.singular_value_min = singular_value_min
-        #: Ticks per call of the compiled loop: bounded by work, so that Ctrl-C and the
-        #: callbacks act within a fraction of a second whatever the substeps.
-        self.chunk = max(1, CHUNK_WORK // max(1, substeps))
-        lo, hi = arm.robot.lower_limits, arm.robot.upper_limits
-        tree, circuit = arm.kernel_model  # type: ignore[misc]
-        self.plant = compiled_loop.PlantKernel(
-            tree, circuit, np.array(arm.motors.v_max, dtype=float),
-            np.array(lo, dtype=float) if check_joint_limits else np.full(n, -np.inf),
-            np.array(hi, dtype=float) if check_joint_limits else np.full(n, np.inf),
-            T / substeps, substeps, float(singular_value_min),
-        )  # fmt: skip
-        self.ws = new_workspace(n)
-
-    def segment(
-        self,
-        kernel: compiled_loop.ControllerKernel,
-        path: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
         state_log: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
     ) -> None:
-        """The next segment's controller record, desired path and plant record."""
+        self.x = x
         self.kernel = kernel
-        self.refs = compiled_loop.Path(*(np.ascontiguousarray(a, dtype=float) for a in path))
+        self.plant = plant.compiled_plant(T, substeps, check_joint_limits, singular_value_min)
+        self.ws = new_workspace(plant.n)
         self.record = compiled_loop.StateLog(*state_log)
+        n = plant.n
+        self.segment(0, (np.zeros((1, 3)),) * 3 + (np.zeros((1, n)),))
+        self.ticks(0, 0)  # no tick: loads the compiled code
 
-    def load(self) -> None:
-        """No tick: loads the compiled code."""
-        self._ticks(0, 0)
+    def segment(
+        self, k_first: int, path: tuple[FloatArray, FloatArray, FloatArray, FloatArray]
+    ) -> None:
+        """The segment's desired path and disturbance (its rows are ticks ``k_first + j``)."""
+        self.refs = compiled_loop.Path(*(np.ascontiguousarray(a, dtype=float) for a in path))
 
-    def _ticks(self, k0: int, k1: int) -> tuple[int, int]:
+    def sigma(self, j: int) -> float:
+        """The smallest singular value at the stopped row."""
+        return float(self.kernel.log.sigma_min[j])
+
+    def ticks(self, j0: int, j1: int) -> tuple[int, int]:
+        """Rows ``j0 .. j1 - 1`` of the segment, as :meth:`_PythonTicks.ticks`."""
         return compiled_loop.closed_loop(
-            k0, k1, self.x, self.refs, self.plant, self.ws, self.kernel, self.record
+            j0, j1, self.x, self.refs, self.plant, self.ws, self.kernel, self.record
         )
 
-    def run(
-        self,
-        cursor: _Cursor,
-        k_first: int,
-        N: int,
-        progress: ProgressFn | None,
-        progress_every: int,
-        on_tick: TickFn | None,
-        on_tick_every: int,
-    ) -> FloatArray:
-        """The ticks of the current segment (``k_first`` onwards, of N in all), in chunks
-        between the callbacks; returns the state.
 
-        ``on_tick`` is called after every ``on_tick_every`` ticks (and after the last), for
-        the last tick done, and ``progress`` every ``progress_every`` ticks. Raises the Python
-        loop's errors, with ``cursor`` at the failing tick.
-        """
-        arm, x, T = self.arm, self.x, self.T
-        n = arm.n
-        S = self.refs.X_d.shape[0]
-        periods = [every for every, fn in ((progress_every, progress), (on_tick_every, on_tick))
-                   if fn is not None]  # fmt: skip
-        k = k_first  # absolute ticks; the segment's rows are k - k_first
-        k_last = k_first + S
-        while k < k_last:
-            k_end = min([k_last, k + self.chunk] + [(k // every + 1) * every for every in periods])
-            j_stop, status = self._ticks(k - k_first, k_end - k_first)
-            k_stop = k_first + j_stop
-            cursor.k = k_stop
-            if status == compiled_loop.NON_FINITE_VOLTAGE:
-                raise _voltage_error(k_stop * T)
-            if status == compiled_loop.SINGULAR:
-                sigma = float(self.kernel.log.sigma_min[j_stop])
-                raise _singularity_error(k_stop * T, sigma, self.singular_value_min)
-            if status:
-                cursor.x = x
-                lo, hi = arm.robot.lower_limits, arm.robot.upper_limits
-                _raise_state_error(status, x, n, lo, hi, arm.robot.joint_names,
-                                   (k_stop + 1) * T, arm)  # fmt: skip
-            if on_tick is not None and (k_end % on_tick_every == 0 or k_end == N):
-                on_tick(k_end - 1, (k_end - 1) * T, x[:n],
-                        self.refs.X_d[k_end - 1 - k_first])  # fmt: skip
-            if progress is not None and k_end % progress_every == 0:
-                progress(k_end, N)
-            k = k_end
-        return x
+def _run_segment(
+    ticks: _PythonTicks | _CompiledTicks,
+    cursor: _Cursor,
+    plant: Plant,
+    k_first: int,
+    X_d: FloatArray,
+    N: int,
+    T: float,
+    chunk: int,
+    singular_value_min: float,
+    progress: ProgressFn | None,
+    progress_every: int,
+    on_tick: TickFn | None,
+    on_tick_every: int,
+) -> None:
+    """The ticks of one segment (``k_first`` onwards, of N in all), in chunks between the
+    callbacks: ``on_tick`` after every ``on_tick_every`` ticks (and after the last), for the
+    last tick done; ``progress`` every ``progress_every`` ticks. A stop raises its exception
+    (:func:`stop_error`), with ``cursor`` at the tick."""
+    n = plant.n
+    periods = [every for every, fn in ((progress_every, progress), (on_tick_every, on_tick))
+               if fn is not None]  # fmt: skip
+    k = k_first  # absolute ticks; the segment's rows are k - k_first
+    k_last = k_first + X_d.shape[0]
+    while k < k_last:
+        k_end = min([k_last, k + chunk] + [(k // every + 1) * every for every in periods])
+        cursor.k = k
+        j_stop, status = ticks.ticks(k - k_first, k_end - k_first)
+        k_stop = k_first + j_stop
+        cursor.k = k_stop
+        if status != Status.OK:
+            raise stop_error(status, k_stop, T, plant, ticks.x, ticks.sigma(j_stop),
+                             singular_value_min)  # fmt: skip
+        if on_tick is not None and (k_end % on_tick_every == 0 or k_end == N):
+            on_tick(k_end - 1, (k_end - 1) * T, ticks.x[:n], X_d[k_end - 1 - k_first])
+        if progress is not None and k_end % progress_every == 0:
+            progress(k_end, N)
+        k = k_end
 
 
 #: Ticks simulated per segment: the per-tick work arrays hold one segment, the record keeps
@@ -272,7 +364,7 @@ def record_row_bytes(n: int, telemetry: dict[str, FloatArray]) -> int:
 
 
 def simulate(
-    arm: ElectricArm,
+    arm: Plant,
     controller: Controller,
     trajectory: Trajectory,
     disturbances: Sequence[Disturbance] = (),
@@ -295,13 +387,14 @@ def simulate(
 ) -> SimResult:
     """Run the closed loop and record every signal at every tick.
 
-    When the plant has the compiled backend, the sensor is ideal and the controller offers a
-    compiled tick (:meth:`Controller.compiled_tick`, the paper's controller on position tasks),
-    the ticks run in :func:`voltarm.kernels.loop.closed_loop`, in chunks between the callbacks;
-    otherwise in Python. Both give the same record (the tests compare them).
+    When the plant is a :class:`~voltarm.plants.CompiledPlant`, the sensor is ideal
+    (:func:`sensor_allows_compiled_loop`) and the controller offers a compiled tick
+    (:meth:`Controller.compiled_tick`), the ticks run in
+    :func:`voltarm.kernels.loop.closed_loop`; otherwise in Python. Either way they run in chunks
+    between the callbacks, and both give the same record (the tests compare them).
 
     Args:
-        arm: The plant.
+        arm: The plant (any :class:`~voltarm.plants.Plant`).
         controller: The voltage controller (reset before the run).
         trajectory: The desired task path.
         disturbances: Disturbance voltages added in the armature circuits.
@@ -315,9 +408,8 @@ def simulate(
         singular_value_min: Stop when the controller's ``sigma_min`` telemetry (the smallest
             singular value of its task Jacobian) falls below this [m/rad].
         progress: Called as ``progress(ticks_done, ticks_total)`` every ``progress_every`` ticks.
-        on_tick: Called as ``on_tick(k, t, q, X_d)`` every ``on_tick_every`` ticks (live view),
-            with q after tick k. The compiled loop calls it after each chunk of
-            ``on_tick_every`` ticks, for the chunk's last tick.
+        on_tick: Called as ``on_tick(k, t, q, X_d)`` after each chunk of ``on_tick_every``
+            ticks (live view), for the chunk's last tick k, with q after tick k.
         meta: Extra metadata to store in the result.
         compiled: Use the compiled loop where it applies (False: always the Python loop).
         record_every: Keep every this many-th tick in the record (1: every tick).
@@ -336,15 +428,12 @@ def simulate(
         RunInterruptedError: On Ctrl-C (or SIGTERM turned into it); ``.result`` holds the ticks
             finished.
     """
+    plant = arm
     T = float(sampling_period)
     substeps = compute_substeps(T, substeps=substeps)
     N = compute_ticks(duration, T)
-    n = arm.n
-    x = arm.check_state(x0).copy()
-    lo = arm.robot.lower_limits
-    hi = arm.robot.upper_limits
-    names = arm.robot.joint_names
-    motors = arm.motors
+    n = plant.n
+    x = plant.check_state(x0).copy()
 
     r = max(1, int(record_every))
     M = -(-N // r)  # recorded rows: ticks 0, r, 2r, ...
@@ -357,11 +446,8 @@ def simulate(
     names_plant = ("q", "qd", "I", "v_cmd", "v")
     logs: dict[str, FloatArray] = {name: np.empty((S, n)) for name in names_plant}
     tel = controller.telemetry
-    sigma = tel.get("sigma_min") if singular_value_min > 0 else None
     tel_logs = {name: np.empty((S, *np.shape(arr))) for name, arr in tel.items()}
     tel_pairs = [(tel_logs[name], arr) for name, arr in tel.items()]
-    q_log, qd_log, i_log = logs["q"], logs["qd"], logs["I"]
-    vc_log, v_log = logs["v_cmd"], logs["v"]
     # the record: every r-th tick of every segment
     kept: dict[str, FloatArray] = {
         "X_d": np.empty((M, 3)), "V_d": np.empty((M, 3)), "A_d": np.empty((M, 3)),
@@ -370,21 +456,15 @@ def simulate(
         **{name: np.empty((M, *np.shape(arr))) for name, arr in tel.items()},
     }  # fmt: skip
     seg: dict[str, FloatArray] = {**logs, **tel_logs}
-    advance = arm.advance
-    saturate = motors.saturate
-    ctrl_step = controller.step
 
     base_meta: dict[str, Any] = {
-        "robot": arm.robot.name,
-        "joint_names": names,
-        "end_effector": arm.robot.end_effector,
+        **plant.description.meta(),
         "controller": controller.name,
         "sampling_period": T,
         "substeps": substeps,
         "duration": float(duration),
         "ticks_planned": N,
         "record_every": r,
-        "v_max": motors.v_max.tolist(),
         **(meta or {}),
     }
 
@@ -403,23 +483,30 @@ def simulate(
         info = {**base_meta, "status": status, "ticks": k_done, "wall_time_s": wall}
         if message:
             info["error"] = message
-        return SimResult(np.arange(0, k_done, r)[:m] * T, signals, x.copy(), info)
+        return SimResult(np.arange(0, k_done, r)[:m] * T, signals, ticks.x.copy(), info)
 
     kernel = None
-    if compiled and measure is None and arm.kernel_model is not None:
+    if compiled and isinstance(plant, CompiledPlant) and sensor_allows_compiled_loop(measure):
         kernel = controller.compiled_tick(seg)
     base_meta["loop"] = "python" if kernel is None else "compiled"
-    base_meta["plant_backend"] = arm.backend
-    if arm.backend_reason:
-        base_meta["plant_backend_reason"] = arm.backend_reason
+    description = plant.description.meta()
+    base_meta["plant_backend"] = description["plant_backend"]
+    if "plant_backend_reason" in description:
+        base_meta["plant_backend_reason"] = description["plant_backend_reason"]
     cursor = _Cursor()
 
-    compiled_run = None
+    ticks: _PythonTicks | _CompiledTicks
     if kernel is not None:
-        compiled_run = _CompiledRun(arm, x, T, substeps, check_joint_limits, singular_value_min)
-        compiled_run.segment(kernel, (np.zeros((1, 3)),) * 3 + (np.zeros((1, n)),),
-                             (q_log, qd_log, i_log, v_log))  # fmt: skip
-        compiled_run.load()
+        assert isinstance(plant, CompiledPlant)
+        ticks = _CompiledTicks(plant, kernel, x, T, substeps, check_joint_limits,
+                               singular_value_min,
+                               (logs["q"], logs["qd"], logs["I"], logs["v"]))  # fmt: skip
+    else:
+        ticks = _PythonTicks(plant, controller, measure, x, T, substeps, check_joint_limits,
+                             singular_value_min, logs, tel_pairs, cursor)  # fmt: skip
+    #: Ticks per chunk: bounded by work, so that Ctrl-C and the callbacks act within a
+    #: fraction of a second whatever the substeps.
+    chunk = max(1, CHUNK_WORK // max(1, substeps))
 
     start = time.perf_counter()
     k0 = 0
@@ -431,51 +518,15 @@ def simulate(
             phi = total(disturbances, t_seg, n)
             for name, arr in (("X_d", X_d), ("V_d", V_d), ("A_d", A_d), ("phi", phi)):
                 seg[name] = arr
-            if compiled_run is not None:
-                assert kernel is not None
-                compiled_run.segment(kernel, (X_d, V_d, A_d, phi), (q_log, qd_log, i_log, v_log))
-                x = compiled_run.run(cursor, k0, N, progress, progress_every, on_tick,
-                                     on_tick_every)  # fmt: skip
-            else:
-                for k in range(k0, k1):
-                    cursor.k = k
-                    j = k - k0
-                    q = x[:n]
-                    qd = x[n : 2 * n]
-                    q_log[j] = q
-                    qd_log[j] = qd
-                    i_log[j] = x[2 * n :]
-                    if measure is not None:
-                        q_m, qd_m = measure(q, qd)
-                        v_cmd = ctrl_step(k * T, q_m, qd_m, X_d[j], V_d[j], A_d[j])
-                    else:
-                        v_cmd = ctrl_step(k * T, q, qd, X_d[j], V_d[j], A_d[j])
-                    vc_log[j] = v_cmd
-                    v_log[j] = saturate(v_cmd)
-                    for log, arr in tel_pairs:
-                        log[j] = arr
-                    if not np.isfinite(v_cmd).all():
-                        raise _voltage_error(k * T)
-                    if sigma is not None and sigma < singular_value_min:
-                        raise _singularity_error(k * T, float(sigma), singular_value_min)
-                    x_new, status = advance(x, v_cmd, phi[j], T, substeps, check_joint_limits)
-                    if status:
-                        cursor.x = x_new
-                        _raise_state_error(status, x_new, n, lo, hi, names, (k + 1) * T, arm)
-                    x = x_new
-                    if on_tick is not None and k % on_tick_every == 0:
-                        on_tick(k, k * T, x[:n], X_d[j])
-                    if progress is not None and (k + 1) % progress_every == 0:
-                        progress(k + 1, N)
-                cursor.k = k1
+            ticks.segment(k0, (X_d, V_d, A_d, phi))
+            _run_segment(ticks, cursor, plant, k0, X_d, N, T, chunk, singular_value_min,
+                         progress, progress_every, on_tick, on_tick_every)  # fmt: skip
             keep(k0, k1 - k0)
-        if compiled_run is not None:
+        if kernel is not None:
             for name, arr in tel.items():  # as after the last tick of the Python loop
                 arr[...] = tel_logs[name][(N - 1) - k0]
     except SimulationError as exc:
         wall = time.perf_counter() - start
-        if cursor.x is not None:
-            x = cursor.x
         keep(k0, cursor.k + 1 - k0)
         exc.result = record(cursor.k + 1, "failed", str(exc), wall)
         raise

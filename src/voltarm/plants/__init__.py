@@ -1,0 +1,29 @@
+"""Plants: the electrically driven arm behind the :class:`Plant` protocol.
+
+- :mod:`.protocol`: :class:`Plant` (what the loop needs), :class:`CompiledPlant` (what the
+  compiled loop needs), :class:`PlantDescription` (what the record says);
+- :mod:`.electric`: :class:`ElectricModel`, the one description of the motors, amplifier,
+  friction and limits;
+- :mod:`.arm`: :class:`ElectricArm`, the shared part, and :func:`choose_backend`;
+- :mod:`.pinocchio`: :class:`PinocchioArm`, the reference; :mod:`.compiled`: :class:`CompiledArm`.
+"""
+
+from voltarm.plants.arm import BACKENDS, ElectricArm, choose_backend
+from voltarm.plants.compiled import CompiledArm
+from voltarm.plants.electric import FRICTION_EPS, LIMIT_TOLERANCE, ElectricModel
+from voltarm.plants.pinocchio import PinocchioArm
+from voltarm.plants.protocol import CompiledPlant, Plant, PlantDescription
+
+__all__ = [
+    "BACKENDS",
+    "FRICTION_EPS",
+    "LIMIT_TOLERANCE",
+    "CompiledArm",
+    "CompiledPlant",
+    "ElectricArm",
+    "ElectricModel",
+    "PinocchioArm",
+    "Plant",
+    "PlantDescription",
+    "choose_backend",
+]

@@ -1,0 +1,312 @@
+"""What the two electric-arm plants share: construction, state layout, checks, energy.
+
+:class:`ElectricArm` is the electrically driven arm of ``docs/model.md`` (a Pinocchio rigid body
+plus an :class:`~voltarm.plants.electric.ElectricModel`); :class:`~voltarm.plants.PinocchioArm`
+and :class:`~voltarm.plants.CompiledArm` implement its derivative and its sampling period, the
+first with ``pinocchio.aba`` from Python, the second in the numba kernels. ``ElectricArm(robot,
+motors, backend=...)`` gives the one its ``backend`` names (:func:`choose_backend`).
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from voltarm.actuators import MotorBank
+from voltarm.errors import BackendError, MotorParameterError, NonFiniteStateError, StateError
+from voltarm.kernels.rigid_body import KinematicTree
+from voltarm.plants.electric import ElectricModel
+from voltarm.plants.protocol import PlantDescription
+from voltarm.robot import Robot
+
+FloatArray = np.ndarray
+
+#: The values of ``backend`` (and of the configuration's ``integration.backend``).
+BACKENDS = ("auto", "compiled", "pinocchio")
+
+
+def choose_backend(model: pin.Model, backend: str = "auto") -> tuple[str, str]:
+    """The plant backend for a rigid-body model, and why.
+
+    Args:
+        model: The plant's Pinocchio model.
+        backend: ``"auto"`` (the compiled kernels when they cover every joint, else Pinocchio),
+            ``"compiled"`` or ``"pinocchio"``.
+
+    Returns:
+        ``(backend, reason)``: ``"compiled"`` or ``"pinocchio"``, and a one-line reason when
+        ``auto`` took Pinocchio (empty otherwise).
+
+    Raises:
+        BackendError: On an unknown backend, or with ``"compiled"`` when the kernels do not
+            cover a joint (``.joint`` names it).
+    """
+    if backend not in BACKENDS:
+        raise BackendError(f"unknown plant backend {backend!r}; valid: {', '.join(BACKENDS)}")
+    if backend == "pinocchio":
+        return "pinocchio", ""
+    try:
+        KinematicTree.from_pinocchio(model)
+    except BackendError as exc:
+        if backend == "compiled":
+            raise BackendError(
+                f"the compiled plant cannot simulate this arm: {exc}; use the Pinocchio "
+                "backend (or auto, which falls back to it)",
+                joint=exc.joint,
+            ) from exc
+        return "pinocchio", f"Pinocchio backend instead of the compiled one: {exc}"
+    return "compiled", ""
+
+
+class ElectricArm:
+    """A rigid arm whose every active joint is driven by a geared PMDC motor (a :class:`Plant`).
+
+    ``ElectricArm(robot, motors, backend=...)`` returns a :class:`~voltarm.plants.CompiledArm`
+    or a :class:`~voltarm.plants.PinocchioArm` (both give the same result to rounding); with
+    ``backend="auto"`` (the default) and a joint the compiled kernels do not cover, it says so
+    in one line (a ``RuntimeWarning``) and takes Pinocchio's.
+
+    Args:
+        robot: The rigid-body model.
+        motors: One motor per active joint of ``robot``.
+        backend: ``"auto"``, ``"compiled"`` or ``"pinocchio"`` (:func:`choose_backend`).
+        rigid_body: The plant's own rigid-body model (default ``robot.model``); a perturbed copy
+            (payload, mass errors) makes the plant differ from the controller's model.
+        viscous: Viscous joint friction [N m s/rad or N s/m], scalar or per joint.
+        coulomb: Coulomb joint friction [N m or N], scalar or per joint, smoothed as
+            ``F_c tanh(qd / 1e-3)``.
+
+    Attributes:
+        backend: ``"compiled"`` or ``"pinocchio"``.
+        backend_reason: Why Pinocchio's when ``auto`` fell back to it ("" otherwise).
+        electric: The :class:`~voltarm.plants.electric.ElectricModel` both backends evaluate.
+
+    Raises:
+        BackendError: On an unknown backend, or ``"compiled"`` with a joint the kernels do not
+            cover.
+        MotorParameterError: If the motor count does not match the active joints.
+        UnsupportedJointError: If an active joint moves only massless links
+            (:meth:`Robot.check_inertia`).
+    """
+
+    backend: str = ""
+    backend_reason: str = ""
+
+    def __new__(cls, *args: Any, **kwargs: Any) -> ElectricArm:
+        if cls is not ElectricArm:  # a backend's class (also when unpickling)
+            return super().__new__(cls)
+        robot = kwargs.get("robot", args[0] if args else None)
+        rigid_body = kwargs.get("rigid_body", args[3] if len(args) > 3 else None)
+        backend = kwargs.get("backend", args[2] if len(args) > 2 else "auto")
+        model = rigid_body if rigid_body is not None else robot.model  # type: ignore[union-attr]
+        chosen, reason = choose_backend(model, backend)
+        from voltarm.plants.compiled import CompiledArm
+        from voltarm.plants.pinocchio import PinocchioArm
+
+        arm = super().__new__(CompiledArm if chosen == "compiled" else PinocchioArm)
+        if reason:
+            arm.backend_reason = reason
+            warnings.warn(reason, RuntimeWarning, stacklevel=2)
+        return arm
+
+    def __init__(
+        self,
+        robot: Robot,
+        motors: MotorBank,
+        backend: str | None = None,
+        rigid_body: pin.Model | None = None,
+        viscous: float | FloatArray = 0.0,
+        coulomb: float | FloatArray = 0.0,
+    ) -> None:
+        if backend not in (None, "auto", self.backend):
+            raise BackendError(f"{type(self).__name__} is the {self.backend!r} backend, "
+                               f"not {backend!r}")  # fmt: skip
+        if motors.n != robot.nv:
+            raise MotorParameterError(
+                "motors",
+                f"the table has {motors.n} motors but the robot has {robot.nv} active joints",
+                f"give one motor per joint: {', '.join(robot.joint_names)}",
+            )
+        robot.check_inertia()
+        self.robot = robot
+        self.motors = motors
+        self.n = robot.nv
+        self.electric = ElectricModel.from_motors(robot, motors, viscous, coulomb)
+        model = pin.Model(robot.model if rigid_body is None else rigid_body)
+        model.armature = np.array(self.electric.armature)
+        self._model = model
+        self._data = model.createData()
+
+    # --- state layout and checks ----------------------------------------------------------
+
+    @property
+    def state_size(self) -> int:
+        """Length of x: ``3 n``."""
+        return 3 * self.n
+
+    @property
+    def description(self) -> PlantDescription:
+        """The frozen description for the record."""
+        return PlantDescription(
+            robot=self.robot.name,
+            end_effector=self.robot.end_effector,
+            joint_names=self.electric.joint_names,
+            backend=self.backend,
+            backend_reason=self.backend_reason,
+            v_max=tuple(float(v) for v in self.electric.v_max),
+        )
+
+    def initial_state(
+        self,
+        q: FloatArray,
+        qd: FloatArray | None = None,
+        current: FloatArray | None = None,
+    ) -> FloatArray:
+        """Stack ``[q, qd, I]`` (zeros where not given) and check it.
+
+        Raises:
+            StateError: On a wrong shape or a non-finite value.
+        """
+        n = self.n
+        x = np.concatenate(
+            [
+                np.asarray(q, dtype=float).reshape(-1),
+                np.zeros(n) if qd is None else np.asarray(qd, dtype=float).reshape(-1),
+                np.zeros(n) if current is None else np.asarray(current, dtype=float).reshape(-1),
+            ]
+        )
+        return self.check_state(x)
+
+    def check_state(self, x: FloatArray) -> FloatArray:
+        """Return x as a float array after checking its shape and finiteness.
+
+        Raises:
+            StateError: On a wrong shape or a non-finite value (names the entries).
+        """
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.state_size,):
+            raise StateError(
+                f"state must have shape ({self.state_size},) = [q, qd, I] for {self.n} joints, "
+                f"got {x.shape}"
+            )
+        bad = np.flatnonzero(~np.isfinite(x))
+        if bad.size:
+            raise StateError(f"state has non-finite entries at {self.describe_state(bad)}")
+        return x
+
+    def describe_state(self, idx: Any) -> str:
+        """Name state entries for messages: ``"q[joint1], I[joint3]"``."""
+        return self.electric.describe_state(idx)
+
+    def split(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Views ``(q, qd, I)`` of a state."""
+        n = self.n
+        return x[:n], x[n : 2 * n], x[2 * n :]
+
+    def limit_violation(self, q: FloatArray, check_limits: bool = True) -> int | None:
+        """The first joint outside its limits (:meth:`ElectricModel.limit_violation`)."""
+        return self.electric.limit_violation(q, check_limits)
+
+    def joint_limits(self, j: int) -> tuple[float, float]:
+        """Position limits of joint j [rad or m]."""
+        return float(self.electric.lower[j]), float(self.electric.upper[j])
+
+    def amplifier(self, v: FloatArray) -> FloatArray:
+        """Commanded voltage -> applied voltage, clipped to ``±v_max`` [V]."""
+        return self.electric.amplifier(v)
+
+    def friction(self, qd: FloatArray) -> FloatArray:
+        """Joint friction torque ``viscous qd + coulomb tanh(qd / eps)`` [N m or N]."""
+        return self.electric.friction(qd)
+
+    # --- dynamics (each backend) ------------------------------------------------------------
+
+    def derivative(self, x: FloatArray, v: FloatArray, phi: FloatArray) -> FloatArray:
+        """State derivative ``xdot = [qd, qdd, dI/dt]`` (docs/model.md; paper eq. 6, corrected).
+
+        Args:
+            x: State ``[q, qd, I]`` (rad or m, rad/s or m/s, A). Not checked: hot path.
+            v: Voltage at the motor terminals [V] (already through the amplifier).
+            phi: Disturbance voltage in the armature circuit [V] (eq. 8).
+        """
+        raise NotImplementedError
+
+    def _rk4(self, x: FloatArray, u: FloatArray, h: float, substeps: int) -> FloatArray:
+        raise NotImplementedError
+
+    def integrate(
+        self,
+        x: FloatArray,
+        v: FloatArray,
+        phi: FloatArray,
+        dt: float,
+        substeps: int = 4,
+    ) -> FloatArray:
+        """Advance the state by ``dt`` with fixed-step RK4, ``v`` and ``phi`` held constant.
+
+        The commanded voltage goes through the amplifier once. Unlike :meth:`advance` it checks
+        no limits and raises on a non-finite state.
+
+        Args:
+            x: State at the start of the interval.
+            v: Commanded voltage [V], held over the interval (zero-order hold).
+            phi: Disturbance voltage [V], held over the interval.
+            dt: Interval length [s].
+            substeps: Number of RK4 steps of length ``dt / substeps``.
+
+        Returns:
+            The state at the end of the interval (a new array).
+
+        Raises:
+            NonFiniteStateError: If the state becomes NaN or infinite.
+        """
+        x = self._rk4(np.asarray(x, dtype=float), self.amplifier(v) - phi, dt / substeps,
+                      substeps)  # fmt: skip
+        if not np.isfinite(x).all():
+            where = self.describe_state(np.flatnonzero(~np.isfinite(x)))
+            raise NonFiniteStateError(f"the plant state became non-finite at {where}")
+        return x
+
+    #: The former name of :meth:`integrate` (README, bench).
+    step = integrate
+
+    def advance(
+        self,
+        x: FloatArray,
+        v: FloatArray,
+        phi: FloatArray,
+        dt: float,
+        substeps: int,
+        check_limits: bool = True,
+    ) -> tuple[FloatArray, int]:
+        """One sampling period (:meth:`voltarm.plants.Plant.advance`)."""
+        raise NotImplementedError
+
+    # --- energy (for the power balance of docs/model.md) ----------------------------------------
+
+    def stored_energy(self, x: FloatArray) -> float:
+        """Kinetic (links and rotors) + potential + magnetic energy [J] of the plant's bodies."""
+        q, qd, current = self.split(np.asarray(x, dtype=float))
+        model, data = self._model, self._data
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T - np.diag(model.armature)
+        kinetic = 0.5 * float(qd @ M @ qd)
+        potential = float(pin.computePotentialEnergy(model, data, q))
+        rotor = 0.5 * float(np.sum(self.electric.armature * qd**2))
+        magnetic = 0.5 * float(np.sum(self.electric.inductance * current**2))
+        return kinetic + rotor + potential + magnetic
+
+    def power(self, x: FloatArray, v: FloatArray, phi: FloatArray) -> dict[str, float]:
+        """Power flows [W], summed over the motors: supplied ``v I``, resistive ``R I^2``,
+        damping ``B qd^2 / r^2`` plus friction, and absorbed by the disturbance ``phi I``."""
+        _, qd, current = self.split(np.asarray(x, dtype=float))
+        e = self.electric
+        return {
+            "input": float(np.sum(v * current)),
+            "resistive": float(np.sum(e.resistance * current**2)),
+            "damping": float(np.sum(e.b_r2 * qd**2) + np.sum(self.friction(qd) * qd)),
+            "disturbance": float(np.sum(phi * current)),
+        }

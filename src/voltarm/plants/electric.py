@@ -1,0 +1,153 @@
+"""The electric model of an arm, once: the frozen description that every plant consumes.
+
+Eliminating the motor shaft from the paper's eqs. (1)-(5) gives (``docs/model.md``; the paper's
+eq. (7) has sign and bracket typos, this is the correct form):
+
+    (J r^-1 + r D) qdd = Km I - (B r^-1 + r C) qd - r G
+    L dI/dt = v - phi - R I - Kb r^-1 qd
+
+Dividing the first line by r: the rotor's reflected inertia ``J / r^2`` adds to the diagonal of D
+(Pinocchio's ``model.armature``) and the joint sees ``Km I / r - B qd / r^2`` minus the joint
+friction, so one call of the articulated-body algorithm gives ``qdd`` exactly.
+
+:class:`ElectricModel` holds everything of that model that is not the rigid body: the circuit
+coefficients, the rotor damping, the friction and its smoothing, the rotor armature, the amplifier
+limits, the joint limits and their tolerance. The Pinocchio plant evaluates it with numpy, the
+compiled plant hands :meth:`ElectricModel.drive` to the kernels; neither has its own copy.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from voltarm.actuators import MotorBank
+from voltarm.kernels.rigid_body import FRICTION_EPS, LIMIT_TOLERANCE, Drive
+from voltarm.robot import Robot
+
+FloatArray = np.ndarray
+
+__all__ = ["FRICTION_EPS", "LIMIT_TOLERANCE", "ElectricModel"]
+
+#: The blocks of the state ``x = [q, qd, I]``, in order.
+STATE_BLOCKS = ("q", "qd", "I")
+
+
+def _frozen(values: float | FloatArray, n: int) -> FloatArray:
+    arr = np.broadcast_to(np.asarray(values, dtype=float), (n,)).copy()
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class ElectricModel:
+    """The drive and limits of an electrically driven arm, per joint, read-only arrays of n.
+
+    Attributes:
+        joint_names: The driven joints, in state order.
+        km_r: ``Km / r`` [N m/A or N/A]: joint torque per ampere.
+        b_r2: ``B / r^2`` [N m s/rad]: rotor damping seen at the joint.
+        kb_r: ``Kb / r`` [V s/rad]: back-EMF per joint velocity.
+        resistance: ``R`` [ohm]. inv_inductance: ``1 / L`` [1/H]. inductance: ``L`` [H].
+        viscous: Viscous joint friction [N m s/rad or N s/m].
+        coulomb: Coulomb joint friction [N m or N], smoothed as ``tanh(qd / FRICTION_EPS)``.
+        armature: The rotors' reflected inertia ``J / r^2`` [kg m^2 or kg], added to D.
+        v_max: Amplifier limits [V]: the applied voltage is ``clip(v_cmd, -v_max, v_max)``.
+        lower, upper: Joint position limits [rad or m] (``∓inf`` for a continuous joint).
+        friction_eps: :data:`FRICTION_EPS`. limit_tolerance: :data:`LIMIT_TOLERANCE`.
+    """
+
+    joint_names: tuple[str, ...]
+    km_r: FloatArray
+    b_r2: FloatArray
+    kb_r: FloatArray
+    resistance: FloatArray
+    inv_inductance: FloatArray
+    inductance: FloatArray
+    viscous: FloatArray
+    coulomb: FloatArray
+    armature: FloatArray
+    v_max: FloatArray
+    lower: FloatArray
+    upper: FloatArray
+    friction_eps: float = FRICTION_EPS
+    limit_tolerance: float = LIMIT_TOLERANCE
+
+    @classmethod
+    def from_motors(
+        cls,
+        robot: Robot,
+        motors: MotorBank,
+        viscous: float | FloatArray = 0.0,
+        coulomb: float | FloatArray = 0.0,
+    ) -> ElectricModel:
+        """The model of ``motors`` driving the active joints of ``robot``, with joint friction
+        (scalars apply to every joint)."""
+        n = motors.n
+        return cls(
+            joint_names=tuple(robot.joint_names),
+            km_r=_frozen(motors.Km / motors.r, n),
+            b_r2=_frozen(motors.B / motors.r**2, n),
+            kb_r=_frozen(motors.Kb / motors.r, n),
+            resistance=_frozen(motors.R, n),
+            inv_inductance=_frozen(1.0 / motors.L, n),
+            inductance=_frozen(motors.L, n),
+            viscous=_frozen(viscous, n),
+            coulomb=_frozen(coulomb, n),
+            armature=_frozen(motors.reflected_inertia, n),
+            v_max=_frozen(motors.v_max, n),
+            lower=_frozen(robot.lower_limits, n),
+            upper=_frozen(robot.upper_limits, n),
+        )
+
+    @property
+    def n(self) -> int:
+        """Number of driven joints."""
+        return len(self.joint_names)
+
+    # --- the model's pieces, in numpy (the compiled kernels compute the same) -----------------
+
+    def amplifier(self, v: FloatArray) -> FloatArray:
+        """Commanded voltage -> applied voltage, clipped to ``±v_max`` [V]."""
+        return np.minimum(np.maximum(v, -self.v_max), self.v_max)
+
+    def friction(self, qd: FloatArray) -> FloatArray:
+        """Joint friction torque ``viscous qd + coulomb tanh(qd / eps)`` [N m or N]."""
+        return self.viscous * qd + self.coulomb * np.tanh(qd / self.friction_eps)
+
+    def joint_torque(self, qd: FloatArray, current: FloatArray) -> FloatArray:
+        """Torque the drive applies to the joints: ``Km I / r - B qd / r^2 - friction``."""
+        return self.km_r * current - self.b_r2 * qd - self.friction(qd)
+
+    def current_rate(self, u: FloatArray, qd: FloatArray, current: FloatArray) -> FloatArray:
+        """``dI/dt = (u - R I - Kb qd / r) / L`` for the circuit input ``u = v - phi``."""
+        return (u - self.resistance * current - self.kb_r * qd) * self.inv_inductance
+
+    def limit_violation(self, q: FloatArray, check_limits: bool = True) -> int | None:
+        """The first joint outside its limits by more than the tolerance, or None."""
+        if not check_limits:
+            return None
+        tol = self.limit_tolerance
+        out = np.flatnonzero((q < self.lower - tol) | (q > self.upper + tol))
+        return int(out[0]) if out.size else None
+
+    def describe_state(self, idx: Sequence[int] | FloatArray, limit: int = 6) -> str:
+        """Name state entries for messages: ``"q[joint1], I[joint3]"``."""
+        n = self.n
+        parts = []
+        for i in list(np.asarray(idx, dtype=int).reshape(-1))[:limit]:
+            block, j = divmod(int(i), n)
+            parts.append(f"{STATE_BLOCKS[block]}[{self.joint_names[j]}]")
+        return ", ".join(parts)
+
+    def drive(self) -> Drive:
+        """The coefficients as the compiled kernels take them (writable C-contiguous float64
+        copies: numba compiles read-only arrays as another type)."""
+        return Drive(
+            *(np.array(a, dtype=float) for a in (
+                self.km_r, self.b_r2, self.kb_r, self.resistance, self.inv_inductance,
+                self.viscous, self.coulomb,
+            ))
+        )  # fmt: skip

@@ -1,0 +1,27 @@
+"""Why a sampling period of a run stopped: one enumeration for both loops and every plant.
+
+A plant's :meth:`~voltarm.plants.Plant.advance` returns :attr:`Status.OK`,
+:attr:`Status.NON_FINITE_STATE` or :attr:`Status.JOINT_LIMIT`; the loop adds the controller's
+stops (:attr:`Status.NON_FINITE_VOLTAGE`, :attr:`Status.SINGULAR`). The compiled kernels return
+the same integers (``IntEnum`` members compare equal to them), and
+:func:`voltarm.sim.loop.stop_error` turns every non-OK status into its exception, once.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+
+class Status(IntEnum):
+    """The outcome of one tick (controller update plus one sampling period of the plant)."""
+
+    #: The tick went through.
+    OK = 0
+    #: The plant state became non-finite.
+    NON_FINITE_STATE = 1
+    #: A joint left its position limits (by more than the limit tolerance).
+    JOINT_LIMIT = 2
+    #: The controller's voltage became non-finite.
+    NON_FINITE_VOLTAGE = 3
+    #: The smallest singular value of the task Jacobian fell below the monitor's limit.
+    SINGULAR = 4
