@@ -1,4 +1,9 @@
-"""MuJoCo's ``dcmotor`` actuator as a drop-in plant for voltarm's loop (benchmarks only).
+"""MuJoCo's ``dcmotor`` actuator as a third :class:`voltarm.plants.Plant` (benchmarks only).
+
+It implements the public protocol and nothing else, so :func:`voltarm.sim.simulate` runs it in
+the Python loop (it is not a :class:`~voltarm.plants.CompiledPlant`). The amplifier, the limit
+tolerance and the state names come from the same :class:`~voltarm.plants.ElectricModel` as
+voltarm's own plants.
 
 The MJCF is written from the same Pinocchio model and motor table voltarm simulates: one body per
 joint (placement, axis, mass, COM and inertia from the model), no geometry (so no contacts), no
@@ -14,7 +19,11 @@ import numpy as np
 import pinocchio as pin
 
 from voltarm.actuators import MotorBank
+from voltarm.errors import StateError
+from voltarm.plants import ElectricModel, PlantDescription
 from voltarm.robot import Robot
+from voltarm.robot.joints import classify_joint
+from voltarm.status import Status
 
 FloatArray = np.ndarray
 
@@ -36,13 +45,12 @@ def mjcf(robot: Robot, motors: MotorBank, timestep: float) -> str:
         children.setdefault(model.parents[jid], []).append(jid)
 
     def body(jid: int, indent: str) -> str:
-        joint = model.joints[jid]
-        short = joint.shortname().replace("JointModel", "")
-        kind = "hinge" if short.startswith("R") else "slide"
-        if short in ("RX", "RY", "RZ", "PX", "PY", "PZ"):
-            axis = {"X": [1, 0, 0], "Y": [0, 1, 0], "Z": [0, 0, 1]}[short[1]]
-        else:
-            axis = list(joint.extract().axis)
+        jc = classify_joint(model.joints[jid])
+        if not jc.is_axial:
+            raise ValueError(f"joint {model.names[jid]!r} ({jc.short_name}): MuJoCo's model "
+                             "here has hinges and slides only")  # fmt: skip
+        kind = "hinge" if jc.kind == "revolute" else "slide"
+        axis = list(jc.axis)  # type: ignore[arg-type]
         M = model.jointPlacements[jid]
         inertia = model.inertias[jid]
         inert = np.array(inertia.inertia) + 1e-8 * np.eye(3)  # MuJoCo wants it positive definite
@@ -78,15 +86,14 @@ def mjcf(robot: Robot, motors: MotorBank, timestep: float) -> str:
 
 
 class MujocoArm:
-    """The plant interface :func:`voltarm.sim.simulate` uses, backed by MuJoCo (in the Python
-    loop: there is no compiled model for voltarm's compiled loop)."""
-
-    kernel_model = None
+    """A :class:`voltarm.plants.Plant` backed by MuJoCo's ``dcmotor`` (state ``[q, qd, I]``:
+    qpos, qvel and the actuators' activation, the armature current)."""
 
     def __init__(self, robot: Robot, motors: MotorBank, sampling_period: float, substeps: int):
         self.robot = robot
         self.motors = motors
         self.n = robot.nv
+        self.electric = ElectricModel.from_motors(robot, motors)
         self.xml = mjcf(robot, motors, sampling_period / substeps)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         # dcmotor computes its force from the current at the end of the step ("actearly"); the
@@ -95,35 +102,75 @@ class MujocoArm:
         self.data = mujoco.MjData(self.model)
         self.substeps = substeps
         assert self.model.nu == self.n and self.model.na == self.n, "one current state per motor"
-        self._lo, self._hi = robot.lower_limits, robot.upper_limits
-        self._vmax = np.array(motors.v_max)
+
+    # --- the Plant protocol -------------------------------------------------------------------
+
+    @property
+    def state_size(self) -> int:
+        return 3 * self.n
+
+    @property
+    def description(self) -> PlantDescription:
+        e = self.electric
+        return PlantDescription(self.robot.name, self.robot.end_effector, e.joint_names,
+                                "mujoco", "MuJoCo dcmotor (bench)",
+                                tuple(float(v) for v in e.v_max))  # fmt: skip
+
+    def split(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        n = self.n
+        return x[:n], x[n : 2 * n], x[2 * n :]
+
+    def initial_state(
+        self, q: FloatArray, qd: FloatArray | None = None, current: FloatArray | None = None
+    ) -> FloatArray:
+        zeros = np.zeros(self.n)
+        qd = zeros if qd is None else qd
+        current = zeros if current is None else current
+        return self.check_state(np.concatenate([np.asarray(q, dtype=float), qd, current]))
 
     def check_state(self, x: FloatArray) -> FloatArray:
-        """Load the state into MuJoCo (qpos, qvel, act = current) and return it."""
-        n = self.n
+        """x checked, and loaded into MuJoCo's data (qpos, qvel, act = current)."""
         x = np.asarray(x, dtype=float)
-        d = self.data
-        d.qpos[:] = x[:n]
-        d.qvel[:] = x[n : 2 * n]
-        d.act[:] = x[2 * n :]
-        mujoco.mj_forward(self.model, d)
+        if x.shape != (self.state_size,):
+            raise StateError(f"state must have shape ({self.state_size},), got {x.shape}")
+        bad = np.flatnonzero(~np.isfinite(x))
+        if bad.size:
+            raise StateError(f"state has non-finite entries at {self.describe_state(bad)}")
+        self._load(x)
+        mujoco.mj_forward(self.model, self.data)
         return x
 
-    def _describe(self, idx: FloatArray) -> str:
-        return f"state entries {list(idx)}"
+    def describe_state(self, idx: FloatArray) -> str:
+        return self.electric.describe_state(idx)
+
+    def limit_violation(self, q: FloatArray, check_limits: bool = True) -> int | None:
+        return self.electric.limit_violation(q, check_limits)
+
+    def joint_limits(self, j: int) -> tuple[float, float]:
+        return float(self.electric.lower[j]), float(self.electric.upper[j])
+
+    def amplifier(self, v: FloatArray) -> FloatArray:
+        return self.electric.amplifier(v)
 
     def advance(
         self, x: FloatArray, v: FloatArray, phi: FloatArray, dt: float, substeps: int,
         check_limits: bool = True,
     ) -> tuple[FloatArray, int]:  # fmt: skip
-        """One sampling period: clip, subtract the disturbance, ``mj_step`` x substeps."""
+        """One sampling period from x: amplifier, minus the disturbance, ``mj_step`` x
+        substeps (MuJoCo's step is fixed in the model: ``dt / substeps`` must be it)."""
         d = self.data
-        d.ctrl[:] = np.minimum(np.maximum(v, -self._vmax), self._vmax) - phi
+        self._load(np.asarray(x, dtype=float))
+        d.ctrl[:] = self.amplifier(v) - phi
         mujoco.mj_step(self.model, d, substeps)
         x_new = np.concatenate((d.qpos, d.qvel, d.act))
         if not np.isfinite(x_new).all():
-            return x_new, 1
-        q = x_new[: self.n]
-        if check_limits and (np.any(q < self._lo - 1e-9) or np.any(q > self._hi + 1e-9)):
-            return x_new, 2
-        return x_new, 0
+            return x_new, Status.NON_FINITE_STATE
+        if self.limit_violation(x_new[: self.n], check_limits) is not None:
+            return x_new, Status.JOINT_LIMIT
+        return x_new, Status.OK
+
+    def _load(self, x: FloatArray) -> None:
+        n, d = self.n, self.data
+        d.qpos[:] = x[:n]
+        d.qvel[:] = x[n : 2 * n]
+        d.act[:] = x[2 * n :]

@@ -37,7 +37,7 @@ from voltarm.errors import (
     TimingError,
     TrajectoryError,
 )
-from voltarm.plants import ElectricArm
+from voltarm.plants import LIMIT_TOLERANCE, ElectricArm
 from voltarm.robot import Robot, Task
 from voltarm.robot.reach import PathCheck, check_path, ready_configurations
 from voltarm.sim import SimResult, compute_substeps, compute_ticks, simulate
@@ -238,7 +238,7 @@ def _check_initial_limits(loaded: LoadedConfig, robot: Robot, q0: FloatArray) ->
             "branch, or give robot.initial.q)"
         )
     for j, value in zip(robot.joints, q0, strict=False):
-        if not j.lower - 1e-9 <= value <= j.upper + 1e-9:
+        if not j.lower - LIMIT_TOLERANCE <= value <= j.upper + LIMIT_TOLERANCE:
             unit = "m" if j.kind == "prismatic" else "rad"
             raise ConfigError(
                 f"robot.initial: joint {j.name!r} starts at {value:.6g} {unit}, outside its "

@@ -14,10 +14,6 @@ import pinocchio as pin
 
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
-#: Pinocchio's unbounded revolute joints (URDF ``continuous``: q = (cos, sin), nq = 2, nv = 1).
-UNBOUNDED_REVOLUTE = ("JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
-                      "JointModelRevoluteUnboundedUnaligned")  # fmt: skip
-
 
 @dataclass(frozen=True)
 class JointClass:

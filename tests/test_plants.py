@@ -1,0 +1,148 @@
+"""The plant protocol: two implementations (and the bench's MuJoCo one) behind one interface,
+the backend choice said and refused, one status enum, one electric model."""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import CONFIGS, ROOT
+from test_joints import _helical_robot
+from voltarm import ElectricArm, MotorBank, Robot
+from voltarm.config import load_config
+from voltarm.control.task_pd import TaskPDController, TaskPDParams
+from voltarm.errors import BackendError, JointLimitError, VoltarmError
+from voltarm.experiment import Experiment
+from voltarm.kernels import loop as compiled_loop
+from voltarm.plants import (
+    LIMIT_TOLERANCE,
+    CompiledArm,
+    CompiledPlant,
+    ElectricModel,
+    PinocchioArm,
+    Plant,
+)
+from voltarm.sim import SimResult, simulate
+from voltarm.status import Status
+from voltarm.trajectories import Line
+
+
+def _short_sim1(*overrides: str) -> Experiment:
+    return Experiment.build(load_config(CONFIGS / "scara_sim1.yaml", ["duration=0.3", *overrides]))
+
+
+def test_the_status_enum_is_the_compiled_loops_codes() -> None:
+    for status in Status:
+        assert getattr(compiled_loop, status.name) == status.value
+
+
+def test_both_plants_implement_the_protocol(scara: Robot, scara_motors: MotorBank) -> None:
+    compiled = ElectricArm(scara, scara_motors)
+    reference = ElectricArm(scara, scara_motors, backend="pinocchio")
+    assert type(compiled) is CompiledArm and type(reference) is PinocchioArm
+    for arm in (compiled, reference):
+        assert isinstance(arm, Plant) and isinstance(arm.electric, ElectricModel)
+        assert arm.state_size == 9 and arm.description.joint_names == tuple(scara.joint_names)
+        assert arm.description.backend == arm.backend and not arm.backend_reason
+    assert isinstance(compiled, CompiledPlant) and not isinstance(reference, CompiledPlant)
+    # one sampling period, the same from both, and the status from one enumeration
+    x = compiled.initial_state([0.3, 1.2, 0.2], [0.1, -0.2, 0.05], [1.0, -2.0, 0.5])
+    v, phi = np.array([60.0, -5.0, 3.0]), np.array([0.5, 0.0, -0.5])
+    (xa, sa), (xb, sb) = (arm.advance(x, v, phi, 1e-3, 4) for arm in (compiled, reference))
+    assert sa == sb == Status.OK
+    np.testing.assert_allclose(xa, xb, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(compiled.amplifier(v), [40.0, -5.0, 3.0])
+
+
+def test_the_limit_check_is_the_electric_models(scara: Robot, scara_motors: MotorBank) -> None:
+    arm = ElectricArm(scara, scara_motors)
+    upper = arm.electric.upper[2]
+    q = np.array([0.0, 0.0, upper + 0.5 * LIMIT_TOLERANCE])
+    assert arm.limit_violation(q) is None
+    q[2] = upper + 2 * LIMIT_TOLERANCE
+    assert arm.limit_violation(q) == 2 and arm.limit_violation(q, check_limits=False) is None
+    assert arm.describe_state([2, 4, 8]) == "q[joint3], qd[joint2], I[joint3]"
+
+
+def test_auto_reports_the_fallback_in_one_line(tmp_path: Path) -> None:
+    robot = _helical_robot(tmp_path)
+    motors = MotorBank.for_effort_limits(robot.joint_names, [10.0, 10.0])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        arm = ElectricArm(robot, motors, backend="auto")
+    assert len(caught) == 1 and caught[0].category is RuntimeWarning
+    line = str(caught[0].message)
+    assert "\n" not in line and "'screw'" in line and line == arm.backend_reason
+    assert isinstance(arm, PinocchioArm) and arm.description.backend_reason == line
+    x = arm.initial_state([0.3, -0.7])
+    ctrl = TaskPDController(robot, motors, 1e-3, TaskPDParams(damping=0.01))
+    start = robot.task_position(x[:2])
+    line_path = Line(start, start + np.array([0.0, 0.01, 0.0]), 0.05)
+    result = simulate(arm, ctrl, line_path, duration=0.02, sampling_period=1e-3, x0=x)
+    assert result.meta["plant_backend"] == "pinocchio"
+    assert result.meta["plant_backend_reason"] == line
+
+
+def test_compiled_refuses_naming_the_joint(tmp_path: Path) -> None:
+    robot = _helical_robot(tmp_path)
+    motors = MotorBank.for_effort_limits(robot.joint_names, [10.0, 10.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no fallback warning either: a refusal
+        with pytest.raises(BackendError, match=r"compiled plant cannot simulate.*'screw'") as info:
+            ElectricArm(robot, motors, backend="compiled")
+        assert info.value.joint == "screw"
+        with pytest.raises(BackendError, match="screw"):
+            CompiledArm(robot, motors)
+    with pytest.raises(VoltarmError, match="unknown plant backend 'numba'"):
+        ElectricArm(robot, motors, backend="numba")
+
+
+def test_backend_pinocchio_gives_the_compiled_record_on_sim1() -> None:
+    runs = {b: _short_sim1(f"integration.backend={b}").run() for b in ("compiled", "pinocchio")}
+    fast, ref = runs["compiled"], runs["pinocchio"]
+    assert fast.meta["plant_backend"] == "compiled" and fast.meta["loop"] == "compiled"
+    assert ref.meta["plant_backend"] == "pinocchio" and ref.meta["loop"] == "python"
+    assert "plant_backend_reason" not in ref.meta
+    assert set(fast.signals) == set(ref.signals) and len(fast) == len(ref) == 300
+    for name in fast.signals:
+        np.testing.assert_allclose(ref[name], fast[name], rtol=1e-12, atol=1e-12, err_msg=name)
+    np.testing.assert_allclose(ref.final_state, fast.final_state, rtol=1e-12, atol=1e-12)
+
+
+def test_both_plants_stop_with_the_same_message() -> None:
+    out = {}
+    for backend in ("compiled", "pinocchio"):
+        overrides = ["duration=2.0", f"integration.backend={backend}"]
+        exp = Experiment.build(load_config(CONFIGS / "scara_sim2.yaml", overrides))
+        start = exp.robot.task_position(exp.x0[:3])
+        exp.trajectory = Line(start, start + np.array([0.0, 0.0, -0.3]), 1.0)
+        with pytest.raises(JointLimitError) as info:
+            exp.run()
+        out[backend] = info.value
+    assert str(out["compiled"]) == str(out["pinocchio"]) and "joint3" in str(out["compiled"])
+    a, b = out["compiled"].result, out["pinocchio"].result
+    assert isinstance(a, SimResult) and isinstance(b, SimResult) and len(a) == len(b)
+
+
+def test_the_mujoco_plant_runs_through_the_protocol() -> None:
+    pytest.importorskip("mujoco")
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        from mujoco_plant import MujocoArm
+    finally:
+        sys.path.remove(str(ROOT / "bench"))
+    exp = _short_sim1()
+    cfg = exp.loaded.config
+    mj = MujocoArm(exp.robot, exp.motors, cfg.sampling_period, exp.substeps)
+    assert isinstance(mj, Plant) and not isinstance(mj, CompiledPlant)
+    kwargs = dict(duration=cfg.duration, sampling_period=cfg.sampling_period,
+                  substeps=exp.substeps, x0=exp.x0)  # fmt: skip
+    theirs = simulate(mj, exp.controller, exp.trajectory, exp.disturbances, **kwargs)  # type: ignore[arg-type]
+    ours = exp.run()
+    assert theirs.completed and theirs.meta["plant_backend"] == "mujoco"
+    assert theirs.meta["loop"] == "python"
+    np.testing.assert_allclose(theirs["q"], ours["q"], atol=1e-4)
