@@ -128,7 +128,7 @@ def test_non_finite_state(scara_arm: ElectricArm) -> None:
     x = scara_arm.initial_state([0.1, 0.2, 0.1])
     x[6] = 1e308  # an absurd current overflows within one step
     with pytest.raises(NonFiniteStateError, match="non-finite"):
-        scara_arm.step(x, np.zeros(3), np.zeros(3), 1e-3)
+        scara_arm.integrate(x, np.zeros(3), np.zeros(3), 1e-3)
 
 
 def test_hierarchy() -> None:

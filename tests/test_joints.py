@@ -172,7 +172,7 @@ def test_a_simulated_motion_equals_the_revolute_copy_and_raw_pinocchio(
         v = _voltage(k * T)
         x_c, status = arm_c.advance(x_c, v, np.zeros(2), T, sub)
         assert status == 0  # no limits to leave
-        x_r = arm_r.step(x_r, v, np.zeros(2), T, sub)
+        x_r = arm_r.integrate(x_r, v, np.zeros(2), T, sub)
         x_raw = _raw_rk4(model, data, motors, x_raw, motors.saturate(v), T / sub, sub)
     np.testing.assert_allclose(x_c, x_r, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(x_c, x_raw, rtol=1e-9, atol=1e-9)

@@ -87,7 +87,7 @@ def _run(arm: ElectricArm, substeps: int, T: float = 0.01, duration: float = 1.0
     ticks = round(duration / T)
     for k in range(ticks):
         t = k * T
-        x = arm.step(x, _voltage(t), _phi(t), T, substeps=substeps)
+        x = arm.integrate(x, _voltage(t), _phi(t), T, substeps=substeps)
     return x
 
 
@@ -104,9 +104,9 @@ def test_rk4_fourth_order_convergence(scara_arm: ElectricArm) -> None:
 def test_step_saturates_commanded_voltage(scara_arm: ElectricArm) -> None:
     x0 = scara_arm.initial_state(np.array([0.1, 0.5, 0.1]))
     phi = np.zeros(3)
-    a = scara_arm.step(x0, np.array([100.0, -300.0, 40.0]), phi, 1e-3)
-    b = scara_arm.step(x0, np.array([40.0, -40.0, 40.0]), phi, 1e-3)
-    c = scara_arm.step(x0, np.array([39.0, -40.0, 40.0]), phi, 1e-3)
+    a = scara_arm.integrate(x0, np.array([100.0, -300.0, 40.0]), phi, 1e-3)
+    b = scara_arm.integrate(x0, np.array([40.0, -40.0, 40.0]), phi, 1e-3)
+    c = scara_arm.integrate(x0, np.array([39.0, -40.0, 40.0]), phi, 1e-3)
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(b, c)
     np.testing.assert_array_equal(
@@ -121,7 +121,7 @@ def test_prismatic_steady_state(scara_arm: ElectricArm) -> None:
     x = scara_arm.initial_state(np.array([0.3, 0.6, 0.2]))
     v = np.array([0.0, 0.0, 5.0])
     for _ in range(2000):  # 2 s; mechanical time constant (J + r^2 m3) R / Km^2 ~ 5 ms
-        x = scara_arm.step(x, v, np.zeros(3), 1e-3, substeps=4)
+        x = scara_arm.integrate(x, v, np.zeros(3), 1e-3, substeps=4)
     expected_qd3 = (KM * 5.0 / (GEAR * R) + cf.M3 * cf.GRAV) / (
         KM * KB / (GEAR**2 * R) + B / GEAR**2
     )

@@ -30,14 +30,13 @@ from voltarm.errors import (
     URDFNotFoundError,
 )
 from voltarm.robot.joints import classify_joint
+from voltarm.robot.kinematics import FrameKinematics
 from voltarm.robot.sources import example_robot_data_share, example_robot_urdf
 
 if TYPE_CHECKING:
     import yourdfpy  # imported when a URDF is parsed: it imports trimesh (0.5 s)
 
 FloatArray = np.ndarray
-
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 @dataclass(frozen=True)
@@ -476,7 +475,8 @@ class Robot:
         self.end_effector = end_effector
         self.frame_id = _frame_id(model, end_effector)
         self.locked_joint_ids: tuple[int, ...] = ()
-        self._zeros = np.zeros(model.nv)
+        #: The task frame's kinematics, with their own ``pinocchio.Data``.
+        self.kinematics = FrameKinematics(model, self.frame_id)
         self._geometry: dict[str, pin.GeometryModel] = {}
 
     # --- construction -----------------------------------------------------------------------
@@ -635,7 +635,7 @@ class Robot:
         """Refuse an active joint without inertia: one that moves only massless links.
 
         Kinematics need no mass, so such a robot loads (the SCARA's wrist, ``joint4``, is such a
-        joint); its dynamics are undefined, so the plant (:class:`voltarm.plant.ElectricArm`)
+        joint); its dynamics are undefined, so the plant (:class:`voltarm.plants.ElectricArm`)
         calls this first.
 
         Raises:
@@ -764,28 +764,23 @@ class Robot:
     def task_position(self, q: FloatArray) -> FloatArray:
         """Origin of the task frame in the world frame [m], 3."""
         q = self._check("q", q, self.nq)
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return np.array(self.data.oMf[self.frame_id].translation)
+        return self.kinematics.position(q)
 
     def task_rotation(self, q: FloatArray) -> FloatArray:
         """Orientation of the task frame in the world frame, 3 x 3."""
         q = self._check("q", q, self.nq)
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return np.array(self.data.oMf[self.frame_id].rotation)
+        return self.kinematics.rotation(q)
 
     def task_jacobian(self, q: FloatArray) -> FloatArray:
         """Linear Jacobian of the task point, world-aligned [m/rad or -], 3 x n (eq. 9)."""
         q = self._check("q", q, self.nq)
-        J = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)
-        return np.array(J[:3])
+        return self.kinematics.linear_jacobian(q)
 
     def task_bias_acceleration(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """``Jdot(q, qd) qd`` [m/s^2], 3: the task point's acceleration when qdd = 0 (eq. 10)."""
         q = self._check("q", q, self.nq)
         qd = self._check("qd", qd, self.nv)
-        pin.forwardKinematics(self.model, self.data, q, qd, self._zeros)
-        acc = pin.getFrameClassicalAcceleration(self.model, self.data, self.frame_id, _LWA)
-        return np.array(acc.linear)
+        return self.kinematics.bias_acceleration(q, qd)
 
     def joints_on_task_point(self, q: FloatArray, tol: float = 1e-9) -> list[str]:
         """The revolute joints whose axis passes through the task point at q (they cannot move

@@ -17,11 +17,11 @@ import numpy as np
 import pinocchio as pin
 
 from voltarm.errors import InverseKinematicsError, StateError, TaskError
+from voltarm.robot.kinematics import FrameKinematics
 from voltarm.robot.model import Robot
 
 FloatArray = np.ndarray
 
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 AXES = "xyz"
 
 
@@ -62,8 +62,8 @@ def damped_solve(J: FloatArray, rhs: FloatArray, damping: float) -> FloatArray:
 class Task:
     """The tracked coordinates of a robot's task frame: their kinematics and inverse kinematics.
 
-    It keeps its own ``pinocchio.Data`` (the robot's dynamics use the robot's), so a task and
-    the robot never overwrite each other's intermediate results.
+    It keeps its own :class:`~voltarm.robot.kinematics.FrameKinematics` (and so its own
+    ``pinocchio.Data``): a task and the robot never overwrite each other's intermediate results.
 
     Args:
         robot: The arm (its ``end_effector`` is the task frame).
@@ -96,9 +96,7 @@ class Task:
         self.rows = np.array([AXES.index(a) for a in axes])
         self.m = len(axes) + (3 if kind == "pose" else 0)
         self.R_desired = np.eye(3) if orientation is None else np.array(orientation, dtype=float)
-        self._model = robot.model
-        self._data = robot.model.createData()
-        self._fid = robot.frame_id
+        self.frame = FrameKinematics(robot.model, robot.frame_id)
 
     @property
     def labels(self) -> list[str]:
@@ -115,13 +113,8 @@ class Task:
         The Jacobian's rows are the selected linear rows, then (pose) the angular rows, all
         world-aligned at the task point.
         """
-        model, data = self._model, self._data
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacement(model, data, self._fid)
-        J6 = np.asarray(pin.getFrameJacobian(model, data, self._fid, _LWA)).reshape(6, model.nv)
-        placement = data.oMf[self._fid]
-        J = J6.copy() if self.kind == "pose" else J6[self.rows].copy()
-        return np.array(placement.translation), np.array(placement.rotation), J
+        x, R, J6 = self.frame.pose_and_jacobian(q)
+        return x, R, (J6.copy() if self.kind == "pose" else J6[self.rows].copy())
 
     def position_error(self, x_desired: FloatArray, x: FloatArray) -> FloatArray:
         """Selected components of ``X_d - X`` [m]."""
