@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from voltarm.actuators import MotorBank
-from voltarm.errors import StateError
+from voltarm.errors import StateError, UnsupportedJointError
 from voltarm.plants import ElectricModel, PlantDescription
 from voltarm.robot import Robot
 from voltarm.robot.joints import classify_joint
@@ -47,8 +47,10 @@ def mjcf(robot: Robot, motors: MotorBank, timestep: float) -> str:
     def body(jid: int, indent: str) -> str:
         jc = classify_joint(model.joints[jid])
         if not jc.is_axial:
-            raise ValueError(f"joint {model.names[jid]!r} ({jc.short_name}): MuJoCo's model "
-                             "here has hinges and slides only")  # fmt: skip
+            raise UnsupportedJointError(
+                f"joint {model.names[jid]!r} ({jc.short_name}): this MuJoCo model has hinges "
+                "and slides only"
+            )
         kind = "hinge" if jc.kind == "revolute" else "slide"
         axis = list(jc.axis)  # type: ignore[arg-type]
         M = model.jointPlacements[jid]

@@ -2,7 +2,8 @@
 
 The robot's joint table (:attr:`voltarm.Robot.joints`), the compiled kernels' model
 (:class:`voltarm.kernels.rigid_body.KinematicTree`) and the bench's MuJoCo model all ask
-:func:`classify_joint`, so a joint is the same kind everywhere.
+:func:`classify_joint`, so a joint is the same kind everywhere; :func:`bounded_revolute` is the
+one conversion of a URDF ``continuous`` joint. Nothing else reads Pinocchio's joint names.
 """
 
 from __future__ import annotations
@@ -13,6 +14,14 @@ import numpy as np
 import pinocchio as pin
 
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
+
+#: Pinocchio's unbounded revolute joints (URDF ``continuous``, q = (cos, sin), nq = 2, nv = 1)
+#: and the bounded revolute joint of the same axis that replaces each one (q = the angle).
+_UNBOUNDED_TO_BOUNDED = {
+    "JointModelRUBX": pin.JointModelRX,
+    "JointModelRUBY": pin.JointModelRY,
+    "JointModelRUBZ": pin.JointModelRZ,
+}
 
 
 @dataclass(frozen=True)
@@ -55,3 +64,14 @@ def classify_joint(joint: pin.JointModel) -> JointClass:
     else:
         kind = kind.lower()
     return JointClass(kind, axis, short, int(joint.nq), int(joint.nv))
+
+
+def bounded_revolute(joint: pin.JointModel) -> pin.JointModel | None:
+    """The bounded revolute joint (q = the angle) that replaces an unbounded one (q = (cos, sin))
+    of the same axis, or None for any other joint."""
+    short = joint.shortname()
+    if short in _UNBOUNDED_TO_BOUNDED:
+        return _UNBOUNDED_TO_BOUNDED[short]()
+    if short == "JointModelRevoluteUnboundedUnaligned":
+        return pin.JointModelRevoluteUnaligned(np.array(joint.extract().axis, dtype=float))
+    return None

@@ -29,7 +29,7 @@ from voltarm.errors import (
     UnsupportedJointError,
     URDFNotFoundError,
 )
-from voltarm.robot.joints import classify_joint
+from voltarm.robot.joints import bounded_revolute, classify_joint
 from voltarm.robot.kinematics import FrameKinematics
 from voltarm.robot.sources import example_robot_data_share, example_robot_urdf
 
@@ -62,25 +62,6 @@ class JointInfo:
     velocity: float
 
 
-#: Pinocchio's unbounded revolute joints (URDF ``continuous``, q = (cos, sin), nq = 2, nv = 1)
-#: and the bounded revolute joint of the same axis that replaces each one (q = the angle).
-_UNBOUNDED_TO_BOUNDED = {
-    "JointModelRUBX": pin.JointModelRX,
-    "JointModelRUBY": pin.JointModelRY,
-    "JointModelRUBZ": pin.JointModelRZ,
-}
-
-
-def _angle_joint(joint: pin.JointModel) -> pin.JointModel | None:
-    """The bounded revolute joint that replaces an unbounded one, or None for any other joint."""
-    short = joint.shortname()
-    if short in _UNBOUNDED_TO_BOUNDED:
-        return _UNBOUNDED_TO_BOUNDED[short]()
-    if short == "JointModelRevoluteUnboundedUnaligned":
-        return pin.JointModelRevoluteUnaligned(np.array(joint.extract().axis, dtype=float))
-    return None
-
-
 def continuous_as_revolute(model: pin.Model) -> pin.Model:
     """The model with every continuous joint turned into a revolute joint without limits.
 
@@ -98,7 +79,7 @@ def continuous_as_revolute(model: pin.Model) -> pin.Model:
     Returns:
         A new model; a plain copy if it has no continuous joint.
     """
-    replacements = {jid: _angle_joint(model.joints[jid]) for jid in range(1, model.njoints)}
+    replacements = {jid: bounded_revolute(model.joints[jid]) for jid in range(1, model.njoints)}
     if all(r is None for r in replacements.values()):
         return pin.Model(model)
     new = pin.Model()

@@ -364,7 +364,7 @@ def record_row_bytes(n: int, telemetry: dict[str, FloatArray]) -> int:
 
 
 def simulate(
-    arm: Plant,
+    plant: Plant,
     controller: Controller,
     trajectory: Trajectory,
     disturbances: Sequence[Disturbance] = (),
@@ -394,7 +394,7 @@ def simulate(
     between the callbacks, and both give the same record (the tests compare them).
 
     Args:
-        arm: The plant (any :class:`~voltarm.plants.Plant`).
+        plant: The plant (any :class:`~voltarm.plants.Plant`).
         controller: The voltage controller (reset before the run).
         trajectory: The desired task path.
         disturbances: Disturbance voltages added in the armature circuits.
@@ -428,7 +428,6 @@ def simulate(
         RunInterruptedError: On Ctrl-C (or SIGTERM turned into it); ``.result`` holds the ticks
             finished.
     """
-    plant = arm
     T = float(sampling_period)
     substeps = compute_substeps(T, substeps=substeps)
     N = compute_ticks(duration, T)
