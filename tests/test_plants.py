@@ -146,3 +146,37 @@ def test_the_mujoco_plant_runs_through_the_protocol() -> None:
     assert theirs.completed and theirs.meta["plant_backend"] == "mujoco"
     assert theirs.meta["loop"] == "python"
     np.testing.assert_allclose(theirs["q"], ours["q"], atol=1e-4)
+
+
+def test_one_driver_calls_back_the_same_way_for_both_loops() -> None:
+    calls: dict[bool, tuple[list[tuple[int, int]], list[tuple[int, float, np.ndarray]]]] = {}
+    for compiled in (True, False):
+        exp = _short_sim1("duration=0.5")
+        done: list[tuple[int, int]] = []
+        ticks: list[tuple[int, float, np.ndarray]] = []
+        cfg = exp.loaded.config
+        res = simulate(
+            exp.arm, exp.controller, exp.trajectory, exp.disturbances,
+            duration=cfg.duration, sampling_period=cfg.sampling_period, substeps=exp.substeps,
+            x0=exp.x0, compiled=compiled,
+            progress=lambda k, total: done.append((k, total)),  # noqa: B023
+            on_tick=lambda k, t, q, x_d: ticks.append((k, t, q.copy())),  # noqa: B023
+            on_tick_every=40,
+        )  # fmt: skip
+        assert res.meta["loop"] == ("compiled" if compiled else "python")
+        calls[compiled] = (done, ticks)
+    assert calls[True][0] == calls[False][0] == [(250, 500), (500, 500), (500, 500)]
+    assert [k for k, _, _ in calls[True][1]] == [k for k, _, _ in calls[False][1]]
+    for (_, t_a, q_a), (_, t_b, q_b) in zip(calls[True][1], calls[False][1], strict=True):
+        assert t_a == t_b
+        np.testing.assert_allclose(q_a, q_b, rtol=1e-12, atol=1e-12)
+
+
+def test_the_electric_model_is_frozen(scara: Robot, scara_motors: MotorBank) -> None:
+    arm = ElectricArm(scara, scara_motors, viscous=0.1)
+    with pytest.raises(AttributeError):
+        arm.electric.v_max = np.zeros(3)  # type: ignore[misc]
+    with pytest.raises(ValueError, match="read-only"):
+        arm.electric.viscous[0] = 1.0
+    np.testing.assert_array_equal(arm.electric.km_r, scara_motors.Km / scara_motors.r)
+    np.testing.assert_array_equal(arm.electric.armature, scara_motors.reflected_inertia)
