@@ -15,7 +15,7 @@ from test_joints import _helical_robot
 from voltarm import ElectricArm, MotorBank, Robot
 from voltarm.config import load_config
 from voltarm.control.task_pd import TaskPDController, TaskPDParams
-from voltarm.errors import BackendError, JointLimitError, VoltarmError
+from voltarm.errors import BackendError, BackendFallbackWarning, JointLimitError, VoltarmError
 from voltarm.experiment import Experiment
 from voltarm.kernels import loop as compiled_loop
 from voltarm.plants import (
@@ -74,7 +74,7 @@ def test_auto_reports_the_fallback_in_one_line(tmp_path: Path) -> None:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         arm = ElectricArm(robot, motors, backend="auto")
-    assert len(caught) == 1 and caught[0].category is RuntimeWarning
+    assert len(caught) == 1 and caught[0].category is BackendFallbackWarning
     line = str(caught[0].message)
     assert "\n" not in line and "'screw'" in line and line == arm.backend_reason
     assert isinstance(arm, PinocchioArm) and arm.description.backend_reason == line

@@ -83,6 +83,11 @@ class BackendError(VoltarmError):
         super().__init__(message)
 
 
+class BackendFallbackWarning(RuntimeWarning):
+    """``backend="auto"`` took the Pinocchio plant because the compiled kernels do not cover a
+    joint (the message, one line, says which)."""
+
+
 class TaskError(VoltarmError):
     """A task definition that voltarm does not know (its ``field`` is ``"type"`` or
     ``"axes"``; the configuration layer adds the key ``task.<field>``)."""

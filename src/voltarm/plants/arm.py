@@ -16,7 +16,13 @@ import numpy as np
 import pinocchio as pin
 
 from voltarm.actuators import MotorBank
-from voltarm.errors import BackendError, MotorParameterError, NonFiniteStateError, StateError
+from voltarm.errors import (
+    BackendError,
+    BackendFallbackWarning,
+    MotorParameterError,
+    NonFiniteStateError,
+    StateError,
+)
 from voltarm.kernels.rigid_body import KinematicTree
 from voltarm.plants.electric import ElectricModel
 from voltarm.plants.protocol import PlantDescription
@@ -67,7 +73,8 @@ class ElectricArm:
     ``ElectricArm(robot, motors, backend=...)`` returns a :class:`~voltarm.plants.CompiledArm`
     or a :class:`~voltarm.plants.PinocchioArm` (both give the same result to rounding); with
     ``backend="auto"`` (the default) and a joint the compiled kernels do not cover, it says so
-    in one line (a ``RuntimeWarning``) and takes Pinocchio's.
+    in one line (a :class:`~voltarm.errors.BackendFallbackWarning`, a ``RuntimeWarning``) and
+    takes Pinocchio's.
 
     Args:
         robot: The rigid-body model.
@@ -109,7 +116,7 @@ class ElectricArm:
         arm = super().__new__(CompiledArm if chosen == "compiled" else PinocchioArm)
         if reason:
             arm.backend_reason = reason
-            warnings.warn(reason, RuntimeWarning, stacklevel=2)
+            warnings.warn(reason, BackendFallbackWarning, stacklevel=2)
         return arm
 
     def __init__(
