@@ -22,7 +22,6 @@ import pinocchio as pin
 
 from voltarm.errors import (
     FrameNotFoundError,
-    InverseKinematicsError,
     JointNotFoundError,
     MalformedURDFError,
     RobotModelError,
@@ -30,14 +29,14 @@ from voltarm.errors import (
     UnsupportedJointError,
     URDFNotFoundError,
 )
+from voltarm.robot.joints import bounded_revolute, classify_joint
+from voltarm.robot.kinematics import FrameKinematics
 from voltarm.robot.sources import example_robot_data_share, example_robot_urdf
 
 if TYPE_CHECKING:
     import yourdfpy  # imported when a URDF is parsed: it imports trimesh (0.5 s)
 
 FloatArray = np.ndarray
-
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 @dataclass(frozen=True)
@@ -63,34 +62,6 @@ class JointInfo:
     velocity: float
 
 
-#: Pinocchio's unbounded revolute joints (URDF ``continuous``, q = (cos, sin), nq = 2, nv = 1)
-#: and the bounded revolute joint of the same axis that replaces each one (q = the angle).
-_UNBOUNDED_TO_BOUNDED = {
-    "JointModelRUBX": pin.JointModelRX,
-    "JointModelRUBY": pin.JointModelRY,
-    "JointModelRUBZ": pin.JointModelRZ,
-}
-
-#: The 1-DOF joints of a URDF, by Pinocchio's short name. Any other 1-DOF joint of a model built
-#: by hand (a helical joint, say) reports its own short name as its kind.
-_KINDS = {
-    **{f"JointModelR{a}": "revolute" for a in "XYZ"},
-    "JointModelRevoluteUnaligned": "revolute",
-    **{f"JointModelP{a}": "prismatic" for a in "XYZ"},
-    "JointModelPrismaticUnaligned": "prismatic",
-}
-
-
-def _angle_joint(joint: pin.JointModel) -> pin.JointModel | None:
-    """The bounded revolute joint that replaces an unbounded one, or None for any other joint."""
-    short = joint.shortname()
-    if short in _UNBOUNDED_TO_BOUNDED:
-        return _UNBOUNDED_TO_BOUNDED[short]()
-    if short == "JointModelRevoluteUnboundedUnaligned":
-        return pin.JointModelRevoluteUnaligned(np.array(joint.extract().axis, dtype=float))
-    return None
-
-
 def continuous_as_revolute(model: pin.Model) -> pin.Model:
     """The model with every continuous joint turned into a revolute joint without limits.
 
@@ -108,7 +79,7 @@ def continuous_as_revolute(model: pin.Model) -> pin.Model:
     Returns:
         A new model; a plain copy if it has no continuous joint.
     """
-    replacements = {jid: _angle_joint(model.joints[jid]) for jid in range(1, model.njoints)}
+    replacements = {jid: bounded_revolute(model.joints[jid]) for jid in range(1, model.njoints)}
     if all(r is None for r in replacements.values()):
         return pin.Model(model)
     new = pin.Model()
@@ -485,7 +456,8 @@ class Robot:
         self.end_effector = end_effector
         self.frame_id = _frame_id(model, end_effector)
         self.locked_joint_ids: tuple[int, ...] = ()
-        self._zeros = np.zeros(model.nv)
+        #: The task frame's kinematics, with their own ``pinocchio.Data``.
+        self.kinematics = FrameKinematics(model, self.frame_id)
         self._geometry: dict[str, pin.GeometryModel] = {}
 
     # --- construction -----------------------------------------------------------------------
@@ -610,7 +582,8 @@ class Robot:
         infos = []
         for jid in range(1, m.njoints):
             joint = m.joints[jid]
-            short = joint.shortname()
+            jc = classify_joint(joint)
+            short = jc.short_name
             if joint.nq != 1 or joint.nv != 1:
                 what = {"JointModelFreeFlyer": "a floating base"}.get(short, f"a {short}")
                 raise UnsupportedJointError(
@@ -620,7 +593,7 @@ class Robot:
                     "the URDF, or replace it by a chain of 1-DOF joints"
                 )
             i = joint.idx_q
-            kind = _KINDS.get(short, short.replace("JointModel", "").lower())
+            kind = jc.kind
             if (
                 kind == "revolute"
                 and np.isinf(m.lowerPositionLimit[i])
@@ -643,7 +616,7 @@ class Robot:
         """Refuse an active joint without inertia: one that moves only massless links.
 
         Kinematics need no mass, so such a robot loads (the SCARA's wrist, ``joint4``, is such a
-        joint); its dynamics are undefined, so the plant (:class:`voltarm.plant.ElectricArm`)
+        joint); its dynamics are undefined, so the plant (:class:`voltarm.plants.ElectricArm`)
         calls this first.
 
         Raises:
@@ -772,66 +745,23 @@ class Robot:
     def task_position(self, q: FloatArray) -> FloatArray:
         """Origin of the task frame in the world frame [m], 3."""
         q = self._check("q", q, self.nq)
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return np.array(self.data.oMf[self.frame_id].translation)
+        return self.kinematics.position(q)
 
     def task_rotation(self, q: FloatArray) -> FloatArray:
         """Orientation of the task frame in the world frame, 3 x 3."""
         q = self._check("q", q, self.nq)
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return np.array(self.data.oMf[self.frame_id].rotation)
+        return self.kinematics.rotation(q)
 
     def task_jacobian(self, q: FloatArray) -> FloatArray:
         """Linear Jacobian of the task point, world-aligned [m/rad or -], 3 x n (eq. 9)."""
         q = self._check("q", q, self.nq)
-        J = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)
-        return np.array(J[:3])
+        return self.kinematics.linear_jacobian(q)
 
     def task_bias_acceleration(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """``Jdot(q, qd) qd`` [m/s^2], 3: the task point's acceleration when qdd = 0 (eq. 10)."""
         q = self._check("q", q, self.nq)
         qd = self._check("qd", qd, self.nv)
-        pin.forwardKinematics(self.model, self.data, q, qd, self._zeros)
-        acc = pin.getFrameClassicalAcceleration(self.model, self.data, self.frame_id, _LWA)
-        return np.array(acc.linear)
-
-    def inverse_kinematics(
-        self,
-        target: FloatArray,
-        q0: FloatArray | None = None,
-        *,
-        tol: float = 1e-10,
-        max_iter: int = 200,
-        damping: float = 1e-6,
-    ) -> FloatArray:
-        """Joint positions that put the task point at ``target`` (damped Newton, within limits).
-
-        Args:
-            target: Desired task position [m], 3.
-            q0: Starting guess; it selects the branch (e.g. the SCARA's elbow sign).
-            tol: Position tolerance [m].
-            max_iter: Iteration limit.
-            damping: Levenberg-Marquardt damping [m].
-
-        Returns:
-            The joint positions.
-
-        Raises:
-            InverseKinematicsError: If the target is not reached within the joint limits.
-        """
-        from voltarm.robot.task import Task  # the one damped-Newton solver, on the position
-
-        target = self._check("target", target, 3)
-        start = self.neutral() if q0 is None else self._check("q0", q0, self.nq)
-        q, err = Task(self).solve(target, start, tol=tol, max_iter=max_iter, damping=damping)
-        if err < tol:
-            return q
-        raise InverseKinematicsError(
-            f"inverse kinematics of frame {self.end_effector!r} did not reach "
-            f"{np.round(target, 6).tolist()} m within the joint limits "
-            f"(residual {err:.3g} m after {max_iter} iterations); the point may be out of reach"
-            + self.axis_hint(start)
-        )
+        return self.kinematics.bias_acceleration(q, qd)
 
     def joints_on_task_point(self, q: FloatArray, tol: float = 1e-9) -> list[str]:
         """The revolute joints whose axis passes through the task point at q (they cannot move
