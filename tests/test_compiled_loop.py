@@ -148,11 +148,11 @@ def test_callbacks_run_between_the_chunks() -> None:
     np.testing.assert_array_equal(ticks[-1][2], res.final_state[:3])
 
 
-def test_the_python_loop_remains_for_what_the_kernel_does_not_cover() -> None:
+def test_sensors_and_baselines_take_the_compiled_loop() -> None:
     overrides = ["duration=0.1", "uncertainty.sensor.delay_ticks=1"]
     sensor = Experiment.build(load_config(CONFIGS / "scara_sim1.yaml", overrides))
-    assert sensor.run().meta["loop"] == "python"
+    assert sensor.run().meta["loop"] == "compiled"
     baseline = Experiment.build(
         load_config(CONFIGS / "scara_sim1.yaml", ["duration=0.1", "controller={type: task_pd}"])
     )
-    assert baseline.run().meta["loop"] == "python"
+    assert baseline.run().meta["loop"] == "compiled"

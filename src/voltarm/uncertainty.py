@@ -9,7 +9,6 @@ ticks).
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Mapping
 from typing import Any
 
@@ -18,6 +17,7 @@ import pinocchio as pin
 
 from voltarm.actuators import PARAMETERS, MotorBank
 from voltarm.errors import ConfigError
+from voltarm.kernels.sensor import SensorKernel, sense
 from voltarm.robot import Robot
 
 FloatArray = np.ndarray
@@ -100,22 +100,24 @@ class Sensor:
 
     def reset(self) -> None:
         """Restart the noise and empty the delay line."""
-        self._rng = np.random.default_rng(self.seed)
-        self._buffer: deque[tuple[FloatArray, FloatArray]] = deque()
+        n = self.n
+        self._x = np.zeros(2 * n)
+        #: The sensor as the kernels run it (:func:`voltarm.kernels.sensor.sense`), which
+        #: :meth:`measure` calls too.
+        self.kernel = SensorKernel(
+            not self.ideal, self.noise_q, self.noise_qd, self.quantization, self.delay_ticks,
+            np.zeros((self.delay_ticks + 1, 2 * n)), np.zeros(1, np.int64), np.zeros(2 * n),
+            np.random.default_rng(self.seed),
+        )  # fmt: skip
 
     def measure(self, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """The measurement the controller gets at this tick (call once per tick)."""
-        q_m = np.array(q, dtype=float)
-        qd_m = np.array(qd, dtype=float)
-        if self.noise_q > 0:
-            q_m += self._rng.normal(0.0, self.noise_q, self.n)
-        if self.noise_qd > 0:
-            qd_m += self._rng.normal(0.0, self.noise_qd, self.n)
-        if self.quantization > 0:
-            q_m = np.round(q_m / self.quantization) * self.quantization
-        if self.delay_ticks == 0:
-            return q_m, qd_m
-        self._buffer.append((q_m, qd_m))
-        if len(self._buffer) > self.delay_ticks + 1:
-            self._buffer.popleft()
-        return self._buffer[0]
+        """The measurement the controller gets at this tick (call once per tick): white noise
+        on q then on qd (``normal(0, std, n)`` of the seeded generator, in that order, each
+        only when its std is > 0), q rounded to the encoder's resolution, then the
+        measurement of ``delay_ticks`` ticks ago (the first one until there is one)."""
+        n = self.n
+        x = self._x
+        x[:n] = q
+        x[n:] = qd
+        out = sense(x, n, self.kernel)
+        return out[:n].copy(), out[n:].copy()

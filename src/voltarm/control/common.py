@@ -1,14 +1,23 @@
-"""Pieces the baseline controllers share: task errors with the backward-difference acceleration,
-the (damped) inverse of the task Jacobian, and the standard telemetry."""
+"""Pieces the baseline controllers share: the compiled tick and its record (the law of each
+baseline is written once, in :mod:`voltarm.kernels.laws`, and both loops call it), the task for
+the kernels, and, for joints the kernels do not know, the task errors with the
+backward-difference acceleration, the (damped) inverse of the task Jacobian and the standard
+telemetry of the numpy path."""
 
 from __future__ import annotations
 
 from abc import abstractmethod
+from typing import Any
 
 import numpy as np
 
 from voltarm.actuators import MotorBank
 from voltarm.control.base import Controller, ControllerParams
+from voltarm.kernels.laws import TaskLaw, TaskLog, TaskState, tick_once
+from voltarm.kernels.loop import ControllerKernel
+from voltarm.kernels.rigid_body import KinematicTree, Tree
+from voltarm.kernels.sensor import ideal_sensor
+from voltarm.kernels.task import TaskKernel
 from voltarm.robot import Robot, Task, damped_solve
 
 FloatArray = np.ndarray
@@ -37,6 +46,29 @@ class TaskErrors:
         self._v_prev = V
         e, ed, edd = self.task.errors(X, R, V, A, x_d, v_d, a_d)
         return X, J, e, ed, edd, edd + A
+
+
+def task_kernel(task: Task, sampling_period: float) -> TaskKernel:
+    """The task for the compiled laws (its desired orientation is copied at each reset)."""
+    robot = task.robot
+    frame = robot.model.frames[robot.frame_id]
+    return TaskKernel(
+        rows=np.array(task.rows, dtype=np.int64),
+        pose=task.kind == "pose",
+        frame_joint=int(frame.parentJoint) - 1,
+        frame_rot=np.array(frame.placement.rotation),
+        frame_pos=np.array(frame.placement.translation),
+        R_desired=np.array(task.R_desired, dtype=float),
+        T=float(sampling_period),
+    )
+
+
+def kernel_tree(robot: Robot) -> Tree | None:
+    """The kinematic model of the compiled laws, or None for joints the kernels do not know."""
+    try:
+        return KinematicTree.from_pinocchio(robot.model).kernel()
+    except ValueError:
+        return None
 
 
 def inverse(J: FloatArray, rhs: FloatArray, damping: float) -> FloatArray:
@@ -70,30 +102,112 @@ def publish(
 
 
 class TaskController(Controller):
-    """Base of the task-space baselines: the task, its errors and the standard telemetry.
+    """Base of the task-space baselines: the task, its errors, the standard telemetry, and the
+    compiled tick of the law (:mod:`voltarm.kernels.laws`).
 
-    Subclasses implement :meth:`law` and may extend :meth:`reset`.
+    A subclass with a compiled law implements :meth:`_kernel` (its parameters and state for the
+    kernels) and names its own signal in :attr:`extra` (one value per joint); :meth:`step`
+    then calls the compiled tick. :meth:`law` is the numpy path, taken only for joints the
+    kernels do not know (or with ``compiled=False``).
     """
+
+    #: The telemetry name of the law's own signal (the record's ``extra``), or None.
+    extra: str | None = None
 
     def __init__(
         self, robot: Robot, motors: MotorBank, sampling_period: float, params: ControllerParams,
-        task: Task | None = None,
+        task: Task | None = None, compiled: bool = True,
     ) -> None:  # fmt: skip
         super().__init__(robot, motors, sampling_period)
         self.params = params
         self.task = task if task is not None else Task(robot)
         self.errors = TaskErrors(self.task, sampling_period)
-        self.telemetry = task_telemetry(self.task.m)
+        n, m = robot.nv, self.task.m
+        self.n, self.m = n, m
+        self._task_kernel = task_kernel(self.task, sampling_period)
+        self._task_state = TaskState(np.ones(1), np.zeros(m))
+        self._tree: Tree | None = kernel_tree(robot) if compiled else None
+        self._kernel_parts: tuple[Any, Any] | None = None
+        if self._tree is not None:
+            self._kernel_parts = self._kernel()
+            if self._kernel_parts is None:
+                self._tree = None
+        self._log1 = self._new_log(1)
+        self.telemetry = {
+            name: arr.reshape(arr.shape[1:]) for name, arr in self._named(self._log1).items()
+        }
+        self._x1 = np.zeros(2 * n)
+        self._path1 = np.zeros((3, 1, 3))
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the tick runs in the compiled kernel."""
+        return self._kernel_parts is not None
+
+    def _kernel(self) -> tuple[Any, Any] | None:
+        """The compiled law's ``(params, state)`` (None: the law has no compiled tick for
+        this task)."""
+        return None
+
+    def _law(self) -> TaskLaw:
+        """The task and inverse of the compiled law (``jacobian_scale``, ``damping`` of the
+        parameters, the exact inverse for a square Jacobian without damping)."""
+        p: Any = self.params
+        damping = float(p.damping)
+        return TaskLaw(self._task_kernel, float(getattr(p, "jacobian_scale", 1.0)),
+                       self.m == self.n and damping == 0.0, damping)  # fmt: skip
+
+    def _new_log(self, ticks: int) -> TaskLog:
+        n, m = self.n, self.m
+        return TaskLog(
+            np.zeros((ticks, n)), np.zeros((ticks, 3)), np.zeros((ticks, m)),
+            np.zeros((ticks, m)), np.zeros((ticks, m)), np.zeros(ticks),
+            np.zeros((ticks, n if self.extra else 0)),
+        )  # fmt: skip
+
+    def _named(self, log: TaskLog) -> dict[str, np.ndarray]:
+        """The record's arrays under their telemetry names (without ``v_cmd``)."""
+        out = {name: getattr(log, name) for name in ("X", "e", "ed", "edd", "sigma_min")}
+        if self.extra:
+            out[self.extra] = log.extra
+        return out
 
     def reset(self) -> None:
         """Forget the previous task velocity."""
         self.errors.reset()
+        self._task_state.flags[0] = 1.0
+        self._task_state.v_prev[:] = 0.0
+        self._task_kernel.R_desired[:] = self.task.R_desired
+
+    def compiled_tick(self, record: dict[str, np.ndarray]) -> ControllerKernel | None:
+        """The compiled tick, writing into the run's record (``v_cmd`` and the telemetry)."""
+        if self._tree is None or self._kernel_parts is None:
+            return None
+        params, state = self._kernel_parts
+        N = record["v_cmd"].shape[0]
+        extra = record[self.extra] if self.extra else np.zeros((N, 0))
+        log = TaskLog(record["v_cmd"], record["X"], record["e"], record["ed"], record["edd"],
+                      record["sigma_min"], extra)  # fmt: skip
+        return ControllerKernel(self._tree, params, state, log, ideal_sensor(self.n))
 
     def step(
         self, t: float, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
         a_d: FloatArray,
     ) -> FloatArray:  # fmt: skip
-        """Measure the task errors, publish them, apply :meth:`law`."""
+        """The compiled tick at row 0 of a one-row record (else: measure the task errors,
+        publish them, apply :meth:`law`)."""
+        if self._kernel_parts is not None:
+            n = self.n
+            x, path = self._x1, self._path1
+            x[:n] = q
+            x[n:] = qd
+            path[0, 0] = x_d
+            path[1, 0] = v_d
+            path[2, 0] = a_d
+            params, state = self._kernel_parts
+            fn: Any = tick_once
+            fn(x, path, self._tree, params, state, self._log1)
+            return self._log1.v_cmd[0].copy()
         X, J, e, ed, edd, a_ref = self.errors(q, qd, x_d, v_d, a_d)
         publish(self.telemetry, X, J, e, ed, edd)
         return self.law(q, qd, x_d, v_d, J, e, ed, a_ref)
@@ -103,4 +217,5 @@ class TaskController(Controller):
         self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, J: FloatArray,
         e: FloatArray, ed: FloatArray, a_ref: FloatArray,
     ) -> FloatArray:  # fmt: skip
-        """The voltages [V] from the measured state and the task errors of this tick."""
+        """The voltages [V] from the measured state and the task errors of this tick (the
+        numpy path)."""

@@ -30,11 +30,13 @@ from pydantic import Field, PositiveFloat, model_validator
 
 from voltarm.actuators import MotorBank
 from voltarm.control.base import Controller, ControllerParams, register
+from voltarm.control.common import task_kernel
 from voltarm.control.fuzzy import AdaptiveFuzzyEstimator
 from voltarm.errors import ConfigError
 from voltarm.kernels.fuzzy import FuzzyLog, FuzzyParams, FuzzyState, fuzzy_step
 from voltarm.kernels.loop import ControllerKernel
 from voltarm.kernels.rigid_body import KinematicTree, Tree
+from voltarm.kernels.sensor import ideal_sensor
 from voltarm.robot import Robot, Task, damped_solve
 from voltarm.validation import StrictModel
 
@@ -194,7 +196,7 @@ class FuzzyTaskSpaceController(Controller):
         self._params: FuzzyParams | None = None
         self._x1 = np.zeros(2 * n)  # the tick's inputs from step()
         self._path1 = np.zeros((3, 1, 3))
-        if compiled and self.task.kind == "position":
+        if compiled:
             self._kernel_setup()
         self.reset()
 
@@ -207,21 +209,16 @@ class FuzzyTaskSpaceController(Controller):
         )  # fmt: skip
 
     def _kernel_setup(self) -> None:
-        """Model and parameters of :func:`voltarm.kernels.fuzzy.fuzzy_position_tick`; left
+        """Model and parameters of :func:`voltarm.kernels.fuzzy.fuzzy_tick`; left
         unset (Python path) for joints the kernels do not know."""
         try:
             self._tree = KinematicTree.from_pinocchio(self.robot.model).kernel()
         except ValueError:
             return
         p = self.params
-        frame = self.robot.model.frames[self.robot.frame_id]
         est = self.estimator
         self._params = FuzzyParams(
-            rows=np.array(self.task.rows, dtype=np.int64),
-            frame_joint=int(frame.parentJoint) - 1,
-            frame_rot=np.array(frame.placement.rotation),
-            frame_pos=np.array(frame.placement.translation),
-            T=self.T,
+            task=task_kernel(self.task, self.T),
             kp=float(p.kp),
             kd=float(p.kd),
             scale=float(p.jacobian_scale),
@@ -260,6 +257,8 @@ class FuzzyTaskSpaceController(Controller):
             ybar=self.estimator.ybar,
             q_null=np.zeros(self.n) if self._posture is None else self._posture.copy(),
         )
+        if self._params is not None:
+            self._params.task.R_desired[:] = self.task.R_desired
         if self._tree is not None and self._params is not None:
             self._tuples = tuple(map(tuple, (self._tree, self._params, self._state, self._log1)))
 
@@ -268,7 +267,7 @@ class FuzzyTaskSpaceController(Controller):
         if self._tree is None or self._params is None:
             return None
         log = FuzzyLog(**{name: record[name] for name in FuzzyLog._fields})
-        return ControllerKernel(self._tree, self._params, self._state, log)
+        return ControllerKernel(self._tree, self._params, self._state, log, ideal_sensor(self.n))
 
     def _inverse(self, Jh: FloatArray, rhs: FloatArray) -> FloatArray:
         if self.inverse == "exact":

@@ -8,17 +8,20 @@ With the task-space sliding variable ``sigma = ed + lam e`` and its joint-space 
 
 ``K`` [V] is the uncertainty bound; ``phi`` the boundary layer (0: the discontinuous ``sign``,
 whose chattering then shows in the voltages).
+
+The law's one implementation is :func:`voltarm.kernels.laws.sliding_mode_tick` (position and
+pose tasks); :meth:`SlidingModeController.law` is the numpy path for joints the kernels do not
+know.
 """
 
 from __future__ import annotations
-
-from typing import Any
 
 import numpy as np
 from pydantic import Field, PositiveFloat
 
 from voltarm.control.base import ControllerParams, register
 from voltarm.control.common import TaskController, inverse
+from voltarm.kernels import laws
 
 FloatArray = np.ndarray
 
@@ -38,10 +41,12 @@ class SlidingModeController(TaskController):
     """Discrete sliding-mode voltage control with an uncertainty bound and a boundary layer."""
 
     params: SlidingModeParams
+    extra = "s"
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
-        self.telemetry["s"] = np.zeros(self.robot.nv)
+    def _kernel(self) -> tuple[laws.SlidingModeParams, laws.TaskState]:
+        p = self.params
+        prm = laws.SlidingModeParams(self._law(), float(p.lam), float(p.bound), float(p.boundary))
+        return prm, self._task_state
 
     def law(
         self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, J: FloatArray,

@@ -1,5 +1,8 @@
 """Baseline: the paper's task-space voltage law without the estimator,
-``v = Jh^-1 (A_d + kd ed + kp e)`` (eq. 16 with f = 0)."""
+``v = Jh^-1 (A_d + kd ed + kp e)`` (eq. 16 with f = 0), with ``A_d = edd + A`` as measured.
+
+The law's one implementation is :func:`voltarm.kernels.laws.task_pd_tick` (position and pose
+tasks); :meth:`TaskPDController.law` is the numpy path for joints the kernels do not know."""
 
 from __future__ import annotations
 
@@ -8,6 +11,7 @@ from pydantic import Field, PositiveFloat
 
 from voltarm.control.base import ControllerParams, register
 from voltarm.control.common import TaskController, inverse
+from voltarm.kernels import laws
 
 FloatArray = np.ndarray
 
@@ -26,6 +30,10 @@ class TaskPDController(TaskController):
     """Task-space PD voltage law (the paper's law without its fuzzy estimator)."""
 
     params: TaskPDParams
+
+    def _kernel(self) -> tuple[laws.TaskPDParams, laws.TaskState]:
+        p = self.params
+        return laws.TaskPDParams(self._law(), float(p.kp), float(p.kd)), self._task_state
 
     def law(
         self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, J: FloatArray,

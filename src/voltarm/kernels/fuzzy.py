@@ -1,10 +1,10 @@
-"""The compiled tick of the paper's controller for position tasks (numba).
+"""The compiled tick of the paper's controller (numba), for position and pose tasks.
 
-:class:`voltarm.control.FuzzyTaskSpaceController` calls :func:`fuzzy_position_tick` when its task
-is a position task (all or some of x, y, z); it computes exactly what the controller's Python
-path computes (eqs. 16, 23, 24, 29, the damped least-squares inverse and the null-space term), in
-one compiled call. The compiled closed loop (:mod:`voltarm.kernels.loop`) calls the same
-function at every tick. The tests compare it with the Python path.
+:class:`voltarm.control.FuzzyTaskSpaceController` calls :func:`fuzzy_tick` (eqs. 16, 23, 24,
+29, the damped least-squares inverse, the voltage scale ``Sigma`` and the null-space term), in
+one compiled call; the task measurement is :func:`voltarm.kernels.task.measure_task`. The
+compiled closed loop (:mod:`voltarm.kernels.loop`) calls the same function at every tick. The
+tests compare it with the Python path.
 
 The parameters, the controller's state and the per-tick record travel as named tuples
 (:class:`FuzzyParams`, :class:`FuzzyState`, :class:`FuzzyLog`); the tick writes row k of every
@@ -18,18 +18,17 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from voltarm.kernels.rigid_body import Tree, frame_kinematics
+from voltarm.kernels.rigid_body import Tree
+from voltarm.kernels.task import TaskKernel, measure_task
+
+__all__ = ["TaskKernel", "measure_task"]
 
 
 class FuzzyParams(NamedTuple):
     """Constant parameters of the tick.
 
     Attributes:
-        rows: The task rows of the 6-row frame Jacobian (linear rows 0-2), (m,) int.
-        frame_joint: Kernel index of the joint that carries the task frame (-1: the world).
-        frame_rot: Rotation of the task frame in its joint frame, (3, 3).
-        frame_pos: Position of the task frame in its joint frame, (3,) [m].
-        T: Sampling period [s].
+        task: The task (position or pose) and the sampling period.
         kp: Position gain [1/s^2].
         kd: Velocity gain [1/s].
         scale: ``jacobian_scale`` (``Jh = scale J``).
@@ -45,11 +44,7 @@ class FuzzyParams(NamedTuple):
         vscale: The voltage scale ``Sigma`` [V s^2/rad] (the identity in the paper's law), (n, n).
     """
 
-    rows: np.ndarray
-    frame_joint: int
-    frame_rot: np.ndarray
-    frame_pos: np.ndarray
-    T: float
+    task: TaskKernel
     kp: float
     kd: float
     scale: float
@@ -248,7 +243,7 @@ def smallest_singular_value(J: np.ndarray) -> float:  # pragma: no cover - compi
 
 
 @njit(cache=True, error_model="numpy")
-def fuzzy_position_tick(
+def fuzzy_tick(
     k: int,
     x: np.ndarray,
     X_d: np.ndarray,
@@ -270,33 +265,25 @@ def fuzzy_position_tick(
         log: The record; row k of each array is written.
     """
     n = tree.parent.shape[0]
-    rows = prm.rows
-    m = rows.shape[0]
+    m = log.e.shape[1]
     q = x[:n]
-    pf, _, J6 = frame_kinematics(q, prm.frame_joint, prm.frame_rot, prm.frame_pos, tree)
     first = st.flags[0] > 0.5
     n_rhs = 5 if prm.joint_premise else 2
     J = np.empty((m, n))
+    A = np.empty(m)
+    pf = measure_task(k, x, X_d, V_d, A_d, tree, prm.task, st.v_prev, first, J, log.e[k],
+                      log.ed[k], log.edd[k], A)  # fmt: skip
+    m_lin = prm.task.rows.shape[0]
     Jh = np.empty((m, n))
     rhs = np.empty((m, n_rhs))
     kp, kd = prm.kp, prm.kd
     for i in range(m):
-        r = rows[i]
-        V = 0.0
         for c in range(n):
-            J[i, c] = J6[r, c]
-            Jh[i, c] = prm.scale * J6[r, c]
-            V += J6[r, c] * x[n + c]
-        A = 0.0 if first else (V - st.v_prev[i]) / prm.T
-        st.v_prev[i] = V
-        e = X_d[k, r] - pf[r]
-        ed = V_d[k, r] - V
-        edd = A_d[k, r] - A
-        log.e[k, i] = e
-        log.ed[k, i] = ed
-        log.edd[k, i] = edd
+            Jh[i, c] = prm.scale * J[i, c]
+        e, ed, edd = log.e[k, i], log.ed[k, i], log.edd[k, i]
         pd = kd * ed + kp * e
-        rhs[i, 0] = A_d[k, r] + pd
+        a_des = A_d[k, prm.task.rows[i]] if i < m_lin else 0.0
+        rhs[i, 0] = a_des + pd
         rhs[i, 1] = edd + pd
         if prm.joint_premise:
             rhs[i, 2] = e
@@ -381,7 +368,7 @@ def fuzzy_position_tick(
 def fuzzy_step(
     x: np.ndarray, path: np.ndarray, tree: tuple, prm: tuple, st: tuple, log: tuple
 ) -> None:  # pragma: no cover - compiled
-    """:func:`fuzzy_position_tick` at row 0, for a call from Python: the named tuples come as
+    """:func:`fuzzy_tick` at row 0, for a call from Python: the named tuples come as
     plain tuples (cheaper to pass) and ``path`` stacks ``X_d, V_d, A_d`` as (3, 1, 3)."""
-    fuzzy_position_tick(0, x, path[0], path[1], path[2], Tree(*tree), FuzzyParams(*prm),
+    fuzzy_tick(0, x, path[0], path[1], path[2], Tree(*tree), FuzzyParams(*prm),
                         FuzzyState(*st), FuzzyLog(*log))  # fmt: skip

@@ -1,8 +1,8 @@
-"""The closed loop of the paper's controller on the compiled plant, in one numba call.
+"""The closed loop of any compiled controller on the compiled plant, in one numba call.
 
-:func:`voltarm.sim.simulate` uses it when the plant has the compiled backend, the controller
-offers a compiled tick (:meth:`voltarm.control.Controller.compiled_tick`) and the sensor is
-ideal. It does at each tick exactly what the Python loop does (record the state, tick the
+:func:`voltarm.sim.simulate` uses it when the plant has the compiled backend and the controller
+offers a compiled tick (:meth:`voltarm.control.Controller.compiled_tick`). It does at each tick
+exactly what the Python loop does (record the state, measure it through the sensor, tick the
 controller, check the voltage and the Jacobian, clip, RK4, check the state), writing into the
 run's preallocated record, and stops at the first problem with a status code that the Python
 side turns into the same exception as the Python loop. The tests compare the two loops.
@@ -10,13 +10,14 @@ side turns into the same exception as the Python loop. The tests compare the two
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
 
-from voltarm.kernels.fuzzy import FuzzyLog, FuzzyParams, FuzzyState, fuzzy_position_tick
+from voltarm.kernels.laws import controller_tick
 from voltarm.kernels.rigid_body import Circuit, Tree, Workspace, amplifier_into, period_into
+from voltarm.kernels.sensor import SensorKernel, sense
 
 OK = 0
 #: The plant state became non-finite.
@@ -30,12 +31,17 @@ SINGULAR = 4
 
 
 class ControllerKernel(NamedTuple):
-    """The compiled tick's model, parameters, state and record (see :mod:`.fuzzy`)."""
+    """A compiled controller: its kinematic model, parameters, state, record and sensor.
+
+    The type of ``params`` picks the law (:func:`voltarm.kernels.laws.controller_tick`); the
+    record has at least ``v_cmd`` (N, n) and ``sigma_min`` (N,).
+    """
 
     tree: Tree
-    params: FuzzyParams
-    state: FuzzyState
-    log: FuzzyLog
+    params: Any
+    state: Any
+    log: Any
+    sensor: SensorKernel
 
 
 class PlantKernel(NamedTuple):
@@ -102,8 +108,9 @@ def closed_loop(
             record.q[k, i] = x[i]
             record.qd[k, i] = x[n + i]
             record.current[k, i] = x[2 * n + i]
-        fuzzy_position_tick(k, x, path.X_d, path.V_d, path.A_d, ctrl.tree, ctrl.params,
-                            ctrl.state, log)  # fmt: skip
+        xm = sense(x, n, ctrl.sensor) if ctrl.sensor.active else x
+        controller_tick(k, xm, path.X_d, path.V_d, path.A_d, ctrl.tree, ctrl.params,
+                        ctrl.state, log)  # fmt: skip
         applied = record.v[k]
         if not amplifier_into(log.v_cmd[k], plant.v_max, applied):
             return k, NON_FINITE_VOLTAGE
@@ -116,3 +123,11 @@ def closed_loop(
         if status != OK:
             return k, status
     return k1, OK
+
+
+def with_sensor(kernel: ControllerKernel | None, sensor: Any) -> ControllerKernel | None:
+    """The compiled controller measuring through ``sensor`` (a
+    :class:`voltarm.uncertainty.Sensor`, or None: ideal)."""
+    if kernel is None or sensor is None or sensor.ideal:
+        return kernel
+    return kernel._replace(sensor=sensor.kernel)

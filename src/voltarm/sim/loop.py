@@ -406,8 +406,8 @@ def simulate(
         return SimResult(np.arange(0, k_done, r)[:m] * T, signals, x.copy(), info)
 
     kernel = None
-    if compiled and measure is None and arm.kernel_model is not None:
-        kernel = controller.compiled_tick(seg)
+    if compiled and arm.kernel_model is not None:
+        kernel = compiled_loop.with_sensor(controller.compiled_tick(seg), sensor)
     base_meta["loop"] = "python" if kernel is None else "compiled"
     base_meta["plant_backend"] = arm.backend
     if arm.backend_reason:

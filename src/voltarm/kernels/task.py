@@ -1,0 +1,154 @@
+"""The task measurement every compiled task-space law shares (numba): tool kinematics, the task
+Jacobian, the measured task velocity and acceleration, and the task errors of
+:mod:`voltarm.robot.task` (position tasks on any subset of x, y, z; pose tasks with the
+orientation error ``log3(R_d R^T)``, computed as Pinocchio's ``log3``)."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from voltarm.kernels.rigid_body import Tree, frame_kinematics
+
+_EPS = float(np.finfo(float).eps)
+#: Pinocchio's ``TaylorSeriesExpansion<double>::precision<2>()``, ``eps^(1/3)``.
+_PREC = _EPS ** (1.0 / 3.0)
+
+
+class TaskKernel(NamedTuple):
+    """A task for the compiled laws.
+
+    Attributes:
+        rows: The tracked linear rows of the 6-row frame Jacobian (0-2), (m_lin,) int.
+        pose: A pose task: the three angular rows follow the linear ones.
+        frame_joint: Kernel index of the joint that carries the task frame (-1: the world).
+        frame_rot: Rotation of the task frame in its joint frame, (3, 3).
+        frame_pos: Position of the task frame in its joint frame, (3,) [m].
+        R_desired: The desired orientation of a pose task, (3, 3) (updated in place).
+        T: Sampling period [s].
+    """
+
+    rows: np.ndarray
+    pose: bool
+    frame_joint: int
+    frame_rot: np.ndarray
+    frame_pos: np.ndarray
+    R_desired: np.ndarray
+    T: float
+
+
+@njit(cache=True, error_model="numpy")
+def _theta_axis(i0: int, val: float, R: np.ndarray) -> tuple[float, np.ndarray]:  # pragma: no cover
+    """Pinocchio's ``internal::compute_theta_axis`` (the log near a half turn)."""
+    i1 = (i0 + 1) % 3
+    i2 = (i0 + 2) % 3
+    s = np.sqrt(val + _EPS + _EPS * _EPS) * (1.0 if R[i2, i1] >= R[i1, i2] else -1.0)
+    axis = np.empty(3)
+    axis[i0] = s / 2.0
+    axis[i1] = 1.0 / (2.0 * s) * (R[i1, i0] + R[i0, i1])
+    axis[i2] = 1.0 / (2.0 * s) * (R[i2, i0] + R[i0, i2])
+    w = 1.0 / (2.0 * s) * (R[i2, i1] - R[i1, i2])
+    norm = np.sqrt(axis[0] ** 2 + axis[1] ** 2 + axis[2] ** 2)
+    angle = 2.0 * np.arctan2(norm, w)
+    for a in range(3):
+        axis[a] /= norm
+    return angle, axis
+
+
+@njit(cache=True, error_model="numpy")
+def log3(R_in: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """The SO(3) logarithm [rad], 3, as Pinocchio's ``log3`` (renormalised R, a Taylor
+    expansion near 0, the diagonal near a half turn)."""
+    R = np.empty((3, 3))
+    c0 = np.sqrt(R_in[0, 0] ** 2 + R_in[1, 0] ** 2 + R_in[2, 0] ** 2)
+    c1 = np.sqrt(R_in[0, 1] ** 2 + R_in[1, 1] ** 2 + R_in[2, 1] ** 2)
+    for a in range(3):
+        R[a, 0] = R_in[a, 0] / c0
+        R[a, 1] = R_in[a, 1] / c1
+    R[0, 2] = R[1, 0] * R[2, 1] - R[2, 0] * R[1, 1]
+    R[1, 2] = R[2, 0] * R[0, 1] - R[0, 0] * R[2, 1]
+    R[2, 2] = R[0, 0] * R[1, 1] - R[1, 0] * R[0, 1]
+    x0 = R[1, 1] * R[2, 2] - R[2, 1] * R[1, 2]
+    x1 = R[2, 1] * R[0, 2] - R[0, 1] * R[2, 2]
+    x2 = R[0, 1] * R[1, 2] - R[1, 1] * R[0, 2]
+    R[0, 0], R[1, 0], R[2, 0] = x0, x1, x2
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    cos_value = (tr - 1.0) / 2.0
+    out = np.empty(3)
+    if cos_value >= -1.0 + _PREC:
+        expansion = np.sqrt(2.0 * (1.0 - cos_value) + _EPS * _EPS)
+        if tr <= 3.0 - _PREC:
+            theta = np.arccos(cos_value) if tr >= -1.0 + _PREC else np.pi - expansion
+        else:
+            theta = expansion
+        a0 = 0.5 * (R[2, 1] - R[1, 2])
+        a1 = 0.5 * (R[0, 2] - R[2, 0])
+        a2 = 0.5 * (R[1, 0] - R[0, 1])
+        if theta >= _PREC:
+            t = theta / np.sin(theta)
+        else:
+            sq = a0 * a0 + a1 * a1 + a2 * a2
+            t = 1.0 + sq / 6.0 + sq * sq * 3.0 / 40.0
+        out[0], out[1], out[2] = t * a0, t * a1, t * a2
+        return out
+    v0 = 2.0 * R[0, 0] - tr + 1.0
+    v1 = 2.0 * R[1, 1] - tr + 1.0
+    v2 = 2.0 * R[2, 2] - tr + 1.0
+    i0 = (0 if v0 >= v2 else 2) if v0 >= v1 else (1 if v1 >= v2 else 2)
+    val = v0 if i0 == 0 else (v1 if i0 == 1 else v2)
+    theta, axis = _theta_axis(i0, val, R)
+    for a in range(3):
+        out[a] = theta * axis[a]
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def measure_task(
+    k: int, x: np.ndarray, X_d: np.ndarray, V_d: np.ndarray, A_d: np.ndarray, tree: Tree,
+    task: TaskKernel, v_prev: np.ndarray, first: bool, J: np.ndarray, e: np.ndarray,
+    ed: np.ndarray, edd: np.ndarray, A: np.ndarray,
+) -> np.ndarray:  # fmt: skip  # pragma: no cover - compiled
+    """Tick k's task measurement from ``x = [q, qd, ...]`` and row k of the desired path.
+
+    Writes the task Jacobian J (m, n: the tracked linear rows, then the angular rows of a pose
+    task), the errors ``e, ed, edd`` (m) and the measured task acceleration
+    ``A = (V - v_prev) / T`` (0 on the first tick), and sets ``v_prev = V = J qd``.
+
+    Returns:
+        The tool position (3,) [m].
+    """
+    n = tree.parent.shape[0]
+    q = x[:n]
+    pf, Rf, J6 = frame_kinematics(q, task.frame_joint, task.frame_rot, task.frame_pos, tree)
+    rows = task.rows
+    m_lin = rows.shape[0]
+    m = J.shape[0]
+    if task.pose:
+        Re = np.empty((3, 3))
+        Rd = task.R_desired
+        for a in range(3):
+            for b in range(3):
+                Re[a, b] = Rd[a, 0] * Rf[b, 0] + Rd[a, 1] * Rf[b, 1] + Rd[a, 2] * Rf[b, 2]
+        eo = log3(Re)
+    else:
+        eo = np.zeros(3)
+    for i in range(m):
+        r = rows[i] if i < m_lin else 3 + (i - m_lin)
+        V = 0.0
+        for c in range(n):
+            J[i, c] = J6[r, c]
+            V += J6[r, c] * x[n + c]
+        Ai = 0.0 if first else (V - v_prev[i]) / task.T
+        v_prev[i] = V
+        A[i] = Ai
+        if i < m_lin:
+            e[i] = X_d[k, r] - pf[r]
+            ed[i] = V_d[k, r] - V
+            edd[i] = A_d[k, r] - Ai
+        else:
+            e[i] = eo[i - m_lin]
+            ed[i] = -V
+            edd[i] = -Ai
+    return pf
