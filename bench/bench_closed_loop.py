@@ -16,9 +16,14 @@ For the SCARA of Simulation 1 (12 s at T = 1 ms, RK4 with 4 substeps) and the 7-
   wall time, and the ratios, alternating, several repetitions, medians; and MuJoCo's floor, the
   C time of its plant plus the compiled controller tick, which no loop around MuJoCo can beat;
 - the agreement of the two plants on a 2 s open-loop voltage run (max joint difference);
-- peak memory of the process.
+- peak memory of the process;
+- every shipped configuration (``configs/*.yaml``, each scenario x variant of
+  ``configs/compare_scara.yaml`` with its common uncertainty, not the sweep): which loop it takes,
+  wall time of ``Experiment.run`` over its full duration and the real-time factor (median of
+  ``--repeat``), after one warm-up run; ``--shipped`` prints only this table (it uses public
+  APIs only, so the same script measures an older checkout: ``PYTHONPATH=old/src``).
 
-    pip install -e ".[bench]" && python bench/bench_closed_loop.py [--repeat 5]
+    pip install -e ".[bench]" && python bench/bench_closed_loop.py [--repeat 5] [--shipped]
 """
 
 from __future__ import annotations
@@ -41,7 +46,6 @@ from numba import njit
 from mujoco_plant import MujocoArm
 from voltarm.config import load_config
 from voltarm.experiment import Experiment
-from voltarm.kernels.fuzzy import fuzzy_position_tick
 from voltarm.kernels.rigid_body import rk4_into, workspace
 from voltarm.sim import simulate
 
@@ -80,9 +84,11 @@ def _rk4_periods(x: np.ndarray, u: np.ndarray, h: float, sub: int, tree: Any, ci
 
 @njit
 def _ticks(x: np.ndarray, path: Any, kernel: Any, count: int) -> None:
+    from voltarm.kernels.laws import controller_tick
+
     for k in range(count):
-        fuzzy_position_tick(k, x, path[0], path[1], path[2], kernel.tree, kernel.params,
-                            kernel.state, kernel.log)  # fmt: skip
+        controller_tick(k, x, path[0], path[1], path[2], kernel.tree, kernel.params,
+                        kernel.state, kernel.log)  # fmt: skip
 
 
 def _compiled_costs(exp: Experiment, x: np.ndarray, v: np.ndarray) -> tuple[float, float]:
@@ -222,13 +228,50 @@ def bench(config: str, repeat: int) -> None:
     print(f"  agree   open loop, 2 s: max |q_voltarm - q_mujoco| = {_agreement(exp, mj):.2e} rad")
 
 
+def shipped_cases() -> list[tuple[str, str, dict[str, Any]]]:
+    """``(label, config file, updates)`` of every shipped configuration and study variant."""
+    from voltarm.study import CompareSpec, _read_spec
+
+    configs = ROOT / "configs"
+    cases: list[tuple[str, str, dict[str, Any]]] = [
+        (p.stem, p.name, {}) for p in sorted(configs.glob("*.yaml"))
+        if p.name not in ("compare_scara.yaml", "sweep_scara_jacobian.yaml")
+    ]  # fmt: skip
+    spec: CompareSpec = _read_spec(configs / "compare_scara.yaml", CompareSpec)
+    for scen_name, scen in spec.scenarios.items():
+        for var_name, updates in spec.variants.items():
+            merged = {**spec.common, **scen.set, **updates}
+            cases.append((f"compare {scen_name}/{var_name}", scen.config, merged))
+    return cases
+
+
+def shipped(repeat: int) -> None:
+    """The loop, wall time and real-time factor of every shipped configuration."""
+    print(f"\n== every shipped configuration: Experiment.run, median of {repeat} after a warm-up")
+    print(f"  {'configuration':<36}{'loop':<10}{'sim [s]':>8}{'wall [s]':>10}{'x real time':>13}")
+    for label, config, updates in shipped_cases():
+        exp = Experiment.build(load_config(ROOT / "configs" / config, updates=updates))
+        loop = exp.run().meta["loop"]  # warm-up: kernels compiled or loaded
+        walls = []
+        for _ in range(repeat):
+            start = time.perf_counter()
+            exp.run()
+            walls.append(time.perf_counter() - start)
+        wall = statistics.median(walls)
+        dur = exp.loaded.config.duration
+        print(f"  {label:<36}{loop:<10}{dur:8.1f}{wall:10.3f}{dur / wall:13.1f}", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--shipped", action="store_true", help="only the shipped-config table")
     args = parser.parse_args()
     print(f"python {sys.version.split()[0]}, numpy {np.__version__}")
-    for config in ("scara_sim1.yaml", "panda_circle.yaml"):
-        bench(config, args.repeat)
+    if not args.shipped:
+        for config in ("scara_sim1.yaml", "panda_circle.yaml"):
+            bench(config, args.repeat)
+    shipped(max(1, min(args.repeat, 3)))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"\npeak memory (max RSS) {peak:.0f} MB")
 
