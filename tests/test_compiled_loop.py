@@ -1,9 +1,9 @@
 """The compiled closed loop against the Python loop: the same record, the same stops, the same
 messages, and the callbacks between its chunks.
 
-Three ways to run one experiment: the Python tick of the controller in the Python loop (the
-reference, written with numpy and Pinocchio-checked kinematics), the compiled tick in the Python
-loop, and the compiled tick in the compiled loop.
+Three ways to run one experiment: a numpy evaluation of the law in the Python loop (the
+reference, ``tests/reference_laws.py``, with Pinocchio's kinematics), the compiled tick in the
+Python loop, and the compiled tick in the compiled loop.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from conftest import CONFIGS
+from reference_laws import FuzzyReference
 from voltarm.config import load_config
 from voltarm.control import FuzzyTaskSpaceController
 from voltarm.errors import JointLimitError, NonFiniteStateError, SimulationError, SingularityError
@@ -31,7 +32,8 @@ def _runs(exp: Experiment, **kwargs: Any) -> dict[str, SimResult | SimulationErr
     for label, compiled_tick, compiled_loop in (
         ("python", False, False), ("tick", True, False), ("loop", True, True),
     ):  # fmt: skip
-        ctrl = FuzzyTaskSpaceController(
+        cls = FuzzyTaskSpaceController if compiled_tick else FuzzyReference
+        ctrl = cls(
             exp.robot, exp.motors, cfg.sampling_period, exp.loaded.controller, exp.task,
             compiled=compiled_tick,
         )  # fmt: skip

@@ -20,6 +20,7 @@ import scipy.signal
 import yaml
 
 from conftest import CONFIGS
+from reference_laws import FuzzyReference
 from test_any_arm import ARM_URDF
 from voltarm.analysis import summary
 from voltarm.analysis.stability import linearise_plant
@@ -148,7 +149,7 @@ def test_one_tick_of_the_scaled_law_by_hand(compiled: bool) -> None:
     exp = _build(SIM1, {"controller.voltage_scale": scale, "duration": 0.01})
     ctrl = exp.controller
     if not compiled:
-        ctrl._params = None  # the Python path of the same controller
+        ctrl._tree = None  # the kinematics from Pinocchio, the same compiled law
     q = exp.x0[:3] + np.array([0.01, -0.02, 0.003])
     qd = np.array([0.1, -0.2, 0.05])
     x_d, v_d, a_d = np.array([0.66, 0.64, 0.01]), np.array([0.02, -0.01, 0.0]), np.ones(3)
@@ -224,7 +225,8 @@ def test_scaled_law_and_null_damping_agree_in_python_and_compiled() -> None:
     assert fast.auto is not None and fast.auto.d_null > 0
     assert np.count_nonzero(np.asarray(fast.auto.voltage_scale) - np.diag(
         np.diag(fast.auto.voltage_scale))) > 0  # fmt: skip
-    slow.controller._params = None  # the Python tick, in the Python loop
+    c = slow.controller  # the numpy evaluation of the law, in the Python loop
+    slow.controller = FuzzyReference(c.robot, c.motors, c.T, c.params, c.task, compiled=False)
     a = fast.run()
     b = slow.run()
     assert a.meta["loop"] != b.meta["loop"]

@@ -1,7 +1,8 @@
-"""Every control law written once (:mod:`voltarm.kernels.laws`) against the numpy evaluation of
-its documented equations (each controller's ``law``, with ``compiled=False``): the baselines and
-the paper's controller on position and pose tasks, with and without an imperfect sensor, three
-ways (numpy in the Python loop, the compiled tick in the Python loop, the compiled loop); the
+"""Every control law written once (:mod:`voltarm.kernels.laws`, :mod:`voltarm.kernels.fuzzy`)
+against a numpy evaluation of its documented equations (``tests/reference_laws.py``): the
+baselines and the paper's controller on position and pose tasks, with and without an imperfect
+sensor, four ways (the numpy reference in the Python loop, the compiled law on Pinocchio's
+kinematics, the compiled tick in the Python loop, the compiled loop); the
 sensor against a plain evaluation of its model; the kernels' SO(3) log, inverse dynamics and bias
 acceleration against Pinocchio; every shipped configuration on the compiled loop."""
 
@@ -15,6 +16,7 @@ import pinocchio as pin
 import pytest
 
 from conftest import CONFIGS
+from reference_laws import REFERENCES
 from voltarm.config import load_config
 from voltarm.experiment import Experiment
 from voltarm.kernels.dynamics import bias_acceleration, rnea
@@ -34,9 +36,11 @@ UNCERTAIN = ["uncertainty.payload_mass=1.0", "uncertainty.motor_scale={R: 1.2, K
 def _three_ways(exp: Experiment) -> dict[str, SimResult]:
     cfg = exp.loaded.config
     out = {}
-    for label, tick, loop in (("numpy", False, False), ("tick", True, False),
-                              ("loop", True, True)):  # fmt: skip
+    for label, tick, loop in (("numpy", False, False), ("pinocchio", False, False),
+                              ("tick", True, False), ("loop", True, True)):  # fmt: skip
         cls: Any = type(exp.controller)
+        if label == "numpy":
+            cls = REFERENCES[cls]
         ctrl = cls(exp.robot, exp.motors, cfg.sampling_period, exp.controller.params,  # type: ignore[attr-defined]
                    exp.task, compiled=tick)  # fmt: skip
         assert ctrl.compiled == tick
@@ -78,6 +82,7 @@ def test_each_law_gives_the_numpy_record_through_both_loops(
     exp = Experiment.build(load_config(CONFIGS / config, ["duration=0.3", *overrides]))
     runs = _three_ways(exp)
     _compare(runs["tick"], runs["numpy"], rtol=1e-8, atol=1e-10)
+    _compare(runs["pinocchio"], runs["tick"], rtol=1e-8, atol=1e-10)
     _compare(runs["loop"], runs["tick"], rtol=1e-13, atol=1e-15)
 
 
@@ -176,3 +181,18 @@ def _shipped() -> list[tuple[str, dict[str, Any]]]:
 def test_every_shipped_config_takes_the_compiled_loop(config: str, updates: dict[str, Any]) -> None:
     loaded = load_config(CONFIGS / config, ["duration=0.01"], updates=updates)
     assert Experiment.build(loaded).run().meta["loop"] == "compiled"
+
+
+def test_joint_pid_on_a_pose_task_runs_the_compiled_law_on_pinocchios_kinematics() -> None:
+    overrides = ["duration=0.2", "controller={type: joint_pid}"]
+    exp = Experiment.build(load_config(CONFIGS / "ur5_pose.yaml", overrides))
+    assert not exp.controller.compiled  # type: ignore[attr-defined]
+    cfg = exp.loaded.config
+    args = dict(duration=cfg.duration, sampling_period=cfg.sampling_period,
+                substeps=exp.substeps, x0=exp.x0)  # fmt: skip
+    ours = simulate(exp.arm, exp.controller, exp.trajectory, **args)  # type: ignore[arg-type]
+    ref = REFERENCES[type(exp.controller)](exp.robot, exp.motors, cfg.sampling_period,
+                                           exp.controller.params, exp.task)  # type: ignore[attr-defined]  # fmt: skip
+    theirs = simulate(exp.arm, ref, exp.trajectory, **args)  # type: ignore[arg-type]
+    assert ours.meta["loop"] == "python"
+    _compare(ours, theirs, rtol=1e-8, atol=1e-10)

@@ -18,7 +18,7 @@ from voltarm.kernels.loop import ControllerKernel
 from voltarm.kernels.rigid_body import KinematicTree, Tree
 from voltarm.kernels.sensor import ideal_sensor
 from voltarm.kernels.task import TaskKernel
-from voltarm.robot import Robot, Task, damped_solve
+from voltarm.robot import Robot, Task
 
 FloatArray = np.ndarray
 
@@ -38,14 +38,14 @@ class TaskErrors:
     def __call__(
         self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, a_d: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-        """``(X, J, e, ed, edd, a_ref)``: tool position, task Jacobian, errors, and the desired
-        task acceleration."""
+        """``(X, J, e, ed, edd, A)``: tool position, task Jacobian, errors, and the measured task
+        acceleration."""
         X, R, J = self.task.kinematics(q)
         V = J @ qd
         A = np.zeros_like(V) if self._v_prev is None else (V - self._v_prev) / self.T
         self._v_prev = V
         e, ed, edd = self.task.errors(X, R, V, A, x_d, v_d, a_d)
-        return X, J, e, ed, edd, edd + A
+        return X, J, e, ed, edd, A
 
 
 def task_kernel(task: Task, sampling_period: float) -> TaskKernel:
@@ -71,44 +71,14 @@ def kernel_tree(robot: Robot) -> Tree | None:
         return None
 
 
-def inverse(J: FloatArray, rhs: FloatArray, damping: float) -> FloatArray:
-    """``J^-1 rhs`` for a square J without damping, else the damped least-squares ``J^+ rhs``."""
-    if J.shape[0] == J.shape[1] and damping == 0.0:
-        return np.linalg.solve(J, rhs)
-    return damped_solve(J, rhs, damping)
-
-
-def task_telemetry(m: int) -> dict[str, FloatArray]:
-    """The signals every task-space controller publishes."""
-    return {
-        "X": np.zeros(3),
-        "e": np.zeros(m),
-        "ed": np.zeros(m),
-        "edd": np.zeros(m),
-        "sigma_min": np.zeros(()),
-    }
-
-
-def publish(
-    tel: dict[str, FloatArray], X: FloatArray, J: FloatArray, e: FloatArray, ed: FloatArray,
-    edd: FloatArray,
-) -> None:  # fmt: skip
-    """Write the standard signals of one tick."""
-    tel["X"][:] = X
-    tel["e"][:] = e
-    tel["ed"][:] = ed
-    tel["edd"][:] = edd
-    tel["sigma_min"][...] = np.linalg.svd(J, compute_uv=False)[-1]
-
-
 class TaskController(Controller):
-    """Base of the task-space baselines: the task, its errors, the standard telemetry, and the
-    compiled tick of the law (:mod:`voltarm.kernels.laws`).
+    """Base of the task-space baselines: the task, the standard telemetry, and the law's
+    compiled tick (:mod:`voltarm.kernels.laws`).
 
-    A subclass with a compiled law implements :meth:`_kernel` (its parameters and state for the
-    kernels) and names its own signal in :attr:`extra` (one value per joint); :meth:`step`
-    then calls the compiled tick. :meth:`law` is the numpy path, taken only for joints the
-    kernels do not know (or with ``compiled=False``).
+    A subclass implements :meth:`_kernel` (the law's parameters and state for the kernels),
+    names its own signal in :attr:`extra` (one value per joint) and implements
+    :meth:`_measured_law`, which runs the same compiled law on a measurement made with
+    Pinocchio (for joints the kernels do not know, or ``compiled=False``).
     """
 
     #: The telemetry name of the law's own signal (the record's ``extra``), or None.
@@ -126,12 +96,10 @@ class TaskController(Controller):
         self.n, self.m = n, m
         self._task_kernel = task_kernel(self.task, sampling_period)
         self._task_state = TaskState(np.ones(1), np.zeros(m))
-        self._tree: Tree | None = kernel_tree(robot) if compiled else None
-        self._kernel_parts: tuple[Any, Any] | None = None
-        if self._tree is not None:
-            self._kernel_parts = self._kernel()
-            if self._kernel_parts is None:
-                self._tree = None
+        self._kernel_params, self._kernel_state = self._kernel()
+        self._tree: Tree | None = None
+        if compiled and self._has_tick():
+            self._tree = kernel_tree(robot)
         self._log1 = self._new_log(1)
         self.telemetry = {
             name: arr.reshape(arr.shape[1:]) for name, arr in self._named(self._log1).items()
@@ -141,13 +109,23 @@ class TaskController(Controller):
 
     @property
     def compiled(self) -> bool:
-        """Whether the tick runs in the compiled kernel."""
-        return self._kernel_parts is not None
+        """Whether the whole tick (kinematics too) runs in the compiled kernel."""
+        return self._tree is not None
 
-    def _kernel(self) -> tuple[Any, Any] | None:
-        """The compiled law's ``(params, state)`` (None: the law has no compiled tick for
-        this task)."""
-        return None
+    def _has_tick(self) -> bool:
+        """Whether the law has a compiled tick for this task (default: any task)."""
+        return True
+
+    @abstractmethod
+    def _kernel(self) -> tuple[Any, Any]:
+        """The compiled law's ``(params, state)``."""
+
+    @abstractmethod
+    def _measured_law(
+        self, x: FloatArray, J: FloatArray, A: FloatArray, x_d: FloatArray, v_d: FloatArray
+    ) -> None:
+        """The compiled law on a Pinocchio measurement (errors in row 0 of the one-row
+        record), writing ``v_cmd`` (and the law's signal) into row 0."""
 
     def _law(self) -> TaskLaw:
         """The task and inverse of the compiled law (``jacobian_scale``, ``damping`` of the
@@ -181,41 +159,35 @@ class TaskController(Controller):
 
     def compiled_tick(self, record: dict[str, np.ndarray]) -> ControllerKernel | None:
         """The compiled tick, writing into the run's record (``v_cmd`` and the telemetry)."""
-        if self._tree is None or self._kernel_parts is None:
+        if self._tree is None:
             return None
-        params, state = self._kernel_parts
         N = record["v_cmd"].shape[0]
         extra = record[self.extra] if self.extra else np.zeros((N, 0))
         log = TaskLog(record["v_cmd"], record["X"], record["e"], record["ed"], record["edd"],
                       record["sigma_min"], extra)  # fmt: skip
-        return ControllerKernel(self._tree, params, state, log, ideal_sensor(self.n))
+        return ControllerKernel(self._tree, self._kernel_params, self._kernel_state, log,
+                                ideal_sensor(self.n))  # fmt: skip
 
     def step(
         self, t: float, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
         a_d: FloatArray,
     ) -> FloatArray:  # fmt: skip
-        """The compiled tick at row 0 of a one-row record (else: measure the task errors,
-        publish them, apply :meth:`law`)."""
-        if self._kernel_parts is not None:
-            n = self.n
-            x, path = self._x1, self._path1
-            x[:n] = q
-            x[n:] = qd
+        """The compiled tick at row 0 of a one-row record, or the Pinocchio measurement and
+        :meth:`_measured_law`."""
+        n = self.n
+        x, log = self._x1, self._log1
+        x[:n] = q
+        x[n:] = qd
+        if self._tree is not None:
+            path = self._path1
             path[0, 0] = x_d
             path[1, 0] = v_d
             path[2, 0] = a_d
-            params, state = self._kernel_parts
             fn: Any = tick_once
-            fn(x, path, self._tree, params, state, self._log1)
-            return self._log1.v_cmd[0].copy()
-        X, J, e, ed, edd, a_ref = self.errors(q, qd, x_d, v_d, a_d)
-        publish(self.telemetry, X, J, e, ed, edd)
-        return self.law(q, qd, x_d, v_d, J, e, ed, a_ref)
-
-    @abstractmethod
-    def law(
-        self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, J: FloatArray,
-        e: FloatArray, ed: FloatArray, a_ref: FloatArray,
-    ) -> FloatArray:  # fmt: skip
-        """The voltages [V] from the measured state and the task errors of this tick (the
-        numpy path)."""
+            fn(x, path, self._tree, self._kernel_params, self._kernel_state, log)
+            return log.v_cmd[0].copy()
+        X, J, e, ed, edd, A = self.errors(q, qd, x_d, v_d, a_d)
+        log.X[0], log.e[0], log.ed[0], log.edd[0] = X, e, ed, edd
+        log.sigma_min[0] = np.linalg.svd(J, compute_uv=False)[-1]
+        self._measured_law(x, np.ascontiguousarray(J), A, x_d, v_d)
+        return log.v_cmd[0].copy()

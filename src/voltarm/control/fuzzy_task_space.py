@@ -19,6 +19,12 @@ The task (:class:`~voltarm.robot.Task`) may have fewer or more coordinates m tha
 ``Jh^-1`` is then the damped least-squares inverse ``Jh^+`` (exact inverse for a square Jh by
 default), and a redundant arm may add a null-space posture term
 ``(I - Jh^+ Jh) k_null (q_posture - q)`` [V] to the voltage.
+
+The law's one implementation is :func:`voltarm.kernels.fuzzy.fuzzy_law`, given the measured task
+errors and Jacobian; the compiled tick :func:`~voltarm.kernels.fuzzy.fuzzy_tick` measures them
+with :func:`voltarm.kernels.task.measure_task` (position and pose tasks), and for joints the
+kernels do not know :meth:`FuzzyTaskSpaceController.step` measures them with Pinocchio and calls
+the same law.
 """
 
 from __future__ import annotations
@@ -30,14 +36,14 @@ from pydantic import Field, PositiveFloat, model_validator
 
 from voltarm.actuators import MotorBank
 from voltarm.control.base import Controller, ControllerParams, register
-from voltarm.control.common import task_kernel
+from voltarm.control.common import kernel_tree, task_kernel
 from voltarm.control.fuzzy import AdaptiveFuzzyEstimator
 from voltarm.errors import ConfigError
-from voltarm.kernels.fuzzy import FuzzyLog, FuzzyParams, FuzzyState, fuzzy_step
+from voltarm.kernels.fuzzy import FuzzyLog, FuzzyParams, FuzzyState, fuzzy_law_step, fuzzy_step
 from voltarm.kernels.loop import ControllerKernel
-from voltarm.kernels.rigid_body import KinematicTree, Tree
+from voltarm.kernels.rigid_body import Tree
 from voltarm.kernels.sensor import ideal_sensor
-from voltarm.robot import Robot, Task, damped_solve
+from voltarm.robot import Robot, Task
 from voltarm.validation import StrictModel
 
 FloatArray = np.ndarray
@@ -182,9 +188,6 @@ class FuzzyTaskSpaceController(Controller):
             initial_consequents=params.initial_consequents,
         )
         self._joint_premise = premise == "joint"
-        self._rhs = np.empty((m, 5 if self._joint_premise else 2))
-        self._premise = np.empty((n, 3))
-        self._eye_n = np.eye(n)
         # One tick's record; the telemetry is a view of its row 0 (the voltage is the output).
         self._log1 = self._new_log(1)
         self.telemetry = {
@@ -192,12 +195,12 @@ class FuzzyTaskSpaceController(Controller):
             for name, arr in self._log1._asdict().items()
             if name != "v_cmd"
         }
-        self._tree: Tree | None = None
-        self._params: FuzzyParams | None = None
         self._x1 = np.zeros(2 * n)  # the tick's inputs from step()
         self._path1 = np.zeros((3, 1, 3))
-        if compiled:
-            self._kernel_setup()
+        self._params = self._kernel_params()
+        #: The kinematics of the compiled tick (None: measured with Pinocchio, for joints the
+        #: kernels do not know, or ``compiled=False``).
+        self._tree: Tree | None = kernel_tree(robot) if compiled else None
         self.reset()
 
     def _new_log(self, ticks: int) -> FuzzyLog:
@@ -208,16 +211,12 @@ class FuzzyTaskSpaceController(Controller):
             np.zeros((ticks, n)), np.zeros((ticks, *self.estimator.ybar.shape)), np.zeros(ticks),
         )  # fmt: skip
 
-    def _kernel_setup(self) -> None:
-        """Model and parameters of :func:`voltarm.kernels.fuzzy.fuzzy_tick`; left
-        unset (Python path) for joints the kernels do not know."""
-        try:
-            self._tree = KinematicTree.from_pinocchio(self.robot.model).kernel()
-        except ValueError:
-            return
+    def _kernel_params(self) -> FuzzyParams:
+        """Parameters of :func:`voltarm.kernels.fuzzy.fuzzy_tick` and
+        :func:`~voltarm.kernels.fuzzy.fuzzy_law`."""
         p = self.params
         est = self.estimator
-        self._params = FuzzyParams(
+        return FuzzyParams(
             task=task_kernel(self.task, self.T),
             kp=float(p.kp),
             kd=float(p.kd),
@@ -245,8 +244,10 @@ class FuzzyTaskSpaceController(Controller):
 
     @property
     def compiled(self) -> bool:
-        """Whether the tick runs in the compiled kernel."""
-        return self._params is not None
+        """Whether the whole tick (kinematics too) runs in the compiled kernel; else the
+        kinematics come from Pinocchio and the law is the same compiled
+        :func:`~voltarm.kernels.fuzzy.fuzzy_law`."""
+        return self._tree is not None
 
     def reset(self) -> None:
         """Zero the previous task velocity and restore ``ybar(0)``."""
@@ -257,22 +258,18 @@ class FuzzyTaskSpaceController(Controller):
             ybar=self.estimator.ybar,
             q_null=np.zeros(self.n) if self._posture is None else self._posture.copy(),
         )
-        if self._params is not None:
-            self._params.task.R_desired[:] = self.task.R_desired
-        if self._tree is not None and self._params is not None:
-            self._tuples = tuple(map(tuple, (self._tree, self._params, self._state, self._log1)))
+        self._params.task.R_desired[:] = self.task.R_desired
+        parts = (self._params, self._state, self._log1)
+        self._law_tuples = tuple(map(tuple, parts))
+        if self._tree is not None:
+            self._tuples = tuple(map(tuple, (self._tree, *parts)))
 
     def compiled_tick(self, record: dict[str, FloatArray]) -> ControllerKernel | None:
         """The compiled tick, writing into the run's record (``v_cmd`` and the telemetry)."""
-        if self._tree is None or self._params is None:
+        if self._tree is None:
             return None
         log = FuzzyLog(**{name: record[name] for name in FuzzyLog._fields})
         return ControllerKernel(self._tree, self._params, self._state, log, ideal_sensor(self.n))
-
-    def _inverse(self, Jh: FloatArray, rhs: FloatArray) -> FloatArray:
-        if self.inverse == "exact":
-            return np.linalg.solve(Jh, rhs)
-        return damped_solve(Jh, rhs, self.params.damping)
 
     def step(
         self,
@@ -283,63 +280,26 @@ class FuzzyTaskSpaceController(Controller):
         v_d: FloatArray,
         a_d: FloatArray,
     ) -> FloatArray:
-        """Eq. 16 with the estimator, then the update of eq. 29. See the module docstring."""
-        if self._params is not None:
+        """Eq. 16 with the estimator, then the update of eq. 29 (see the module docstring):
+        the compiled tick, or Pinocchio's kinematics and the compiled law."""
+        if self._tree is not None:
             return self._compiled_step(q, qd, x_d, v_d, a_d)
-        p = self.params
-        st = self._state  # the same state as the compiled tick's
+        st, log, n = self._state, self._log1, self.n
         X, R, J = self.task.kinematics(q)
         V = J @ qd
-        if st.flags[0] > 0.5:  # first tick: A_0 = 0, and the posture defaults to q
-            A = np.zeros(self.m)
-            st.flags[0] = 0.0
-            if st.flags[1] > 0.5:
-                st.q_null[:] = q
-                st.flags[1] = 0.0
-        else:
-            A = (V - st.v_prev) / self.T
+        first = bool(st.flags[0] > 0.5)
+        A = np.zeros(self.m) if first else (V - st.v_prev) / self.T
         st.v_prev[:] = V
         e, ed, edd = self.task.errors(X, R, V, A, x_d, v_d, a_d)
-        a_ref = edd + A
-        pd = p.kd * ed + p.kp * e
-        rhs = self._rhs
-        rhs[:, 0] = a_ref + pd
-        rhs[:, 1] = edd + pd
-        if self._joint_premise:
-            rhs[:, 2] = e
-            rhs[:, 3] = ed
-            rhs[:, 4] = edd
-        Jh = p.jacobian_scale * J
-        sol = self._inverse(Jh, rhs)
-        premise = self._premise
-        if self._joint_premise:
-            premise[:] = sol[:, 2:5]
-        else:
-            premise[:, 0] = e
-            premise[:, 1] = ed
-            premise[:, 2] = edd
-        w = self.estimator.weights(premise)
-        f = self.estimator.output(w)
-        scale = self.voltage_scale
-        v = scale @ sol[:, 0] + f
-        if self._k_null > 0.0 or self._d_null > 0.0:
-            projector = self._eye_n - damped_solve(Jh, Jh, p.damping)
-            posture = self._k_null * (st.q_null - q)
-            if self._d_null > 0.0:
-                posture = posture - self._d_null * qd
-            v = v + scale @ (projector @ posture)
-        s = scale @ sol[:, 1]
-        tel = self.telemetry
-        tel["ybar"][:] = self.estimator.ybar
-        self.estimator.update(w, s)
-        tel["X"][:] = X
-        tel["e"][:] = e
-        tel["ed"][:] = ed
-        tel["edd"][:] = edd
-        tel["s"][:] = s
-        tel["f"][:] = f
-        tel["sigma_min"][...] = np.linalg.svd(J, compute_uv=False)[-1]
-        return v
+        log.X[0], log.e[0], log.ed[0], log.edd[0] = X, e, ed, edd
+        log.sigma_min[0] = np.linalg.svd(J, compute_uv=False)[-1]
+        x, path = self._x1, self._path1
+        x[:n] = q
+        x[n:] = qd
+        path[2, 0] = a_d
+        law: Any = fuzzy_law_step
+        law(x, np.ascontiguousarray(J), path, first, *self._law_tuples)
+        return log.v_cmd[0].copy()
 
     def _compiled_step(
         self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, a_d: FloatArray

@@ -7,23 +7,19 @@ With the task-space sliding variable ``sigma = ed + lam e`` and its joint-space 
     v = Jh^-1 (A_d + lam ed) + K sat(s / phi)
 
 ``K`` [V] is the uncertainty bound; ``phi`` the boundary layer (0: the discontinuous ``sign``,
-whose chattering then shows in the voltages).
+whose chattering then shows in the voltages); ``A_d = edd + A`` as measured.
 
-The law's one implementation is :func:`voltarm.kernels.laws.sliding_mode_tick` (position and
-pose tasks); :meth:`SlidingModeController.law` is the numpy path for joints the kernels do not
-know.
+The law's one implementation is :func:`voltarm.kernels.laws.sliding_mode_law` (position and
+pose tasks); both loops call it.
 """
 
 from __future__ import annotations
 
-import numpy as np
 from pydantic import Field, PositiveFloat
 
 from voltarm.control.base import ControllerParams, register
-from voltarm.control.common import TaskController, inverse
+from voltarm.control.common import FloatArray, TaskController
 from voltarm.kernels import laws
-
-FloatArray = np.ndarray
 
 
 class SlidingModeParams(ControllerParams):
@@ -48,15 +44,7 @@ class SlidingModeController(TaskController):
         prm = laws.SlidingModeParams(self._law(), float(p.lam), float(p.bound), float(p.boundary))
         return prm, self._task_state
 
-    def law(
-        self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, J: FloatArray,
-        e: FloatArray, ed: FloatArray, a_ref: FloatArray,
-    ) -> FloatArray:  # fmt: skip
-        """See the module docstring."""
-        p = self.params
-        rhs = np.stack([a_ref + p.lam * ed, ed + p.lam * e], axis=1)
-        sol = inverse(p.jacobian_scale * J, rhs, p.damping)
-        s = sol[:, 1]
-        self.telemetry["s"][:] = s
-        switch = np.sign(s) if p.boundary == 0.0 else np.clip(s / p.boundary, -1.0, 1.0)
-        return sol[:, 0] + p.bound * switch
+    def _measured_law(
+        self, x: FloatArray, J: FloatArray, A: FloatArray, x_d: FloatArray, v_d: FloatArray
+    ) -> None:
+        laws.sliding_mode_law(0, J, A, self._kernel_params, self._log1)

@@ -1,19 +1,17 @@
 """Baseline: the paper's task-space voltage law without the estimator,
-``v = Jh^-1 (A_d + kd ed + kp e)`` (eq. 16 with f = 0), with ``A_d = edd + A`` as measured.
+``v = Jh^-1 (A_d + kd ed + kp e)`` (eq. 16 with f = 0), with ``A_d = edd + A`` as measured
+(``A`` the backward-difference task acceleration, 0 at the first tick).
 
-The law's one implementation is :func:`voltarm.kernels.laws.task_pd_tick` (position and pose
-tasks); :meth:`TaskPDController.law` is the numpy path for joints the kernels do not know."""
+The law's one implementation is :func:`voltarm.kernels.laws.task_pd_law` (position and pose
+tasks); both loops call it."""
 
 from __future__ import annotations
 
-import numpy as np
 from pydantic import Field, PositiveFloat
 
 from voltarm.control.base import ControllerParams, register
-from voltarm.control.common import TaskController, inverse
+from voltarm.control.common import FloatArray, TaskController
 from voltarm.kernels import laws
-
-FloatArray = np.ndarray
 
 
 class TaskPDParams(ControllerParams):
@@ -35,10 +33,7 @@ class TaskPDController(TaskController):
         p = self.params
         return laws.TaskPDParams(self._law(), float(p.kp), float(p.kd)), self._task_state
 
-    def law(
-        self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, J: FloatArray,
-        e: FloatArray, ed: FloatArray, a_ref: FloatArray,
-    ) -> FloatArray:  # fmt: skip
-        """``v = Jh^-1 (A_d + kd ed + kp e)``."""
-        p = self.params
-        return inverse(p.jacobian_scale * J, a_ref + p.kd * ed + p.kp * e, p.damping)
+    def _measured_law(
+        self, x: FloatArray, J: FloatArray, A: FloatArray, x_d: FloatArray, v_d: FloatArray
+    ) -> None:
+        laws.task_pd_law(0, J, A, self._kernel_params, self._log1)

@@ -266,13 +266,30 @@ def fuzzy_tick(
     """
     n = tree.parent.shape[0]
     m = log.e.shape[1]
-    q = x[:n]
     first = st.flags[0] > 0.5
-    n_rhs = 5 if prm.joint_premise else 2
     J = np.empty((m, n))
     A = np.empty(m)
     pf = measure_task(k, x, X_d, V_d, A_d, tree, prm.task, st.v_prev, first, J, log.e[k],
                       log.ed[k], log.edd[k], A)  # fmt: skip
+    for a in range(3):
+        log.X[k, a] = pf[a]
+    log.sigma_min[k] = smallest_singular_value(J)
+    fuzzy_law(k, x, J, A_d, first, prm, st, log)
+
+
+@njit(cache=True, error_model="numpy")
+def fuzzy_law(
+    k: int, x: np.ndarray, J: np.ndarray, A_d: np.ndarray, first: bool, prm: FuzzyParams,
+    st: FuzzyState, log: FuzzyLog,
+) -> None:  # fmt: skip  # pragma: no cover - compiled
+    """The paper's law given tick k's measurement: the task errors in row k of ``log.e, ed,
+    edd``, the task Jacobian J (m, n, unscaled) at the measured ``x = [q, qd, ...]``, and the
+    desired acceleration ``A_d`` (row k). Writes ``v_cmd, s, f, ybar`` of row k and updates the
+    consequents (eq. 29); on the first tick (``first``) it takes the posture from q."""
+    n = J.shape[1]
+    m = J.shape[0]
+    q = x[:n]
+    n_rhs = 5 if prm.joint_premise else 2
     m_lin = prm.task.rows.shape[0]
     Jh = np.empty((m, n))
     rhs = np.empty((m, n_rhs))
@@ -359,9 +376,6 @@ def fuzzy_tick(
             for c in range(n):
                 acc += prm.vscale[i, c] * posture[c]
             log.v_cmd[k, i] += acc
-    for a in range(3):
-        log.X[k, a] = pf[a]
-    log.sigma_min[k] = smallest_singular_value(J)
 
 
 @njit(cache=True, error_model="numpy")
@@ -372,3 +386,18 @@ def fuzzy_step(
     plain tuples (cheaper to pass) and ``path`` stacks ``X_d, V_d, A_d`` as (3, 1, 3)."""
     fuzzy_tick(0, x, path[0], path[1], path[2], Tree(*tree), FuzzyParams(*prm),
                         FuzzyState(*st), FuzzyLog(*log))  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def fuzzy_law_step(
+    x: np.ndarray,
+    J: np.ndarray,
+    path: np.ndarray,
+    first: bool,
+    prm: tuple,
+    st: tuple,
+    log: tuple,
+) -> None:  # pragma: no cover - compiled
+    """:func:`fuzzy_law` at row 0, for a call from Python with a measurement from elsewhere
+    (Pinocchio, for joints the kernels do not know); the named tuples as plain tuples."""
+    fuzzy_law(0, x, J, path[2], first, FuzzyParams(*prm), FuzzyState(*st), FuzzyLog(*log))

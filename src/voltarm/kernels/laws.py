@@ -197,12 +197,10 @@ def _scaled(J: np.ndarray, scale: float) -> np.ndarray:  # pragma: no cover - co
 
 
 @njit(cache=True, error_model="numpy")
-def task_pd_tick(
-    k: int, x: np.ndarray, X_d: np.ndarray, V_d: np.ndarray, A_d: np.ndarray, tree: Tree,
-    prm: TaskPDParams, st: TaskState, log: TaskLog,
-) -> None:  # fmt: skip  # pragma: no cover - compiled
-    """``v = Jh^-1 (a_ref + kd ed + kp e)``, ``a_ref = edd + A``."""
-    J, A, _ = _measure(k, x, X_d, V_d, A_d, tree, prm.law, st, log)
+def task_pd_law(
+    k: int, J: np.ndarray, A: np.ndarray, prm: TaskPDParams, log: TaskLog
+) -> None:  # pragma: no cover - compiled
+    """``v = Jh^-1 (a_ref + kd ed + kp e)``, ``a_ref = edd + A``, from row k's errors."""
     m = A.shape[0]
     e, ed, edd = log.e[k], log.ed[k], log.edd[k]
     rhs = np.empty((m, 1))
@@ -214,12 +212,21 @@ def task_pd_tick(
 
 
 @njit(cache=True, error_model="numpy")
-def sliding_mode_tick(
+def task_pd_tick(
     k: int, x: np.ndarray, X_d: np.ndarray, V_d: np.ndarray, A_d: np.ndarray, tree: Tree,
-    prm: SlidingModeParams, st: TaskState, log: TaskLog,
+    prm: TaskPDParams, st: TaskState, log: TaskLog,
 ) -> None:  # fmt: skip  # pragma: no cover - compiled
-    """``s = Jh^-1 (ed + lam e)``, ``v = Jh^-1 (a_ref + lam ed) + K sat(s / phi)``."""
+    """The task measurement, then :func:`task_pd_law`."""
     J, A, _ = _measure(k, x, X_d, V_d, A_d, tree, prm.law, st, log)
+    task_pd_law(k, J, A, prm, log)
+
+
+@njit(cache=True, error_model="numpy")
+def sliding_mode_law(
+    k: int, J: np.ndarray, A: np.ndarray, prm: SlidingModeParams, log: TaskLog
+) -> None:  # pragma: no cover - compiled
+    """``s = Jh^-1 (ed + lam e)``, ``v = Jh^-1 (a_ref + lam ed) + K sat(s / phi)`` (``sign``
+    for phi = 0), from row k's errors; s goes to ``log.extra``."""
     m = A.shape[0]
     e, ed, edd = log.e[k], log.ed[k], log.edd[k]
     rhs = np.empty((m, 2))
@@ -232,6 +239,16 @@ def sliding_mode_tick(
         log.extra[k, i] = s
         sw = np.sign(s) if prm.boundary == 0.0 else min(max(s / prm.boundary, -1.0), 1.0)
         log.v_cmd[k, i] = sol[i, 0] + prm.bound * sw
+
+
+@njit(cache=True, error_model="numpy")
+def sliding_mode_tick(
+    k: int, x: np.ndarray, X_d: np.ndarray, V_d: np.ndarray, A_d: np.ndarray, tree: Tree,
+    prm: SlidingModeParams, st: TaskState, log: TaskLog,
+) -> None:  # fmt: skip  # pragma: no cover - compiled
+    """The task measurement, then :func:`sliding_mode_law`."""
+    J, A, _ = _measure(k, x, X_d, V_d, A_d, tree, prm.law, st, log)
+    sliding_mode_law(k, J, A, prm, log)
 
 
 @njit(cache=True, error_model="numpy")
@@ -286,18 +303,32 @@ def joint_pid_tick(
         step = _damped_apply(J, res, lam)
         for i in range(n):
             qk[i] = min(max(qk[i] + step[i, 0], prm.lower[i]), prm.upper[i])
-    st.warm[0] = 1.0
     _, J_d = _position_jacobian(qk, tree, task)
     v_task = np.empty((m, 1))
     for i in range(m):
         v_task[i, 0] = V_d[k, rows[i]]
-    exact = m == n and lam == 0.0
-    qd_d = _inverse_apply(J_d, v_task, exact, lam)
+    joint_pid_law(k, x, qk, J_d, v_task, prm, st, log)
+
+
+@njit(cache=True, error_model="numpy")
+def joint_pid_law(
+    k: int, x: np.ndarray, q_d: np.ndarray, J_d: np.ndarray, v_task: np.ndarray,
+    prm: JointPIDParams, st: JointPIDState, log: TaskLog,
+) -> None:  # fmt: skip  # pragma: no cover - compiled
+    """From the inverse kinematics' ``q_d``, the task Jacobian there and the desired task
+    velocity ``v_task`` (m, 1): ``qd_d = J_d^+ v_task`` and
+    ``v = kp (q_d - q) + ki integral + kd (qd_d - qd) + (Kb / r) qd_d``; ``q_d`` is kept (the
+    next warm start) and recorded in ``log.extra``."""
+    n = q_d.shape[0]
+    m = J_d.shape[0]
+    lam = prm.law.damping
+    qd_d = _inverse_apply(J_d, v_task, m == n and lam == 0.0, lam)
+    st.warm[0] = 1.0
     for i in range(n):
-        st.q_d[i] = qk[i]
-        err = qk[i] - x[i]
-        st.integral[i] += err * task.T
-        log.extra[k, i] = qk[i]
+        st.q_d[i] = q_d[i]
+        err = q_d[i] - x[i]
+        st.integral[i] += err * prm.law.task.T
+        log.extra[k, i] = q_d[i]
         log.v_cmd[k, i] = (
             prm.kp * err + prm.ki * st.integral[i] + prm.kd * (qd_d[i, 0] - x[n + i])
             + prm.kb_r[i] * qd_d[i, 0]
@@ -305,33 +336,55 @@ def joint_pid_tick(
 
 
 @njit(cache=True, error_model="numpy")
+def computed_voltage_reference(
+    k: int, J: np.ndarray, A: np.ndarray, bias: np.ndarray, prm: ComputedVoltageParams,
+    log: TaskLog,
+) -> np.ndarray:  # fmt: skip  # pragma: no cover - compiled
+    """``qdd_ref = J^+ (a_ref + kd ed + kp e - Jdot qd)`` from row k's errors and the task
+    point's bias acceleration ``Jdot qd`` (3,)."""
+    m = A.shape[0]
+    rows = prm.law.task.rows
+    e, ed, edd = log.e[k], log.ed[k], log.edd[k]
+    rhs = np.empty((m, 1))
+    for i in range(m):
+        rhs[i, 0] = (edd[i] + A[i]) + prm.kd * ed[i] + prm.kp * e[i] - bias[rows[i]]
+    return _inverse_apply(J, rhs, prm.law.exact, prm.law.damping)[:, 0].copy()
+
+
+@njit(cache=True, error_model="numpy")
+def computed_voltage_law(
+    k: int, x: np.ndarray, qdd: np.ndarray, tau: np.ndarray, prm: ComputedVoltageParams,
+    st: ComputedVoltageState, log: TaskLog,
+) -> None:  # fmt: skip  # pragma: no cover - compiled
+    """From ``qdd_ref`` and ``tau = D qdd_ref + C qd + G`` of the nominal model:
+    ``I_ref = (J/r qdd_ref + B/r qd + r tau) / Km``, ``v = R I_ref + L dI_ref/dt + Kb/r qd``
+    (``dI_ref/dt = 0`` at the first tick)."""
+    n = qdd.shape[0]
+    warm = st.warm[0] > 0.5
+    for i in range(n):
+        w = x[n + i]
+        current = (prm.j_r[i] * qdd[i] + prm.b_r[i] * w + prm.r[i] * tau[i]) / prm.km[i]
+        di = (current - st.i_prev[i]) / prm.law.task.T if warm else 0.0
+        st.i_prev[i] = current
+        log.v_cmd[k, i] = prm.res[i] * current + prm.ind[i] * di + prm.kb_r[i] * w
+    st.warm[0] = 1.0
+
+
+@njit(cache=True, error_model="numpy")
 def computed_voltage_tick(
     k: int, x: np.ndarray, X_d: np.ndarray, V_d: np.ndarray, A_d: np.ndarray, tree: Tree,
     prm: ComputedVoltageParams, st: ComputedVoltageState, log: TaskLog,
 ) -> None:  # fmt: skip  # pragma: no cover - compiled
-    """``qdd_ref = J^+ (a_ref + kd ed + kp e - Jdot qd)``, ``tau = rnea(q, qd, qdd_ref)``,
-    ``I_ref = (J/r qdd_ref + B/r qd + r tau) / Km``, ``v = R I_ref + L dI_ref/dt + Kb/r qd``."""
+    """The task measurement, ``Jdot qd`` and the inverse dynamics from the kernels, then
+    :func:`computed_voltage_reference` and :func:`computed_voltage_law`."""
     J, A, _ = _measure(k, x, X_d, V_d, A_d, tree, prm.law, st.task, log)
     n = tree.parent.shape[0]
-    m = A.shape[0]
     task = prm.law.task
     q = x[:n].copy()
     qd = x[n : 2 * n].copy()
     bias = bias_acceleration(q, qd, task.frame_joint, task.frame_pos, tree)
-    e, ed, edd = log.e[k], log.ed[k], log.edd[k]
-    rhs = np.empty((m, 1))
-    for i in range(m):
-        rhs[i, 0] = (edd[i] + A[i]) + prm.kd * ed[i] + prm.kp * e[i] - bias[task.rows[i]]
-    sol = _inverse_apply(J, rhs, prm.law.exact, prm.law.damping)
-    qdd = sol[:, 0].copy()
-    tau = rnea(q, qd, qdd, tree)
-    warm = st.warm[0] > 0.5
-    for i in range(n):
-        current = (prm.j_r[i] * qdd[i] + prm.b_r[i] * qd[i] + prm.r[i] * tau[i]) / prm.km[i]
-        di = (current - st.i_prev[i]) / task.T if warm else 0.0
-        st.i_prev[i] = current
-        log.v_cmd[k, i] = prm.res[i] * current + prm.ind[i] * di + prm.kb_r[i] * qd[i]
-    st.warm[0] = 1.0
+    qdd = computed_voltage_reference(k, J, A, bias, prm, log)
+    computed_voltage_law(k, x, qdd, rnea(q, qd, qdd, tree), prm, st, log)
 
 
 def controller_tick(k, x, X_d, V_d, A_d, tree, params, state, log):  # type: ignore[no-untyped-def]
