@@ -82,13 +82,18 @@ def _rk4_periods(x: np.ndarray, u: np.ndarray, h: float, sub: int, tree: Any, ci
     return y[0]
 
 
-@njit
-def _ticks(x: np.ndarray, path: Any, kernel: Any, count: int) -> None:
+def _tick_loop() -> Any:
+    """A compiled loop of controller ticks alone (built on first use: ``--shipped`` needs no
+    :mod:`voltarm.kernels.laws`, so the script also measures older checkouts)."""
     from voltarm.kernels.laws import controller_tick
 
-    for k in range(count):
-        controller_tick(k, x, path[0], path[1], path[2], kernel.tree, kernel.params,
-                        kernel.state, kernel.log)  # fmt: skip
+    @njit
+    def ticks(x: np.ndarray, path: Any, kernel: Any, count: int) -> None:
+        for k in range(count):
+            controller_tick(k, x, path[0], path[1], path[2], kernel.tree, kernel.params,
+                            kernel.state, kernel.log)  # fmt: skip
+
+    return ticks
 
 
 def _compiled_costs(exp: Experiment, x: np.ndarray, v: np.ndarray) -> tuple[float, float]:
@@ -109,6 +114,7 @@ def _compiled_costs(exp: Experiment, x: np.ndarray, v: np.ndarray) -> tuple[floa
     log1 = ctrl._new_log(count)  # type: ignore[attr-defined]
     kernel = ctrl.compiled_tick(dict(zip(names, log1, strict=True)))
     assert kernel is not None
+    _ticks = _tick_loop()
     _ticks(x, path, kernel, 2)
     ctrl.reset()
     start = time.perf_counter()
@@ -203,10 +209,17 @@ def bench(config: str, repeat: int) -> None:
     for label, us in rows:
         print(f"  {label:<44}{us:9.2f} us")
     times: dict[str, list[float]] = {"compiled": [], "python": [], "mujoco": []}
+    mujoco_loop = True
     for _ in range(repeat):  # alternate, same process
         times["compiled"].append(_loop(exp, arm))
         times["python"].append(_loop(exp, arm, compiled=False))
-        times["mujoco"].append(_loop(exp, MujocoArm(exp.robot, exp.motors, T, sub)))
+        if mujoco_loop:
+            try:
+                times["mujoco"].append(_loop(exp, MujocoArm(exp.robot, exp.motors, T, sub)))
+            except AttributeError as exc:  # simulate wants what the MuJoCo plant lacks
+                print(f"  (MuJoCo plant not runnable through simulate: {exc})")
+                mujoco_loop = False
+                del times["mujoco"]
     med = {name: statistics.median(values) for name, values in times.items()}
     labels = {
         "compiled": "voltarm, compiled loop (voltarm run)",
@@ -214,15 +227,18 @@ def bench(config: str, repeat: int) -> None:
         "mujoco": "MuJoCo plant, Python loop",
     }
     for name, label in labels.items():
+        if name not in med:
+            continue
         print(f"  loop    {label:<37}{med[name]:7.3f} s  ({cfg.duration / med[name]:5.1f} x real "
               f"time)   [{', '.join(f'{t:.3f}' for t in times[name])}]")  # fmt: skip
     floor = exp.ticks * (mj_c_us + tick_us) * 1e-6
     print(f"  floor   MuJoCo C plant + compiled tick, no loop: {floor:7.3f} s")
-    print(
-        f"  ratio   voltarm run / MuJoCo-plant loop = {med['compiled'] / med['mujoco']:.2f}; "
-        f"same Python loop: {med['python'] / med['mujoco']:.2f}; "
-        f"voltarm run / MuJoCo floor: {med['compiled'] / floor:.2f} (medians of {repeat})"
-    )
+    if "mujoco" in med:
+        print(
+            f"  ratio   voltarm run / MuJoCo-plant loop = {med['compiled'] / med['mujoco']:.2f}; "
+            f"same Python loop: {med['python'] / med['mujoco']:.2f}; "
+            f"voltarm run / MuJoCo floor: {med['compiled'] / floor:.2f} (medians of {repeat})"
+        )
     print(f"  agree   derivative (qdd, dI/dt) at 50 random states: max rel. diff "
           f"{_acceleration_agreement(exp, mj):.2e}")  # fmt: skip
     print(f"  agree   open loop, 2 s: max |q_voltarm - q_mujoco| = {_agreement(exp, mj):.2e} rad")

@@ -16,7 +16,6 @@ from voltarm.control.base import Controller, ControllerParams
 from voltarm.kernels.laws import TaskLaw, TaskLog, TaskState, tick_once
 from voltarm.kernels.loop import ControllerKernel
 from voltarm.kernels.rigid_body import KinematicTree, Tree
-from voltarm.kernels.sensor import ideal_sensor
 from voltarm.kernels.task import TaskKernel
 from voltarm.robot import Robot, Task
 
@@ -166,7 +165,7 @@ class TaskController(Controller):
         log = TaskLog(record["v_cmd"], record["X"], record["e"], record["ed"], record["edd"],
                       record["sigma_min"], extra)  # fmt: skip
         return ControllerKernel(self._tree, self._kernel_params, self._kernel_state, log,
-                                ideal_sensor(self.n))  # fmt: skip
+                                None)  # fmt: skip
 
     def step(
         self, t: float, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,

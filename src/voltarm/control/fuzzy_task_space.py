@@ -42,7 +42,6 @@ from voltarm.errors import ConfigError
 from voltarm.kernels.fuzzy import FuzzyLog, FuzzyParams, FuzzyState, fuzzy_law_step, fuzzy_step
 from voltarm.kernels.loop import ControllerKernel
 from voltarm.kernels.rigid_body import Tree
-from voltarm.kernels.sensor import ideal_sensor
 from voltarm.robot import Robot, Task
 from voltarm.validation import StrictModel
 
@@ -269,7 +268,7 @@ class FuzzyTaskSpaceController(Controller):
         if self._tree is None:
             return None
         log = FuzzyLog(**{name: record[name] for name in FuzzyLog._fields})
-        return ControllerKernel(self._tree, self._params, self._state, log, ideal_sensor(self.n))
+        return ControllerKernel(self._tree, self._params, self._state, log, None)
 
     def step(
         self,

@@ -17,7 +17,7 @@ from numba import njit
 
 from voltarm.kernels.laws import controller_tick
 from voltarm.kernels.rigid_body import Circuit, Tree, Workspace, amplifier_into, period_into
-from voltarm.kernels.sensor import SensorKernel, sense
+from voltarm.kernels.sensor import SensorKernel, measured
 
 OK = 0
 #: The plant state became non-finite.
@@ -34,14 +34,15 @@ class ControllerKernel(NamedTuple):
     """A compiled controller: its kinematic model, parameters, state, record and sensor.
 
     The type of ``params`` picks the law (:func:`voltarm.kernels.laws.controller_tick`); the
-    record has at least ``v_cmd`` (N, n) and ``sigma_min`` (N,).
+    record has at least ``v_cmd`` (N, n) and ``sigma_min`` (N,). ``sensor`` None: the ideal
+    sensor (the loop is then compiled without the sensor's code).
     """
 
     tree: Tree
     params: Any
     state: Any
     log: Any
-    sensor: SensorKernel
+    sensor: SensorKernel | None
 
 
 class PlantKernel(NamedTuple):
@@ -108,7 +109,7 @@ def closed_loop(
             record.q[k, i] = x[i]
             record.qd[k, i] = x[n + i]
             record.current[k, i] = x[2 * n + i]
-        xm = sense(x, n, ctrl.sensor) if ctrl.sensor.active else x
+        xm = measured(x, n, ctrl.sensor)
         controller_tick(k, xm, path.X_d, path.V_d, path.A_d, ctrl.tree, ctrl.params,
                         ctrl.state, log)  # fmt: skip
         applied = record.v[k]

@@ -11,7 +11,8 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 
 class SensorKernel(NamedTuple):
@@ -66,7 +67,15 @@ def sense(x: np.ndarray, n: int, sk: SensorKernel) -> np.ndarray:  # pragma: no 
     return sk.out
 
 
-def ideal_sensor(n: int) -> SensorKernel:
-    """The ideal sensor of n joints."""
-    return SensorKernel(False, 0.0, 0.0, 0.0, 0, np.zeros((1, 2 * n)), np.zeros(1, np.int64),
-                        np.zeros(2 * n), np.random.default_rng(0))  # fmt: skip
+def measured(x: np.ndarray, n: int, sensor: SensorKernel | None) -> np.ndarray:
+    """What the controller measures of x (compiled code only): x itself for the ideal sensor
+    (None), else :func:`sense`; chosen when the caller is compiled, so that a loop with the
+    ideal sensor does not compile the sensor's code."""
+    raise NotImplementedError("measured is called from compiled code")
+
+
+@overload(measured, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
+def _measured(x, n, sensor):  # type: ignore[no-untyped-def]
+    if isinstance(sensor, types.NoneType):
+        return lambda x, n, sensor: x
+    return lambda x, n, sensor: sense(x, n, sensor)
