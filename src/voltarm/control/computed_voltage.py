@@ -7,6 +7,12 @@ motor model to a voltage (exact when the model is exact):
     tau     = D(q) qdd_ref + C(q, qd) qd + G(q)                       (eq. 1)
     I_ref   = (J_m qdd_ref / r + B qd / r + r tau) / Km                (eqs. 2-3, 5)
     v       = R I_ref + L (I_ref - I_ref,prev) / T + Kb qd / r         (eq. 4)
+
+(``A_d = edd + A`` as measured; ``I_ref,prev = I_ref`` at the first tick). The law's one
+implementation is :func:`voltarm.kernels.laws.computed_voltage_reference` and
+:func:`~voltarm.kernels.laws.computed_voltage_law`; ``Jdot qd`` and ``tau`` come from the
+kernels (:mod:`voltarm.kernels.dynamics`) in the compiled tick, from Pinocchio otherwise.
+Position tasks only.
 """
 
 from __future__ import annotations
@@ -17,10 +23,9 @@ import numpy as np
 from pydantic import Field, PositiveFloat
 
 from voltarm.control.base import ControllerParams, register
-from voltarm.control.common import TaskController, inverse
+from voltarm.control.common import FloatArray, TaskController
 from voltarm.errors import ConfigError
-
-FloatArray = np.ndarray
+from voltarm.kernels import laws
 
 
 class ComputedVoltageParams(ControllerParams):
@@ -40,29 +45,32 @@ class ComputedVoltageController(TaskController):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
+        self.reset()
+
+    def _kernel(self) -> tuple[laws.ComputedVoltageParams, laws.ComputedVoltageState]:
         if self.task.kind != "position":
             raise ConfigError("controller.type computed_voltage supports position tasks only")
-        m = self.motors
-        self._Jr, self._Br, self._r = m.J / m.r, m.B / m.r, np.array(m.r)
-        self._R, self._L, self._Kb_r, self._Km = np.array(m.R), np.array(m.L), m.Kb / m.r, m.Km
-        self.reset()
+        p, m = self.params, self.motors
+        r = np.asarray(m.r, dtype=float)
+        motor = (np.asarray(m.J) / r, np.asarray(m.B) / r, r, m.Km, m.R, m.L,
+                 np.asarray(m.Kb) / r)  # fmt: skip
+        prm = laws.ComputedVoltageParams(self._law(), float(p.kp), float(p.kd),
+                                         *(np.array(a, dtype=float) for a in motor))  # fmt: skip
+        state = laws.ComputedVoltageState(self._task_state, np.zeros(1), np.zeros(self.n))
+        return prm, state
 
     def reset(self) -> None:
         """Forget the previous task velocity and current reference."""
         super().reset()
-        self._i_prev: FloatArray | None = None
+        self._kernel_state.warm[0] = 0.0
+        self._kernel_state.i_prev[:] = 0.0
 
-    def law(
-        self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, J: FloatArray,
-        e: FloatArray, ed: FloatArray, a_ref: FloatArray,
-    ) -> FloatArray:  # fmt: skip
-        """See the module docstring."""
-        p = self.params
-        robot = self.robot
-        bias = robot.task_bias_acceleration(q, qd)[self.task.rows]
-        qdd_ref = inverse(J, a_ref + p.kd * ed + p.kp * e - bias, p.damping)
-        tau = robot.mass_matrix(q) @ qdd_ref + robot.coriolis(q, qd) + robot.gravity(q)
-        current = (self._Jr * qdd_ref + self._Br * qd + self._r * tau) / self._Km
-        di = 0.0 if self._i_prev is None else (current - self._i_prev) / self.T
-        self._i_prev = current
-        return self._R * current + self._L * di + self._Kb_r * qd
+    def _measured_law(
+        self, x: FloatArray, J: FloatArray, A: FloatArray, x_d: FloatArray, v_d: FloatArray
+    ) -> None:
+        robot, n, prm = self.robot, self.n, self._kernel_params
+        q, qd = x[:n].copy(), x[n:].copy()
+        bias = robot.task_bias_acceleration(q, qd)
+        qdd = laws.computed_voltage_reference(0, J, A, bias, prm, self._log1)
+        tau = robot.mass_matrix(q) @ qdd + robot.coriolis(q, qd) + robot.gravity(q)
+        laws.computed_voltage_law(0, x, qdd, tau, prm, self._kernel_state, self._log1)

@@ -1,10 +1,10 @@
-"""The compiled tick of the paper's controller for position tasks (numba).
+"""The compiled tick of the paper's controller (numba), for position and pose tasks.
 
-:class:`voltarm.control.FuzzyTaskSpaceController` calls :func:`fuzzy_position_tick` when its task
-is a position task (all or some of x, y, z); it computes exactly what the controller's Python
-path computes (eqs. 16, 23, 24, 29, the damped least-squares inverse and the null-space term), in
-one compiled call. The compiled closed loop (:mod:`voltarm.kernels.loop`) calls the same
-function at every tick. The tests compare it with the Python path.
+:class:`voltarm.control.FuzzyTaskSpaceController` calls :func:`fuzzy_tick` (eqs. 16, 23, 24,
+29, the damped least-squares inverse, the voltage scale ``Sigma`` and the null-space term), in
+one compiled call; the task measurement is :func:`voltarm.kernels.task.measure_task`. The
+compiled closed loop (:mod:`voltarm.kernels.loop`) calls the same function at every tick. The
+tests compare it with the Python path.
 
 The parameters, the controller's state and the per-tick record travel as named tuples
 (:class:`FuzzyParams`, :class:`FuzzyState`, :class:`FuzzyLog`); the tick writes row k of every
@@ -18,18 +18,17 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from voltarm.kernels.rigid_body import Tree, frame_kinematics
+from voltarm.kernels.rigid_body import Tree
+from voltarm.kernels.task import TaskKernel, measure_task
+
+__all__ = ["TaskKernel", "measure_task"]
 
 
 class FuzzyParams(NamedTuple):
     """Constant parameters of the tick.
 
     Attributes:
-        rows: The task rows of the 6-row frame Jacobian (linear rows 0-2), (m,) int.
-        frame_joint: Kernel index of the joint that carries the task frame (-1: the world).
-        frame_rot: Rotation of the task frame in its joint frame, (3, 3).
-        frame_pos: Position of the task frame in its joint frame, (3,) [m].
-        T: Sampling period [s].
+        task: The task (position or pose) and the sampling period.
         kp: Position gain [1/s^2].
         kd: Velocity gain [1/s].
         scale: ``jacobian_scale`` (``Jh = scale J``).
@@ -45,11 +44,7 @@ class FuzzyParams(NamedTuple):
         vscale: The voltage scale ``Sigma`` [V s^2/rad] (the identity in the paper's law), (n, n).
     """
 
-    rows: np.ndarray
-    frame_joint: int
-    frame_rot: np.ndarray
-    frame_pos: np.ndarray
-    T: float
+    task: TaskKernel
     kp: float
     kd: float
     scale: float
@@ -248,7 +243,7 @@ def smallest_singular_value(J: np.ndarray) -> float:  # pragma: no cover - compi
 
 
 @njit(cache=True, error_model="numpy")
-def fuzzy_position_tick(
+def fuzzy_tick(
     k: int,
     x: np.ndarray,
     X_d: np.ndarray,
@@ -270,33 +265,42 @@ def fuzzy_position_tick(
         log: The record; row k of each array is written.
     """
     n = tree.parent.shape[0]
-    rows = prm.rows
-    m = rows.shape[0]
-    q = x[:n]
-    pf, _, J6 = frame_kinematics(q, prm.frame_joint, prm.frame_rot, prm.frame_pos, tree)
+    m = log.e.shape[1]
     first = st.flags[0] > 0.5
-    n_rhs = 5 if prm.joint_premise else 2
     J = np.empty((m, n))
+    A = np.empty(m)
+    pf = measure_task(k, x, X_d, V_d, A_d, tree, prm.task, st.v_prev, first, J, log.e[k],
+                      log.ed[k], log.edd[k], A)  # fmt: skip
+    for a in range(3):
+        log.X[k, a] = pf[a]
+    log.sigma_min[k] = smallest_singular_value(J)
+    fuzzy_law(k, x, J, A_d, first, prm, st, log)
+
+
+@njit(cache=True, error_model="numpy")
+def fuzzy_law(
+    k: int, x: np.ndarray, J: np.ndarray, A_d: np.ndarray, first: bool, prm: FuzzyParams,
+    st: FuzzyState, log: FuzzyLog,
+) -> None:  # fmt: skip  # pragma: no cover - compiled
+    """The paper's law given tick k's measurement: the task errors in row k of ``log.e, ed,
+    edd``, the task Jacobian J (m, n, unscaled) at the measured ``x = [q, qd, ...]``, and the
+    desired acceleration ``A_d`` (row k). Writes ``v_cmd, s, f, ybar`` of row k and updates the
+    consequents (eq. 29); on the first tick (``first``) it takes the posture from q."""
+    n = J.shape[1]
+    m = J.shape[0]
+    q = x[:n]
+    n_rhs = 5 if prm.joint_premise else 2
+    m_lin = prm.task.rows.shape[0]
     Jh = np.empty((m, n))
     rhs = np.empty((m, n_rhs))
     kp, kd = prm.kp, prm.kd
     for i in range(m):
-        r = rows[i]
-        V = 0.0
         for c in range(n):
-            J[i, c] = J6[r, c]
-            Jh[i, c] = prm.scale * J6[r, c]
-            V += J6[r, c] * x[n + c]
-        A = 0.0 if first else (V - st.v_prev[i]) / prm.T
-        st.v_prev[i] = V
-        e = X_d[k, r] - pf[r]
-        ed = V_d[k, r] - V
-        edd = A_d[k, r] - A
-        log.e[k, i] = e
-        log.ed[k, i] = ed
-        log.edd[k, i] = edd
+            Jh[i, c] = prm.scale * J[i, c]
+        e, ed, edd = log.e[k, i], log.ed[k, i], log.edd[k, i]
         pd = kd * ed + kp * e
-        rhs[i, 0] = A_d[k, r] + pd
+        a_des = A_d[k, prm.task.rows[i]] if i < m_lin else 0.0
+        rhs[i, 0] = a_des + pd
         rhs[i, 1] = edd + pd
         if prm.joint_premise:
             rhs[i, 2] = e
@@ -372,16 +376,28 @@ def fuzzy_position_tick(
             for c in range(n):
                 acc += prm.vscale[i, c] * posture[c]
             log.v_cmd[k, i] += acc
-    for a in range(3):
-        log.X[k, a] = pf[a]
-    log.sigma_min[k] = smallest_singular_value(J)
 
 
 @njit(cache=True, error_model="numpy")
 def fuzzy_step(
     x: np.ndarray, path: np.ndarray, tree: tuple, prm: tuple, st: tuple, log: tuple
 ) -> None:  # pragma: no cover - compiled
-    """:func:`fuzzy_position_tick` at row 0, for a call from Python: the named tuples come as
+    """:func:`fuzzy_tick` at row 0, for a call from Python: the named tuples come as
     plain tuples (cheaper to pass) and ``path`` stacks ``X_d, V_d, A_d`` as (3, 1, 3)."""
-    fuzzy_position_tick(0, x, path[0], path[1], path[2], Tree(*tree), FuzzyParams(*prm),
+    fuzzy_tick(0, x, path[0], path[1], path[2], Tree(*tree), FuzzyParams(*prm),
                         FuzzyState(*st), FuzzyLog(*log))  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def fuzzy_law_step(
+    x: np.ndarray,
+    J: np.ndarray,
+    path: np.ndarray,
+    first: bool,
+    prm: tuple,
+    st: tuple,
+    log: tuple,
+) -> None:  # pragma: no cover - compiled
+    """:func:`fuzzy_law` at row 0, for a call from Python with a measurement from elsewhere
+    (Pinocchio, for joints the kernels do not know); the named tuples as plain tuples."""
+    fuzzy_law(0, x, J, path[2], first, FuzzyParams(*prm), FuzzyState(*st), FuzzyLog(*log))

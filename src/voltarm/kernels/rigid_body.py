@@ -92,11 +92,6 @@ class Drive(NamedTuple):
     fc: np.ndarray
 
 
-#: The former name of :class:`Drive` (it holds friction as well as the circuit), kept while
-#: :mod:`voltarm.kernels.loop` imports it.
-Circuit = Drive
-
-
 class Workspace(NamedTuple):
     """Scratch arrays of the ABA and RK4 kernels for n joints (see :func:`workspace`)."""
 
@@ -713,11 +708,6 @@ def advance_period_into(
         if y[k] < lower[k] - LIMIT_TOLERANCE or y[k] > upper[k] + LIMIT_TOLERANCE:
             return _JOINT_LIMIT
     return _OK
-
-
-#: The former name of :func:`advance_period_into`, kept while :mod:`voltarm.kernels.loop`
-#: imports it.
-period_into = advance_period_into
 
 
 @njit(cache=True, error_model="numpy")

@@ -176,12 +176,6 @@ def stop_error(
     return SimulationError(f"the run stopped at t = {k * T:.6g} s with status {status}")
 
 
-def sensor_allows_compiled_loop(measure: Callable[..., Any] | None) -> bool:
-    """Whether the compiled loop can run with the sensor: only an ideal one (no noise,
-    quantisation or delay: ``measure`` is None), which is all the compiled loop models."""
-    return measure is None
-
-
 @dataclass
 class _Cursor:
     """Where a run is: the tick being computed."""
@@ -387,9 +381,9 @@ def simulate(
 ) -> SimResult:
     """Run the closed loop and record every signal at every tick.
 
-    When the plant is a :class:`~voltarm.plants.CompiledPlant`, the sensor is ideal
-    (:func:`sensor_allows_compiled_loop`) and the controller offers a compiled tick
-    (:meth:`Controller.compiled_tick`), the ticks run in
+    When the plant is a :class:`~voltarm.plants.CompiledPlant` and the controller offers a
+    compiled tick (:meth:`Controller.compiled_tick`; the sensor, ideal or not, is compiled in
+    :mod:`voltarm.kernels.sensor`), the ticks run in
     :func:`voltarm.kernels.loop.closed_loop`; otherwise in Python. Either way they run in chunks
     between the callbacks, and both give the same record (the tests compare them).
 
@@ -485,8 +479,8 @@ def simulate(
         return SimResult(np.arange(0, k_done, r)[:m] * T, signals, ticks.x.copy(), info)
 
     kernel = None
-    if compiled and isinstance(plant, CompiledPlant) and sensor_allows_compiled_loop(measure):
-        kernel = controller.compiled_tick(seg)
+    if compiled and isinstance(plant, CompiledPlant):
+        kernel = compiled_loop.with_sensor(controller.compiled_tick(seg), sensor)
     base_meta["loop"] = "python" if kernel is None else "compiled"
     description = plant.description.meta()
     base_meta["plant_backend"] = description["plant_backend"]
