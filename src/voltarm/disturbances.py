@@ -12,6 +12,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from voltarm.errors import ParameterError
+
 FloatArray = np.ndarray
 
 
@@ -30,7 +32,7 @@ class Disturbance(ABC):
         self.n = int(n)
         idx = np.arange(n) if motors is None else np.asarray(list(motors), dtype=int)
         if idx.size == 0 or np.any(idx < 0) or np.any(idx >= n):
-            raise ValueError(f"disturbance motors {list(idx)} must be indices in [0, {n})")
+            raise ParameterError(f"disturbance motors {list(idx)} must be indices in [0, {n})")
         self.mask = np.zeros(n)
         amp = np.broadcast_to(np.asarray(amplitude, dtype=float), idx.shape)
         self.mask[idx] = amp
@@ -73,7 +75,7 @@ class PulseTrain(ProfileDisturbance):
     ) -> None:
         super().__init__(n, motors, amplitude)
         if not period > 0 or not 0 < width <= 1 or delay < 0:
-            raise ValueError("pulse train needs period > 0, 0 < width <= 1, delay >= 0")
+            raise ParameterError("pulse train needs period > 0, 0 < width <= 1, delay >= 0")
         self.period = float(period)
         self.width = float(width)
         self.delay = float(delay)
@@ -113,7 +115,7 @@ class Sine(ProfileDisturbance):
     ) -> None:
         super().__init__(n, motors, amplitude)
         if not frequency > 0:
-            raise ValueError("sine frequency must be > 0 [Hz]")
+            raise ParameterError("sine frequency must be > 0 [Hz]")
         self.frequency = float(frequency)
         self.phase = float(phase)
 

@@ -181,3 +181,8 @@ class UnstableLoopError(VoltarmError):
 
 class TuneError(VoltarmError):
     """A tuning cannot go on: e.g. its folder holds the study of a different problem."""
+
+
+class ParameterError(VoltarmError, ValueError):
+    """A library object was given a value out of its range (said in API terms; the config layer
+    adds the YAML key). Also a ``ValueError``, as Python's convention for a bad argument."""

@@ -25,6 +25,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from voltarm.errors import ParameterError
+
 FloatArray = np.ndarray
 
 
@@ -53,11 +55,13 @@ class AdaptiveFuzzyEstimator:
         c = np.asarray(centers, dtype=float)
         sigma = np.asarray(widths, dtype=float)
         if c.ndim != 1 or c.shape != sigma.shape or c.size == 0:
-            raise ValueError(f"centers {c.shape} and widths {sigma.shape} must be equal 1-D shapes")
+            raise ParameterError(
+                f"centers {c.shape} and widths {sigma.shape} must be equal 1-D shapes"
+            )
         if np.any(c <= 0) or np.any(sigma <= 0) or not np.all(np.isfinite([*c, *sigma])):
-            raise ValueError("membership centers and widths must be positive and finite")
+            raise ParameterError("membership centers and widths must be positive and finite")
         if alpha < 0 or not np.isfinite(alpha):
-            raise ValueError(f"alpha must be >= 0, got {alpha}")
+            raise ParameterError(f"alpha must be >= 0, got {alpha}")
         self.n = int(n_outputs)
         self.k = int(c.size)
         self.n_rules = 2**self.k

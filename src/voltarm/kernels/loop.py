@@ -72,8 +72,9 @@ class PlantKernel(NamedTuple):
     sigma_limit: float
 
 
-class Path(NamedTuple):
-    """Desired task position, velocity, acceleration (N, 3) and disturbance voltage (N, n)."""
+class Reference(NamedTuple):
+    """What the loop is given per tick: the desired task position, velocity and acceleration
+    (N, 3) and the disturbance voltage (N, n)."""
 
     X_d: np.ndarray
     V_d: np.ndarray
@@ -96,7 +97,7 @@ def closed_loop(
     k0: int,
     k1: int,
     x: np.ndarray,
-    path: Path,
+    path: Reference,
     plant: PlantKernel,
     ws: Workspace,
     ctrl: ControllerKernel,

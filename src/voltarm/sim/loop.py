@@ -292,7 +292,7 @@ class _CompiledTicks:
         self, k_first: int, path: tuple[FloatArray, FloatArray, FloatArray, FloatArray]
     ) -> None:
         """The segment's desired path and disturbance (its rows are ticks ``k_first + j``)."""
-        self.refs = compiled_loop.Path(*(np.ascontiguousarray(a, dtype=float) for a in path))
+        self.refs = compiled_loop.Reference(*(np.ascontiguousarray(a, dtype=float) for a in path))
 
     def sigma(self, j: int) -> float:
         """The smallest singular value at the stopped row."""
