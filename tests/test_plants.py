@@ -129,7 +129,8 @@ def test_both_plants_stop_with_the_same_message() -> None:
 
 
 def test_the_mujoco_plant_runs_through_the_protocol() -> None:
-    pytest.importorskip("mujoco")
+    import mujoco  # noqa: F401  (a test dependency: the bench's third plant is tested, not skipped)
+
     sys.path.insert(0, str(ROOT / "bench"))
     try:
         from mujoco_plant import MujocoArm
