@@ -19,16 +19,20 @@ def _sources_digest() -> str:
 
     Numba invalidates a cached kernel when its own file changes, not when a kernel it calls
     (in another file) does: ``closed_loop`` in ``loop.py`` would keep the code of an edited
-    ``rigid_body.py``. A cache folder per version of the kernels' sources avoids that.
+    ``rigid_body.py``. A cache folder per version of the kernels' sources avoids that; the
+    status codes the kernels compile in (``voltarm/status.py``) count as a source too.
     """
     import hashlib
 
     digest = hashlib.sha256()
     folder = os.path.dirname(os.path.abspath(__file__))
-    for name in sorted(os.listdir(folder)):
-        if name.endswith(".py"):
-            with open(os.path.join(folder, name), "rb") as fh:
-                digest.update(name.encode() + b"\0" + fh.read())
+    files = [
+        os.path.join(folder, name) for name in sorted(os.listdir(folder)) if name.endswith(".py")
+    ]
+    files.append(os.path.join(os.path.dirname(folder), "status.py"))
+    for path in files:
+        with open(path, "rb") as fh:
+            digest.update(os.path.basename(path).encode() + b"\0" + fh.read())
     return digest.hexdigest()[:16]
 
 
