@@ -10,6 +10,7 @@ The kernels' types do not depend on the arm, so one small experiment covers ever
 
 from __future__ import annotations
 
+import contextlib
 import tempfile
 import time
 from collections.abc import Callable
@@ -95,8 +96,8 @@ def compile_before_workers(
     if kernels_cached():
         return
     log("compiling the simulation kernels once, before the workers start (first run only)")
-    try:
+    # a point the sweep will refuse, or whose run stops, compiles nothing more: its error is
+    # recorded by the sweep itself, so it is not raised here
+    with contextlib.suppress(VoltarmError):
         exp = Experiment.build(load_config(config, updates={**updates, "duration": 0.005}))
         exp.run()
-    except VoltarmError:
-        pass
