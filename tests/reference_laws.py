@@ -119,7 +119,9 @@ class ComputedVoltageReference(_Baseline, ComputedVoltageController):
 
 class FuzzyReference(FuzzyTaskSpaceController):
     """Eqs. 16, 23, 24, 29 with the damped least-squares inverse, the voltage scale and the
-    null-space term, with numpy and the estimator's own numpy methods."""
+    null-space term, with numpy and the estimator's own numpy methods; with ``anti_windup`` a
+    motor commanded at or beyond its limit does not adapt in the direction that drives it
+    further, and every consequent is then kept within ``±v_max``."""
 
     def step(self, t: float, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
              a_d: FloatArray) -> FloatArray:  # fmt: skip
@@ -161,7 +163,16 @@ class FuzzyReference(FuzzyTaskSpaceController):
         s = scale @ sol[:, 1]
         tel = self.telemetry
         tel["ybar"][:] = self.estimator.ybar
-        self.estimator.update(w, s)
+        if p.anti_windup_on:  # conditional integration into saturation, then the projection
+            v_max = np.asarray(self.motors.v_max, dtype=float)
+            winding = ((v >= v_max) & (s > 0)) | ((v <= -v_max) & (s < 0))
+            before = self.estimator.ybar.copy()
+            self.estimator.update(w, s)
+            self.estimator.ybar[winding] = before[winding]
+            np.clip(self.estimator.ybar, -v_max[:, None], v_max[:, None],
+                    out=self.estimator.ybar)  # fmt: skip
+        else:
+            self.estimator.update(w, s)
         tel["X"][:] = X
         tel["e"][:] = e
         tel["ed"][:] = ed

@@ -100,9 +100,14 @@ def test_a_joint_limit_stops_both_loops_at_the_same_tick() -> None:
 
 
 def test_an_unstable_integration_stops_both_loops_with_a_non_finite_state() -> None:
-    # L / 1e6 makes the current's time constant 3 ns, far below the 0.25 ms RK4 step.
-    overrides = ["duration=0.1", "uncertainty.motor_scale={L: 1e-6}"]
-    exp = Experiment.build(load_config(CONFIGS / "scara_sim1.yaml", overrides))
+    # L / 1e6 makes the current's time constant 3 ns, far below the 0.25 ms RK4 step: an
+    # experiment refuses it before the run (voltarm.sim.step_size, tests/test_step_size.py), so
+    # the plant is swapped in after the build to see what the loops do with it.
+    from voltarm.plants import ElectricArm
+    from voltarm.uncertainty import perturbed_motors
+
+    exp = Experiment.build(load_config(CONFIGS / "scara_sim1.yaml", ["duration=0.1"]))
+    exp.arm = ElectricArm(exp.robot, perturbed_motors(exp.motors, {"L": 1e-6}))
     partial = _same_failure(_runs(exp), NonFiniteStateError)
     assert "the plant state became non-finite at t = " in partial.meta["error"]
     assert "q[joint1]" in partial.meta["error"]  # every entry, listed by name

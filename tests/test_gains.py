@@ -262,7 +262,10 @@ def test_linearised_plant_has_the_motor_circuit_and_a_zoh_discretisation() -> No
 
 CHECK_CASES = [
     ("paper, Sim 1", SIM1, {}, "stable", "completed"),
+    # kd 200 asks 48.9 V of joint 2 at the first tick (v_max 40 V): a start in saturation
     ("kd = 200, no adaptation", SIM1, {"controller.kd": 200.0, "controller.alpha": 0.0},
+     "at risk", "completed"),
+    ("kd = 150, no adaptation", SIM1, {"controller.kd": 150.0, "controller.alpha": 0.0},
      "stable", "completed"),
     ("kd = 300, no adaptation", SIM1, {"controller.kd": 300.0, "controller.alpha": 0.0},
      "unstable", "diverged"),

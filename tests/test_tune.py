@@ -211,7 +211,7 @@ def test_param_specs_and_defaults() -> None:
     assert [s.text for s in specs] == [
         "controller.kp=38.8:3880:log",
         "controller.kd=10.8:1080:log",
-        "controller.alpha=0.001:1:log:zero",
+        "controller.alpha=0.0285:2:log:zero",  # a decade each side of 0.285, below 2
     ]
     pd = default_params(load_config(SIM1, ["controller={type: task_pd}"]))
     assert [s.key for s in pd] == ["controller.kp", "controller.kd"]  # no alpha in task_pd

@@ -328,8 +328,12 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     )  # fmt: skip
     print(format_result(result))
     print(f"tune folder: {result.folder}")
-    if result.best is not None:
-        print(f"tuned experiment: {result.folder / 'tuned.yaml'}")
+    if result.best is None:
+        from voltarm.tune import failure_summary
+
+        print(f"voltarm: error: {failure_summary(result)}", file=sys.stderr)
+        return EXIT_DIVERGED
+    print(f"tuned experiment: {result.folder / 'tuned.yaml'}")
     return 0
 
 

@@ -10,7 +10,10 @@ import pinocchio as pin
 
 from voltarm.actuators import MotorBank
 from voltarm.actuators.dc_motor import PARAMETERS
-from voltarm.analysis.stability import LoopGains, StabilityReport, check_loop
+from voltarm.analysis.assess import CheckInputs, SensorModel, StabilityReport, assess
+from voltarm.analysis.loop_model import LoopGains
+from voltarm.analysis.posture import LIMIT_MARGIN
+from voltarm.analysis.rehearsal import rehearse
 from voltarm.config import LoadedConfig
 from voltarm.config.schema import (
     CircleSection,
@@ -28,6 +31,7 @@ from voltarm.config.schema import (
 from voltarm.control import Controller, make_controller
 from voltarm.control.design import AutoGains, resolve_gains
 from voltarm.control.fuzzy_task_space import FuzzyTaskSpaceController, FuzzyTaskSpaceParams
+from voltarm.control.null_space import keep_null_space_inside
 from voltarm.disturbances import Disturbance, Noise, PulseTrain, Sine, Step
 from voltarm.errors import (
     BackendError,
@@ -42,6 +46,7 @@ from voltarm.robot import Robot, Task
 from voltarm.robot.reach import PathCheck, check_path, ready_configurations
 from voltarm.sim import SimResult, compute_substeps, compute_ticks, simulate
 from voltarm.sim.loop import ProgressFn, TickFn, record_row_bytes
+from voltarm.sim.step_size import StepChoice, choose_step
 from voltarm.trajectories import Circle, Line, PointToPoint, Trajectory, Waypoints, starting_at
 from voltarm.uncertainty import Sensor, perturbed_motors, perturbed_rigid_body
 
@@ -194,6 +199,22 @@ def build_disturbances(
     return out
 
 
+def _follow_path(
+    loaded: LoadedConfig, task: Task, trajectory: Trajectory, q0: FloatArray
+) -> PathCheck | None:
+    """The path followed by inverse kinematics from q0 (``monitor.check_path``), or None.
+
+    Raises:
+        TrajectoryError: Where the path is out of reach or too close to a singularity.
+    """
+    mon = loaded.config.monitor
+    if not mon.check_path:
+        return None
+    times = np.linspace(0.0, loaded.config.duration, mon.path_samples + 1)
+    points, _, _ = trajectory.evaluate(times)
+    return check_path(task, times, points, q0, mon.singular_value_min)
+
+
 def _path_indices(check: PathCheck, count: int = 16) -> list[int]:
     """Up to ``count`` instants evenly along the checked path (not the first), without the ones
     whose configuration repeats an earlier one (a closed path comes back to its start)."""
@@ -247,6 +268,43 @@ def _check_initial_limits(loaded: LoadedConfig, robot: Robot, q0: FloatArray) ->
             )
 
 
+def _requested_substeps(loaded: LoadedConfig) -> int | None:
+    """The configured RK4 steps per period (``integration.step`` or ``substeps``), or None for
+    ``substeps: auto``.
+
+    Raises:
+        TimingError: If the step does not divide the sampling period.
+    """
+    integ = loaded.config.integration
+    T = loaded.config.sampling_period
+    if integ.step is not None:
+        return compute_substeps(T, plant_step=integ.step)
+    if integ.substeps == "auto":
+        return None
+    return compute_substeps(T, substeps=integ.substeps)
+
+
+def _plant_step(
+    arm: ElectricArm, x0: FloatArray, T: float, requested: int | None, ticks: int
+) -> StepChoice:
+    """The plant's RK4 step for the run (:func:`voltarm.sim.step_size.choose_step`).
+
+    Raises:
+        ConfigError: If the configured step is unstable for the plant.
+        TimingError: If the run would take more than :data:`MAX_PLANT_STEPS` RK4 steps.
+    """
+    electric = arm.electric
+    tau_e = np.asarray(electric.inductance) / np.asarray(electric.resistance)
+    step = choose_step(arm, x0, T, requested, electric.joint_names, tau_e)
+    if ticks * step.substeps > MAX_PLANT_STEPS:
+        raise TimingError(
+            f"{ticks} ticks x {step.substeps} RK4 substeps = {ticks * step.substeps:.3g} plant "
+            f"steps, more than the {MAX_PLANT_STEPS:.3g} a run may take; use a shorter duration"
+            + ("" if requested is not None else " (substeps: auto chose them for the motors)")
+        )
+    return step
+
+
 @dataclass
 class Experiment:
     """Everything a run needs, built from a :class:`LoadedConfig`.
@@ -269,6 +327,7 @@ class Experiment:
     sensor: Sensor | None = None
     controller_params: Any = None
     auto: AutoGains | None = None
+    step: StepChoice | None = None
 
     @classmethod
     def build(cls, loaded: LoadedConfig) -> Experiment:
@@ -283,19 +342,8 @@ class Experiment:
         motors = build_motors(loaded, robot)
         arm, sensor = build_plant(loaded, robot, motors)
         T = cfg.sampling_period
-        integ = cfg.integration
-        if integ.substeps is not None and integ.step is not None:
-            raise ConfigError("integration: give substeps or step, not both")
-        substeps = compute_substeps(
-            T, plant_step=integ.step, substeps=None if integ.step else (integ.substeps or 4)
-        )
+        requested = _requested_substeps(loaded)
         ticks = compute_ticks(cfg.duration, T)
-        if ticks * substeps > MAX_PLANT_STEPS:
-            raise TimingError(
-                f"{ticks} ticks x {substeps} RK4 substeps = {ticks * substeps:.3g} plant steps, "
-                f"more than the {MAX_PLANT_STEPS:.3g} a run may take; use fewer substeps or a "
-                "shorter duration"
-            )
         task = build_task(loaded, robot)
         trajectory = build_trajectory(cfg.trajectory)
         init = cfg.robot.initial
@@ -307,49 +355,63 @@ class Experiment:
             if cfg.monitor.joint_limits:
                 _check_initial_limits(loaded, robot, candidates[0])
         path = trajectory
-        refusals: list[TrajectoryError] = []
-        for q0 in candidates:
+        refusals: list[str] = []
+        disturbances = build_disturbances(cfg.disturbance, robot.joint_names, cfg.seed)
+        for number, q0 in enumerate(candidates):
             trajectory = (
                 starting_at(path, robot.task_position(q0)) if cfg.trajectory.relative else path
             )
             if task.kind == "pose" and cfg.task.orientation_rpy_deg is None:
                 task.set_orientation(robot.task_rotation(q0))
-            path_check = None
-            if cfg.monitor.check_path:
-                times = np.linspace(0.0, cfg.duration, cfg.monitor.path_samples + 1)
-                points, _, _ = trajectory.evaluate(times)
-                try:
-                    path_check = check_path(task, times, points, q0, cfg.monitor.singular_value_min)
-                except TrajectoryError as exc:
-                    if not ready:
-                        raise
-                    refusals.append(exc)
-                    continue
+            try:
+                path_check = _follow_path(loaded, task, trajectory, q0)
+            except TrajectoryError as exc:
+                if not ready:
+                    raise
+                refusals.append(str(exc))
+                continue
+            params, auto = loaded.controller, None
+            if isinstance(params, FuzzyTaskSpaceParams):
+                params, auto = resolve_gains(
+                    params, robot, motors, task, T, q0, _along(path_check),
+                    _path_scale(trajectory, cfg.duration), cfg.uncertainty.sensor.delay_ticks,
+                )  # fmt: skip
+                if auto is not None and task.m < robot.nv:
+                    params, auto, margin = keep_null_space_inside(
+                        params, auto, robot, motors, task, trajectory, T, q0, cfg.duration,
+                        cfg.uncertainty.sensor.delay_ticks,
+                    )  # fmt: skip
+                    if ready and margin < LIMIT_MARGIN and number + 1 < len(candidates):
+                        refusals.append(
+                            f"its null-space motion comes to {100 * margin:.1f} % of a joint's "
+                            "range from a limit"
+                        )
+                        continue
             break
         else:
             raise ConfigError(
                 f"robot.initial: none of the {len(candidates)} most dexterous configurations "
-                f"(q: ready) reaches the whole path; from the best: {refusals[0]}; give "
-                "robot.initial.q, or a smaller path"
+                f"(q: ready) reaches the whole path inside the joint limits; from the best: "
+                f"{refusals[0]}; give robot.initial.q, or a smaller path"
             )
-        disturbances = build_disturbances(cfg.disturbance, robot.joint_names, cfg.seed)
-        params, auto = loaded.controller, None
-        if isinstance(params, FuzzyTaskSpaceParams):
-            params, auto = resolve_gains(
-                params, robot, motors, task, T, q0, _along(path_check), _path_scale(trajectory,
-                cfg.duration),
-            )  # fmt: skip
         controller = make_controller(cfg.controller.type, robot, motors, T, params, task)
+        x0 = arm.initial_state(q0)
+        step = _plant_step(arm, x0, T, requested, ticks)
         return cls(
             loaded, robot, motors, arm, controller, trajectory, disturbances,
-            arm.initial_state(q0), substeps, ticks, task, path_check, sensor, params, auto,
+            x0, step.substeps, ticks, task, path_check, sensor, params, auto, step,
         )  # fmt: skip
 
     def check(self) -> StabilityReport | None:
-        """The linearised closed loop at the start and along the path (``voltarm check``), for
-        the paper's controller; None for a controller the check does not cover."""
+        """The check before the run (``voltarm check``, :mod:`voltarm.analysis.assess`) for the
+        paper's controller: the linearised loop at the start and along the path with the
+        sensor's delay, a rehearsal of the first second on the nominal model, the premise the
+        estimator learns there, noise, the null space, the integrator; None for a controller
+        the check does not cover."""
         if not isinstance(self.controller, FuzzyTaskSpaceController):
             return None
+        cfg = self.loaded.config
+        T = cfg.sampling_period
         q0 = self.x0[: self.robot.nq]
         qs: list[FloatArray] = [q0]
         times: list[float | None] = [None]
@@ -357,10 +419,73 @@ class Experiment:
             for i in _path_indices(self.path_check):
                 qs.append(self.path_check.q[i])
                 times.append(float(self.path_check.times[i]))
-        return check_loop(
-            self.robot, self.motors, self.task, self.loaded.config.sampling_period, qs,
-            LoopGains.of(self.controller), times,
+        s = cfg.uncertainty.sensor
+        gains = LoopGains.of(self.controller, delay=s.delay_ticks)
+        nominal = ElectricArm(self.robot, self.motors, backend=cfg.integration.backend)
+        tau_e = np.asarray(self.motors.L) / np.asarray(self.motors.R)
+        nominal_step = choose_step(nominal, self.x0, T, None, self.robot.joint_names, tau_e)
+        rehearsal = rehearse(
+            nominal, self.controller, self.trajectory, self.disturbances, self.x0, T,
+            max(self.substeps, nominal_step.substeps), cfg.duration, s.delay_ticks,
+            cfg.monitor.settle_time,
         )  # fmt: skip
+        ns = self.controller.params.null_space
+        inputs = CheckInputs(
+            robot=self.robot, motors=self.motors, task=self.task, T=T, gains=gains,
+            configurations=qs, times=times, auto=self.auto is not None,
+            sensor=SensorModel(s.noise_q, s.noise_qd, s.quantization, s.delay_ticks),
+            duration=cfg.duration, rehearsal=rehearsal,
+            rule_bits=self.controller.estimator.rule_bits, tau_e=tau_e,
+            trajectory=self.trajectory,
+            posture=None if ns.posture is None else np.asarray(ns.posture, dtype=float),
+            check_limits=cfg.monitor.joint_limits,
+            integrator=None if self.step is None else (self.step.describe(), self.step.as_dict()),
+            not_modelled=self._not_modelled(rehearsal.horizon),
+            saturation_max=cfg.monitor.saturation_max,
+        )  # fmt: skip
+        return assess(inputs)
+
+    def _not_modelled(self, horizon: float) -> tuple[str, ...]:
+        """What this experiment has that the check does not model."""
+        cfg = self.loaded.config
+        unc = cfg.uncertainty
+        out = [
+            "the motion's Coriolis and back-EMF terms (the loop is linearised at rest at each "
+            "configuration)",
+            f"saturation and the estimator's learning after the first {horizon:g} s, beyond "
+            "their trend",
+        ]
+        plant = []
+        if unc.payload_mass > 0:
+            plant.append(f"a payload of {unc.payload_mass:g} kg")
+        if unc.link_mass_scale != 1.0:
+            plant.append(f"link masses x {unc.link_mass_scale:g}")
+        if unc.motor_scale:
+            plant.append("motor parameters " + ", ".join(
+                f"{k} x {v:g}" for k, v in unc.motor_scale.items()))  # fmt: skip
+        if np.any(np.asarray(unc.viscous_friction if not isinstance(unc.viscous_friction, dict)
+                             else list(unc.viscous_friction.values()), dtype=float)):  # fmt: skip
+            plant.append("viscous friction")
+        if np.any(np.asarray(unc.coulomb_friction if not isinstance(unc.coulomb_friction, dict)
+                             else list(unc.coulomb_friction.values()), dtype=float)):  # fmt: skip
+            plant.append("Coulomb friction")
+        if plant:
+            out.append("the plant's uncertainty (" + ", ".join(plant) + "): the check uses the "
+                       "controller's nominal model")  # fmt: skip
+        s = unc.sensor
+        if s.quantization > 0:
+            out.append("quantisation as the deterministic error it is (taken as white noise of "
+                       "Q/sqrt(12))")  # fmt: skip
+        if s.noise_q > 0 or s.noise_qd > 0:
+            out.append("noise beyond its linear steady-state effect and drift")
+        if self.disturbances:
+            out.append(f"the disturbance voltages after the first {horizon:g} s")
+        if cfg.monitor.check_path:
+            out.append(f"joint limits and singularities between the {cfg.monitor.path_samples} "
+                       "instants of the path check")  # fmt: skip
+        else:
+            out.append("joint limits and singularities along the path (monitor.check_path: off)")
+        return tuple(out)
 
     def resolved_config(self) -> dict[str, Any]:
         """The experiment as run: every default filled in, the gains as chosen."""
@@ -372,6 +497,8 @@ class Experiment:
         )
         cfg["controller"] = {"type": self.loaded.config.controller.type}
         cfg["controller"].update(params.model_dump(mode="json"))
+        if self.step is not None and self.step.auto:
+            cfg["integration"]["substeps"] = self.step.substeps
         return dict(cfg)
 
     @staticmethod
@@ -461,6 +588,8 @@ class Experiment:
         }
         if self.auto is not None:
             meta["gains"] = self.auto.as_dict()
+        if self.step is not None:
+            meta["integration"] = self.step.as_dict()
         return simulate(
             self.arm,
             self.controller,

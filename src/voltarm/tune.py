@@ -84,6 +84,8 @@ SEARCH_FIGURE = "figures/search.png"
 _FACTOR_KEYS = ("controller.kp", "controller.kd")
 #: ... and a fixed range plus the choice of exactly 0.
 _ALPHA_RANGE = (1.0e-3, 1.0)
+#: The largest alpha the default range reaches.
+_ALPHA_MAX = 2.0
 
 
 # --- what is searched ------------------------------------------------------------------------
@@ -219,9 +221,11 @@ def current_value(loaded: LoadedConfig, key: str, where: str = "--param") -> flo
 
 
 def default_params(loaded: LoadedConfig) -> list[ParamSpec]:
-    """``kp`` and ``kd`` from a tenth to ten times their values (log), ``alpha`` from 1e-3 to 1
-    (log) or 0; those of the three the controller has. A range is widened to hold the config's
-    value.
+    """``kp``, ``kd`` and ``alpha`` from a tenth to ten times their values as the experiment
+    resolves them (with ``gains: auto``, the rule's values: the search is centred on them),
+    log-uniform; ``alpha`` also tries 0, and is kept below :data:`_ALPHA_MAX` (an estimator
+    whose gain per tick reaches 2 oscillates whatever the plant). Those of the three the
+    controller has; an ``alpha`` of 0 searches 1e-3 to 1.
 
     Raises:
         ConfigError: If the controller has none of them.
@@ -234,8 +238,9 @@ def default_params(loaded: LoadedConfig) -> list[ParamSpec]:
             specs.append(ParamSpec(key, value / 10.0, value * 10.0, log=True))
     alpha = params.get("alpha")
     if isinstance(alpha, int | float) and not isinstance(alpha, bool) and alpha >= 0:
-        low = min(_ALPHA_RANGE[0], alpha) if alpha > 0 else _ALPHA_RANGE[0]
-        specs.append(ParamSpec("controller.alpha", low, max(_ALPHA_RANGE[1], alpha), True, True))
+        low, high = (alpha / 10.0, min(alpha * 10.0, max(_ALPHA_MAX, alpha))) if alpha > 0 else (
+            _ALPHA_RANGE)  # fmt: skip
+        specs.append(ParamSpec("controller.alpha", low, high, True, True))
     if not specs:
         raise ConfigError(
             f"{loaded.path}: controller {loaded.config.controller.type!r} has none of kp, kd, "
@@ -362,13 +367,18 @@ class Objective:
             "tracking_rms_last_half_m": metrics.get("tracking_rms_last_half_m"),
             "orientation_rms_last_half_rad": metrics.get("orientation_rms_last_half_rad", 0.0),
             "saturation_fraction": metrics.get("saturation_fraction", 0.0),
+            "voltage_ratio_max_after_100ms": metrics.get("voltage_ratio_max_after_100ms", 0.0),
         }
         for key, v in terms.items():
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
                 return self.penalty, "failed", f"metric {key} is {v!r}, not a finite number"
         error = float(terms["tracking_rms_last_half_m"])
         error += self.orientation_weight * float(terms["orientation_rms_last_half_rad"])
-        value = error * (1.0 + self.saturation_weight * float(terms["saturation_fraction"]))
+        # a command beyond v_max counts, not only the clipped ticks: 431 V asked of a 40 V
+        # amplifier is a loop that relies on the clip
+        overdrive = max(0.0, float(terms["voltage_ratio_max_after_100ms"]) - 1.0)
+        saturation = float(terms["saturation_fraction"]) + overdrive
+        value = error * (1.0 + self.saturation_weight * saturation)
         if not math.isfinite(value):
             return self.penalty, "failed", "objective is not finite"
         return min(value, self.penalty), status, ""
@@ -379,7 +389,10 @@ class Objective:
 
     def describe(self, n_scenarios: int) -> str:
         """One line saying what is minimised."""
-        base = f"RMS error 2nd half x (1 + {self.saturation_weight:g} saturation)"
+        base = (
+            f"RMS error 2nd half x (1 + {self.saturation_weight:g} (saturation + overdrive "
+            "beyond v_max))"
+        )
         if n_scenarios == 1:
             return base
         return f"{base}, {self.aggregate} of {n_scenarios} scenarios"
@@ -667,7 +680,7 @@ def format_result(result: TuneResult) -> str:
     lines = [f"{n} trials: " + ", ".join(f"{c} {s}" for s, c in sorted(counts.items()))]
     lines.append(f"objective: {result.objective.describe(len(result.scenarios))}")
     if result.best is None:
-        return "\n".join([*lines, "no trial finished"])
+        return "\n".join([*lines, "no trial completed"])
     width = max(len(s.key) for s in result.specs)
     lines.append(f"  {'key':<{width}}  {'start':>11}  {'best':>11}  range")
     for spec in result.specs:
@@ -767,8 +780,24 @@ def tune(
     from voltarm.analysis.plots import plot_search
 
     plot_search(rows, folder / SEARCH_FIGURE, f"Search, {folder.name}")
-    finished = [r for r in rows if r["value"] is not None]
+    finished = [r for r in rows if r["value"] is not None and r["status"] == "completed"]
     best = min(finished, key=lambda r: (r["value"], r["number"])) if finished else None
     if best is not None:
         _write_tuned(folder, loaded.raw, loaded.path.resolve(), best, specs, objective, len(scen))
     return TuneResult(folder, list(specs), scen, start, rows, best, objective)
+
+
+def failure_summary(result: TuneResult) -> str:
+    """Why no trial completed: the most frequent status and its most frequent error."""
+    from collections import Counter
+
+    statuses = Counter(r["status"] for r in result.rows)
+    status, count = statuses.most_common(1)[0] if statuses else ("none", 0)
+    errors = Counter(r.get("error") or "" for r in result.rows if r["status"] == status)
+    error = errors.most_common(1)[0][0] if errors else ""
+    return (
+        f"no trial of {len(result.rows)} completed ({count} {status}"
+        + (f"; most often: {error}" if error else "")
+        + "); no tuned.yaml written: try other ranges (--param), or look at the config with "
+        "voltarm check"
+    )

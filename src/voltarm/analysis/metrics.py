@@ -15,12 +15,19 @@ METRICS: dict[str, tuple[str, str]] = {
     "tracking_max_last_half_m": ("max of the task error norm, second half", "m"),
     "orientation_rms_last_half_rad": ("RMS of the orientation error, second half", "rad"),
     "orientation_max_last_half_rad": ("max of the orientation error, second half", "rad"),
+    "measured_tracking_rms_last_half_m": (
+        "the same as the controller measured it (through the sensor)",
+        "m",
+    ),
+    "measured_tracking_max_last_half_m": ("max of the measured error norm, second half", "m"),
     "sigma_min_min": ("smallest singular value of the task Jacobian", "m/rad"),
     "voltage_max_abs_v": ("max |commanded voltage|, whole run", "V"),
     "voltage_max_abs_after_100ms_v": ("max |commanded voltage| after t = 0.1 s", "V"),
+    "voltage_ratio_max_after_100ms": ("max |commanded voltage| / v_max after t = 0.1 s", "-"),
     "saturation_fraction": ("share of ticks with a motor at the limit", "-"),
     "energy_j": ("energy supplied, integral of v . I", "J"),
     "steps": ("controller ticks simulated", "-"),
+    "ticks_planned": ("controller ticks the run was to have", "-"),
     "wall_time_s": ("wall time of the simulation loop", "s"),
 }
 
@@ -30,13 +37,28 @@ def _is_pose(result: SimResult) -> bool:
     return bool(task.get("type") == "pose")
 
 
-def error_norm(result: SimResult) -> np.ndarray:
+def error_norm(result: SimResult, measured: bool = False) -> np.ndarray:
     """Norm of the tracked position error at every tick [m]: ``X_d - X`` on the task's axes
-    (without the orientation part of a pose task)."""
-    if "e" in result:
-        e = result["e"]
+    (without the orientation part of a pose task), of the plant's true state (``e``; with
+    ``measured``, what the controller measured through its sensor, ``e_measured``)."""
+    name = "e_measured" if measured else "e"
+    if name in result:
+        e = result[name]
         return np.linalg.norm(e[:, :3] if _is_pose(result) else e, axis=1)
-    return np.linalg.norm(result["X_d"] - result["X"], axis=1)
+    return np.linalg.norm(result["X_d"] - result["X_measured" if measured else "X"], axis=1)
+
+
+#: A metric over a window of the record needs at least this many rows in it (else ``null``):
+#: a run stopped at its first tick has no tracking error to report, not 0 mm.
+MIN_ROWS = 2
+
+
+def _rms(values: np.ndarray) -> float | None:
+    return float(np.sqrt(np.mean(values**2))) if values.shape[0] >= MIN_ROWS else None
+
+
+def _max(values: np.ndarray) -> float | None:
+    return float(np.max(values)) if values.shape[0] >= MIN_ROWS else None
 
 
 def orientation_error_norm(result: SimResult) -> np.ndarray | None:
@@ -152,8 +174,12 @@ def summary(result: SimResult) -> dict[str, Any]:
         out["gains"] = result.meta["gains"]
     if "check" in result.meta:
         out["check"] = result.meta["check"]
+    planned = result.meta.get("ticks_planned")
     if n_ticks == 0:
-        return out | {"steps": 0, "wall_time_s": float(result.meta.get("wall_time_s", 0.0))}
+        return out | {
+            "steps": int(result.meta.get("ticks", 0)), "ticks_planned": planned,
+            "wall_time_s": float(result.meta.get("wall_time_s", 0.0)),
+        }  # fmt: skip
     err = error_norm(result)
     half = err[n_ticks // 2 :]
     v_cmd = result["v_cmd"]
@@ -164,24 +190,32 @@ def summary(result: SimResult) -> dict[str, Any]:
     late = result.t >= 0.1
     out.update(
         {
-            "tracking_rms_m": float(np.sqrt(np.mean(err**2))),
-            "tracking_rms_last_half_m": float(np.sqrt(np.mean(half**2))),
-            "tracking_max_last_half_m": float(np.max(half)),
+            "tracking_rms_m": _rms(err),
+            "tracking_rms_last_half_m": _rms(half),
+            "tracking_max_last_half_m": _max(half),
             "voltage_max_abs_v": float(np.max(np.abs(v_cmd))),
             "voltage_max_abs_after_100ms_v": (
                 float(np.max(np.abs(v_cmd[late]))) if late.any() else float("nan")
             ),
+            "voltage_ratio_max_after_100ms": (
+                float(np.max(np.abs(v_cmd[late]) / v_max)) if late.any() else None
+            ),
             "saturation_fraction": float(np.mean(np.any(np.abs(v_cmd) >= v_max, axis=1))),
             "energy_j": float(np.sum(result["v"] * 0.5 * (current + i_next)) * T),
             "steps": int(result.meta.get("ticks", n_ticks)),
+            "ticks_planned": planned,
             "wall_time_s": float(result.meta.get("wall_time_s", 0.0)),
         }
     )
+    if "e_measured" in result:
+        measured = error_norm(result, measured=True)[n_ticks // 2 :]
+        out["measured_tracking_rms_last_half_m"] = _rms(measured)
+        out["measured_tracking_max_last_half_m"] = _max(measured)
     orientation = orientation_error_norm(result)
     if orientation is not None:
         late_o = orientation[n_ticks // 2 :]
-        out["orientation_rms_last_half_rad"] = float(np.sqrt(np.mean(late_o**2)))
-        out["orientation_max_last_half_rad"] = float(np.max(late_o))
+        out["orientation_rms_last_half_rad"] = _rms(late_o)
+        out["orientation_max_last_half_rad"] = _max(late_o)
     if "sigma_min" in result:
         out["sigma_min_min"] = float(np.min(result["sigma_min"]))
     if out["status"] == "completed":
@@ -202,7 +236,7 @@ def format_table(metrics: dict[str, Any]) -> str:
         shown = (
             "-" if value is None else (f"{value:d}" if isinstance(value, int) else f"{value:.4g}")
         )
-        rows.append(f"  {key:<32}{shown:>12}  {unit:<3} {desc}")
+        rows.append(f"  {key:<34}{shown:>12}  {unit:<3} {desc}")
     width = max((len(r) for r in rows), default=40)
     line = "-" * width
     return "\n".join([line, *rows, line])

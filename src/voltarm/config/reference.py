@@ -89,8 +89,11 @@ NOTES: dict[str, str] = {
     "uncertainty.sensor": "The sensor between plant and controller.",
     "uncertainty.sensor.delay_ticks": "Measurement delay in whole ticks.",
     "integration.method": "The integrator; RK4 is the only one (the key is not read).",
-    "integration.substeps": "RK4 steps per sampling period (4 when neither this nor `step` is "
-    "given).",
+    "integration.substeps": "RK4 steps per sampling period, or `auto`: the fewest that keep "
+    "every mode of the plant at the start (each armature's `R/L`, the eigenvalues of the "
+    "plant's Jacobian) at `h |lambda| <= 0.5`, well inside RK4's stability region. A number "
+    "that is unstable for the motor table is refused before the run, naming the joint, its "
+    "`L/R` and the smallest stable value.",
     "integration.step": "Or the RK4 step; it must divide the sampling period.",
     "integration.backend": "The plant: `compiled` (numba kernels; refused, naming the joint, when "
     "they do not cover one), `pinocchio` (the reference, from Python), or `auto`: compiled when "

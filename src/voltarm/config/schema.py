@@ -215,13 +215,26 @@ DisturbanceSection = Annotated[
 
 
 class IntegrationSection(Section):
-    """Plant integration between ticks: RK4 with ``substeps`` steps, or a step length, in the
-    plant that ``backend`` chooses."""
+    """Plant integration between ticks: RK4 with ``substeps`` steps per sampling period, or a
+    step length, in the plant that ``backend`` chooses.
+
+    ``substeps: auto`` (the default) takes the fewest steps that keep every mode of the plant at
+    the start (the armature circuits' ``R/L`` and the eigenvalues of the plant's Jacobian) well
+    inside RK4's stability region (:mod:`voltarm.sim.step_size`). A number (or a ``step`` [s]
+    that divides the sampling period) that is unstable for the motor table is refused before the
+    run, with the smallest stable value.
+    """
 
     method: Literal["rk4"] = "rk4"
     backend: Literal["auto", "compiled", "pinocchio"] = "auto"
-    substeps: Annotated[int, Field(ge=1, le=1_000_000)] | None = None
+    substeps: Annotated[int, Field(ge=1, le=1_000_000)] | Literal["auto"] = "auto"
     step: PositiveFloat | None = None  # [s]
+
+    @model_validator(mode="after")
+    def _one(self) -> IntegrationSection:
+        if self.step is not None and self.substeps != "auto":
+            raise ValueError("give substeps or step, not both")
+        return self
 
 
 class MonitorSection(Section):

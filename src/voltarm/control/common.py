@@ -13,11 +13,10 @@ import numpy as np
 
 from voltarm.actuators import MotorBank
 from voltarm.control.base import Controller, ControllerParams
-from voltarm.errors import BackendError
 from voltarm.kernels.laws import TaskLaw, TaskLog, TaskState, tick_once
 from voltarm.kernels.loop import ControllerKernel
-from voltarm.kernels.rigid_body import KinematicTree, Tree
-from voltarm.kernels.task import TaskKernel
+from voltarm.kernels.models import kernel_tree, task_kernel
+from voltarm.kernels.rigid_body import Tree
 from voltarm.robot import Robot, Task
 
 FloatArray = np.ndarray
@@ -46,29 +45,6 @@ class TaskErrors:
         self._v_prev = V
         e, ed, edd = self.task.errors(X, R, V, A, x_d, v_d, a_d)
         return X, J, e, ed, edd, A
-
-
-def task_kernel(task: Task, sampling_period: float) -> TaskKernel:
-    """The task for the compiled laws (its desired orientation is copied at each reset)."""
-    robot = task.robot
-    frame = robot.model.frames[robot.frame_id]
-    return TaskKernel(
-        rows=np.array(task.rows, dtype=np.int64),
-        pose=task.kind == "pose",
-        frame_joint=int(frame.parentJoint) - 1,
-        frame_rot=np.array(frame.placement.rotation),
-        frame_pos=np.array(frame.placement.translation),
-        R_desired=np.array(task.R_desired, dtype=float),
-        T=float(sampling_period),
-    )
-
-
-def kernel_tree(robot: Robot) -> Tree | None:
-    """The kinematic model of the compiled laws, or None for joints the kernels do not know."""
-    try:
-        return KinematicTree.from_pinocchio(robot.model).kernel()
-    except BackendError:
-        return None
 
 
 class TaskController(Controller):

@@ -61,6 +61,8 @@ from typing import Any
 import numpy as np
 
 from voltarm.actuators import MotorBank
+from voltarm.analysis.loop_model import LoopGains
+from voltarm.control.premise_sets import PAPER_SETS, premise_widths, widen_for_projection
 from voltarm.errors import ConfigError
 from voltarm.robot import Robot, Task
 
@@ -188,6 +190,7 @@ def auto_gains(
     damping: float = 0.0,
     fixed: dict[str, Any] | None = None,
     configurations: Sequence[FloatArray] = (),
+    delay: int = 0,
 ) -> AutoGains:
     """Choose the paper's gains from the nominal model and the sampling period (module rule).
 
@@ -201,19 +204,22 @@ def auto_gains(
         fixed: Values the configuration sets (``kp``, ``kd``, ``alpha``, ``voltage_scale``,
             ``k_null``, ``d_null``); they are kept.
         configurations: Further configurations along the path for the check (rule 5).
+        delay: The sensor's delay [ticks] (rules 2 and 4, and the check).
 
     Returns:
         The chosen gains.
     """
-    from voltarm.analysis.stability import LoopGains, check_at, linearise_plant
+    from voltarm.analysis.loop_model import linearise_plant
+    from voltarm.analysis.stability import check_at
 
     fixed = dict(fixed or {})
     T = float(sampling_period)
     tau_e = float(np.max(np.asarray(motors.L) / np.asarray(motors.R)))
+    lag = T / 2.0 + tau_e + delay * T  # hold, armature, sensor
     sigma = voltage_scale_matrix(fixed.get("voltage_scale", "model"), robot, motors, q0)
-    kd = float(fixed.get("kd", KAPPA / (T / 2.0 + tau_e)))
+    kd = float(fixed.get("kd", KAPPA / lag))
     kp = float(fixed.get("kp", kd * kd / 4.0))
-    alpha = float(fixed.get("alpha", ALPHA_RATE * T / (T + tau_e)))
+    alpha = float(fixed.get("alpha", ALPHA_RATE * T / (T + tau_e + delay * T)))
     redundant = task.m < robot.nv
     k_null = float(fixed.get("k_null", (kd / 5.0) ** 2 if redundant else 0.0))
     d_null = float(fixed.get("d_null", 2.0 * kd / 5.0 if redundant else 0.0))
@@ -230,7 +236,7 @@ def auto_gains(
             for v, key, power in zip(rule_values, keys, (2, 1, 1, 2, 1), strict=True)
         )
         gains = LoopGains(values[0], values[1], values[2], jacobian_scale, np.array(sigma),
-                          exact, damping, values[3], values[4])  # fmt: skip
+                          exact, damping, values[3], values[4], delay)  # fmt: skip
         checks = [
             check_at(robot, motors, task, T, q, gains, plant=lin)
             for q, lin in zip(qs, plants, strict=True)
@@ -253,9 +259,9 @@ def auto_gains(
     parts = [
         "Sigma "
         + ("from the config" if "voltage_scale" in fixed else "= diag(r R/Km) (D + J/r^2) at q0"),
-        said("kd", f"{KAPPA}/(T/2 + L/R)", kd, " 1/s"),
+        said("kd", f"{KAPPA}/(T/2 + L/R" + (" + d T" if delay else "") + ")", kd, " 1/s"),
         said("kp", "kd^2/4", kp, " 1/s^2"),
-        said("alpha", f"{ALPHA_RATE} T/(T + L/R)", alpha, ""),
+        said("alpha", f"{ALPHA_RATE} T/(T + L/R" + (" + d T" if delay else "") + ")", alpha, ""),
     ]
     if redundant:
         parts.append(said("k_null", "(kd/5)^2", k_null, " 1/s^2"))
@@ -287,6 +293,7 @@ def resolve_gains(
     q0: FloatArray,
     configurations: Sequence[FloatArray] = (),
     path_scale: tuple[float, float, float] | None = None,
+    delay: int = 0,
 ) -> tuple[Any, AutoGains | None]:
     """The paper's controller's parameters with ``gains: auto`` and ``voltage_scale: model``
     resolved to numbers at the initial configuration.
@@ -296,6 +303,7 @@ def resolve_gains(
         robot, motors, task, sampling_period, q0, configurations: As for :func:`auto_gains`.
         path_scale: The desired path's size [m] (its bounding box's diagonal), largest speed
             [m/s] and largest acceleration [m/s^2], for the premise sets (rule 7).
+        delay: The sensor's delay [ticks].
 
     Returns:
         The resolved parameters and, with ``gains: auto``, what was chosen.
@@ -324,15 +332,24 @@ def resolve_gains(
     chosen = auto_gains(
         robot, motors, task, sampling_period, q0,
         jacobian_scale=float(params.jacobian_scale), exact=inverse == "exact",
-        damping=float(params.damping), fixed=fixed, configurations=configurations,
+        damping=float(params.damping), fixed=fixed, configurations=configurations, delay=delay,
     )  # fmt: skip
     null = ns.model_copy(update={"gain": chosen.k_null, "damping": chosen.d_null})
     update: dict[str, Any] = {
         "kp": chosen.kp, "kd": chosen.kd, "alpha": chosen.alpha,
         "voltage_scale": [list(row) for row in chosen.voltage_scale], "null_space": null,
     }  # fmt: skip
-    if "membership" not in params.model_fields_set and path_scale is not None:
-        widths = premise_widths(path_scale)
+    if "membership" not in params.model_fields_set:
+        widths = premise_widths(path_scale) if path_scale is not None else PAPER_SETS
+        premise = params.premise if params.premise != "auto" else ("task" if m == n else "joint")
+        gains = LoopGains(
+            chosen.kp, chosen.kd, chosen.alpha, float(params.jacobian_scale),
+            np.array(chosen.voltage_scale), inverse == "exact", float(params.damping),
+            chosen.k_null, chosen.d_null, delay, premise == "joint",
+        )  # fmt: skip
+        qs = [q0, *list(configurations)[3::4]]
+        widths, factors = widen_for_projection(robot, motors, task, sampling_period, qs, gains,
+                                               widths)  # fmt: skip
         sets = {
             name: {"center": width, "width": width}
             for name, width in zip(("e", "ed", "edd"), widths, strict=True)
@@ -341,27 +358,9 @@ def resolve_gains(
         said = ", ".join(
             f"{name} {w:.3g}" for name, w in zip(("e", "ed", "edd"), widths, strict=True)
         )
-        chosen = replace(chosen, rule=chosen.rule + f"; premise sets {said} (rule 7)",
+        wider = [f"{name} x {k:.3g}" for name, k in zip(("e", "ed", "edd"), factors, strict=True)
+                 if k > 1.0]  # fmt: skip
+        why = f"; widened ({', '.join(wider)}, rule 8)" if wider else ""
+        chosen = replace(chosen, rule=chosen.rule + f"; premise sets {said} (rule 7{why})",
                          membership=widths)  # fmt: skip
     return params.model_copy(update=update), chosen
-
-
-#: The paper's premise sets (c = sigma) for its circle: e [m], ed [m/s], edd [m/s^2].
-PAPER_SETS = (0.1, 0.5, 5.0)
-#: The paper's circle (radius 0.1 m, 6 s a lap): bounding-box diagonal [m], speed [m/s],
-#: acceleration [m/s^2].
-PAPER_PATH = (0.2 * 2**0.5, 0.1 * 3.141592653589793 / 3, 0.1 * (3.141592653589793 / 3) ** 2)
-
-
-def premise_widths(path_scale: tuple[float, float, float]) -> tuple[float, float, float]:
-    """Rule 7: the paper's premise sets, widened in proportion to the path's size, speed and
-    acceleration where they exceed the paper's circle's, never narrowed.
-
-    Args:
-        path_scale: The path's bounding-box diagonal [m], largest speed [m/s] and largest
-            acceleration [m/s^2].
-    """
-    return tuple(
-        float(base * max(1.0, value / ref))
-        for base, value, ref in zip(PAPER_SETS, path_scale, PAPER_PATH, strict=True)
-    )  # type: ignore[return-value]

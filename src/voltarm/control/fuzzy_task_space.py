@@ -116,9 +116,24 @@ class FuzzyTaskSpaceParams(ControllerParams):
             voltage scale and the null-space gains that the configuration does not set are
             chosen from the nominal model and the sampling period
             (:func:`voltarm.control.design.auto_gains`).
+        anti_windup: The estimator stops adapting into saturation: while a motor's commanded
+            voltage is at or beyond its ``v_max`` and its ``s`` would drive it further, that
+            motor's consequents are not updated (conditional integration of eq. 29), and every
+            consequent is kept within ``±v_max`` (a projection: an estimate beyond what the
+            amplifier can apply is wind-up). ``auto`` (the default): on with ``gains: auto``,
+            off with manual gains (the paper's law as written; Simulations 1 and 2 never
+            command more than 27 V of their 40 V, so their records are the same either way).
     """
 
+    @property
+    def anti_windup_on(self) -> bool:
+        """``anti_windup`` resolved: ``auto`` is on with ``gains: auto``."""
+        if isinstance(self.anti_windup, bool):
+            return self.anti_windup
+        return self.gains == "auto"
+
     gains: Literal["manual", "auto"] = "manual"
+    anti_windup: bool | Literal["auto"] = "auto"
     voltage_scale: PositiveFloat | list[PositiveFloat] | list[list[float]] | Literal["model"] = 1.0
     kp: PositiveFloat = 388.0
     kd: PositiveFloat = 108.0
@@ -230,6 +245,8 @@ class FuzzyTaskSpaceController(Controller):
             k_null=self._k_null,
             d_null=self._d_null,
             vscale=self.voltage_scale.copy(),
+            v_limit=np.array(self.motors.v_max, dtype=float),
+            anti_windup=bool(p.anti_windup_on),
         )
 
     def _resolve_scale(self, value: Any, robot: Robot, motors: MotorBank) -> FloatArray:

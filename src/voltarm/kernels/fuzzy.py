@@ -42,6 +42,10 @@ class FuzzyParams(NamedTuple):
         k_null: Null-space posture gain (0: off).
         d_null: Null-space damping gain.
         vscale: The voltage scale ``Sigma`` [V s^2/rad] (the identity in the paper's law), (n, n).
+        v_limit: The amplifier's limits [V], (n,): with ``anti_windup`` a joint whose commanded
+            voltage is at or beyond its limit does not adapt in the direction that drives it
+            further (conditional integration).
+        anti_windup: Whether the estimator stops adapting into saturation.
     """
 
     task: TaskKernel
@@ -58,6 +62,8 @@ class FuzzyParams(NamedTuple):
     k_null: float
     d_null: float
     vscale: np.ndarray
+    v_limit: np.ndarray
+    anti_windup: bool
 
 
 class FuzzyState(NamedTuple):
@@ -285,7 +291,9 @@ def fuzzy_law(
     """The paper's law given tick k's measurement: the task errors in row k of ``log.e, ed,
     edd``, the task Jacobian J (m, n, unscaled) at the measured ``x = [q, qd, ...]``, and the
     desired acceleration ``A_d`` (row k). Writes ``v_cmd, s, f, ybar`` of row k and updates the
-    consequents (eq. 29); on the first tick (``first``) it takes the posture from q."""
+    consequents (eq. 29), except, with ``prm.anti_windup``, those of a joint whose commanded
+    voltage is at its limit and whose ``s`` would drive it further; on the first tick
+    (``first``) it takes the posture from q."""
     n = J.shape[1]
     m = J.shape[0]
     q = x[:n]
@@ -315,8 +323,9 @@ def fuzzy_law(
     sol = _inverse_apply(Jh, rhs, prm.exact, prm.damping)
     centers, inv_sigma, bits, ybar = prm.centers, prm.inv_sigma, prm.bits, st.ybar
     n_rules = bits.shape[1]
-    weights = np.empty(n_rules)
+    all_weights = np.empty((n, n_rules))
     for i in range(n):
+        weights = all_weights[i]
         base = 0.0
         d0 = d1 = d2 = 0.0
         for j in range(3):
@@ -356,9 +365,6 @@ def fuzzy_law(
         for c in range(n):
             s += prm.vscale[i, c] * sol[c, 1]
             u0 += prm.vscale[i, c] * sol[c, 0]
-        if prm.alpha != 0.0:
-            for rule in range(n_rules):
-                ybar[i, rule] += prm.alpha * s * weights[rule]
         log.v_cmd[k, i] = u0 + f
         log.s[k, i] = s
         log.f[k, i] = f
@@ -376,6 +382,17 @@ def fuzzy_law(
             for c in range(n):
                 acc += prm.vscale[i, c] * posture[c]
             log.v_cmd[k, i] += acc
+    if prm.alpha != 0.0:
+        for i in range(n):
+            s = log.s[k, i]
+            if prm.anti_windup:
+                v = log.v_cmd[k, i]
+                if (v >= prm.v_limit[i] and s > 0.0) or (v <= -prm.v_limit[i] and s < 0.0):
+                    s = 0.0  # conditional integration: no step into saturation
+            for rule in range(n_rules):
+                ybar[i, rule] += prm.alpha * s * all_weights[i, rule]
+                if prm.anti_windup:  # projection: a consequent beyond the amplifier is wind-up
+                    ybar[i, rule] = min(max(ybar[i, rule], -prm.v_limit[i]), prm.v_limit[i])
 
 
 @njit(cache=True, error_model="numpy")

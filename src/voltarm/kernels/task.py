@@ -152,3 +152,27 @@ def measure_task(
             ed[i] = -V
             edd[i] = -Ai
     return pf
+
+
+@njit(cache=True, error_model="numpy")
+def task_signals(
+    q: np.ndarray, qd: np.ndarray, X_d: np.ndarray, V_d: np.ndarray, A_d: np.ndarray,
+    tree: Tree, task: TaskKernel, v_prev: np.ndarray, first: bool, X: np.ndarray, e: np.ndarray,
+    ed: np.ndarray, edd: np.ndarray,
+) -> None:  # fmt: skip  # pragma: no cover - compiled
+    """:func:`measure_task` of every row of ``q, qd`` (N, n) against rows of the desired path:
+    the tool position X (N, 3) and the errors ``e, ed, edd`` (N, m), the acceleration by the
+    backward difference from ``v_prev`` (updated; 0 on the first row when ``first``)."""
+    n = q.shape[1]
+    m = e.shape[1]
+    J = np.empty((m, n))
+    A = np.empty(m)
+    x = np.empty(2 * n)
+    for j in range(q.shape[0]):
+        for c in range(n):
+            x[c] = q[j, c]
+            x[n + c] = qd[j, c]
+        pf = measure_task(j, x, X_d, V_d, A_d, tree, task, v_prev, first and j == 0, J, e[j],
+                          ed[j], edd[j], A)  # fmt: skip
+        for a in range(3):
+            X[j, a] = pf[a]

@@ -37,6 +37,7 @@ from voltarm.kernels import loop as compiled_loop
 from voltarm.kernels.rigid_body import new_workspace
 from voltarm.plants import CompiledPlant, Plant
 from voltarm.sim.result import SimResult
+from voltarm.sim.truth import MEASURED, TaskTruth
 from voltarm.status import Status
 from voltarm.trajectories import Trajectory
 from voltarm.uncertainty import Sensor
@@ -450,6 +451,21 @@ def simulate(
     }  # fmt: skip
     seg: dict[str, FloatArray] = {**logs, **tel_logs}
 
+    kernel = None
+    if compiled and isinstance(plant, CompiledPlant):
+        kernel = compiled_loop.with_sensor(controller.compiled_tick(seg), sensor)
+    # a sensor between plant and controller: the controller's view is kept as *_measured and
+    # the record's X, e, ed, edd are the plant's own (voltarm.sim.truth)
+    truth = None
+    task = getattr(controller, "task", None)
+    if measure is not None and task is not None and all(k in tel for k in MEASURED):
+        truth = TaskTruth(task, T)
+        for name in MEASURED:
+            kept[f"{name}_measured"] = kept.pop(name)
+            seg[f"{name}_measured"] = seg.pop(name)
+            seg[name] = np.empty_like(tel_logs[name])
+            kept[name] = np.empty_like(kept[f"{name}_measured"])
+
     base_meta: dict[str, Any] = {
         **plant.description.meta(),
         "controller": controller.name,
@@ -463,6 +479,10 @@ def simulate(
 
     def keep(k0: int, j_done: int) -> None:
         """Copy rows 0 .. j_done - 1 of the segment that starts at tick k0 into the record."""
+        if truth is not None and j_done > 0:
+            truth.fill(logs["q"][:j_done], logs["qd"][:j_done], seg["X_d"][:j_done],
+                       seg["V_d"][:j_done], seg["A_d"][:j_done],
+                       {name: seg[name][:j_done] for name in MEASURED})  # fmt: skip
         rows = np.arange((-k0) % r, j_done, r)
         if rows.size == 0:
             return
@@ -478,9 +498,6 @@ def simulate(
             info["error"] = message
         return SimResult(np.arange(0, k_done, r)[:m] * T, signals, ticks.x.copy(), info)
 
-    kernel = None
-    if compiled and isinstance(plant, CompiledPlant):
-        kernel = compiled_loop.with_sensor(controller.compiled_tick(seg), sensor)
     base_meta["loop"] = "python" if kernel is None else "compiled"
     description = plant.description.meta()
     base_meta["plant_backend"] = description["plant_backend"]

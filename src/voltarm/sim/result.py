@@ -25,13 +25,17 @@ SIGNAL_UNITS: dict[str, str] = {
     "q": "rad | m",
     "qd": "rad/s | m/s",
     "I": "A",
-    "X": "m",
+    "X": "m",  # the plant's true task pose (forward kinematics of q)
+    "X_measured": "m",  # what the controller measured (only with uncertainty.sensor)
     "X_d": "m",
     "V_d": "m/s",
     "A_d": "m/s^2",
     "e": "m",
     "ed": "m/s",
     "edd": "m/s^2",
+    "e_measured": "m",
+    "ed_measured": "m/s",
+    "edd_measured": "m/s^2",
     "v_cmd": "V",
     "v": "V",
     "phi": "V",
