@@ -164,10 +164,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"gains: auto: {exp.auto.rule}", flush=True)
     mode = "strict" if args.strict else cfg.monitor.stability_check
     report = exp.check() if mode != "off" else None
-    if report is not None and not report.stable:
-        if mode == "strict":
-            raise UnstableLoopError(f"refused before the run: {report.reason}")
-        print(f"voltarm: warning: {report.reason}", file=sys.stderr, flush=True)
+    if report is not None and not report.stable and mode == "strict":
+        raise UnstableLoopError(f"refused before the run: {report.reason}")
+    if report is not None:
+        print(f"check: {report.verdict}", flush=True)
+        if report.warns:
+            print(f"voltarm: warning: check: {report.verdict}: {report.reason}", file=sys.stderr,
+                  flush=True)  # fmt: skip
     from voltarm.warmup import kernels_cached
 
     if not kernels_cached():
@@ -275,6 +278,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
         return 0
     print(report.table())
     print(f"verdict: {report.verdict}: {report.reason}")
+    print(report.not_modelled_line())
     return EXIT_DIVERGED if report.verdict == "unstable" else 0
 
 
