@@ -80,3 +80,17 @@ def color_near(img: np.ndarray, px: np.ndarray, rgb: tuple[int, int, int], radiu
     norm = patch / np.maximum(scale, 1e-6)
     close = np.all(np.abs(norm - target) < tol, axis=2) & (patch.max(axis=2) > 40)
     return int(close.sum())
+
+
+def dump_dom(page: Path, virtual_time_ms: int) -> str:
+    """Load ``page`` in headless Chromium, let ``virtual_time_ms`` of virtual time pass, and
+    return the page's DOM as serialised then (after its scripts ran)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [
+            chromium(), *FLAGS, f"--user-data-dir={tmp}/profile",
+            f"--window-size={WIDTH},{HEIGHT}", f"--virtual-time-budget={virtual_time_ms}",
+            "--dump-dom", page.resolve().as_uri(),
+        ]  # fmt: skip
+        res = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
+        assert "<html" in res.stdout, f"chromium dumped no DOM: {res.stderr[-500:]}"
+        return res.stdout

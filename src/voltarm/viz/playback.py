@@ -10,11 +10,9 @@ from __future__ import annotations
 import base64
 import contextlib
 import io
-import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +24,7 @@ import umsgpack
 from voltarm.errors import RunDirectoryError
 from voltarm.robot import Robot
 from voltarm.sim import SimResult
+from voltarm.viz import page
 from voltarm.viz.scene import (
     ACTUAL_COLOR,
     ROOT,
@@ -166,54 +165,6 @@ def build_animation(
     return anim
 
 
-_TEMPLATE = """<!DOCTYPE html>
-<html>
-<head>
-<meta charset="utf-8">
-<title>{title}</title>
-<style>
-  body {{ margin: 0; }}
-  #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
-  #voltarm-caption {{ position: absolute; left: 10px; bottom: 8px; font: 13px sans-serif;
-    color: #333; background: rgba(255,255,255,0.7); padding: 3px 6px; }}
-</style>
-</head>
-<body>
-<div id="meshcat-pane"></div>
-<div id="voltarm-caption">{caption}</div>
-<script>
-{viewer_js}
-</script>
-<script>
-// voltarm playback: meshcat scene and animation, decoded in order with no server.
-// Open with #t=SECONDS to show one instant, paused; #speed=X to change the playback speed.
-var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
-var voltarm = {info};
-var commands = {commands};
-for (var i = 0; i < commands.length; i++) {{
-  var raw = atob(commands[i]);
-  var bytes = new Uint8Array(raw.length);
-  for (var j = 0; j < raw.length; j++) {{ bytes[j] = raw.charCodeAt(j); }}
-  viewer.handle_command_bytearray(bytes);
-}}
-(function () {{
-  var params = new URLSearchParams(window.location.hash.slice(1));
-  if (params.has("speed")) {{ viewer.animator.mixer.timeScale = parseFloat(params.get("speed")); }}
-  if (params.has("t")) {{
-    viewer.animator.pause();
-    viewer.animator.seek(parseFloat(params.get("t")) * voltarm.speed);
-  }}
-}})();
-</script>
-</body>
-</html>
-"""
-
-
-def _viewer_js() -> str:
-    return (files("meshcat") / "viewer" / "dist" / "main.min.js").read_text(encoding="utf-8")
-
-
 @dataclass(frozen=True)
 class ExportInfo:
     """What an HTML export wrote.
@@ -275,13 +226,10 @@ def export_html(
         "black: desired path, red: actual tool path"
     )
     info = {"name": name, "fps": fps, "speed": speed, "frames": len(frames.times)}
-    html = _TEMPLATE.format(
-        title=f"voltarm: {name}",
-        caption=caption,
-        viewer_js=_viewer_js(),
-        info=json.dumps(info),
-        commands=json.dumps([base64.b64encode(c).decode("ascii") for c in window.commands]),
-    )
+    html = page.render(
+        f"voltarm: {name}", caption, info,
+        [base64.b64encode(c).decode("ascii") for c in window.commands],
+    )  # fmt: skip
     path = Path(path)
     tmp = path.with_name(path.name + ".partial")
     tmp.write_text(html, encoding="utf-8")
