@@ -644,9 +644,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``voltarm`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    from voltarm.capture import quiet_numerics
+
     previous = _sigterm_as_interrupt()
     try:
-        return int(args.func(args))
+        with quiet_numerics():
+            return int(args.func(args))
     except UnstableLoopError as exc:
         print(f"voltarm: error: {exc}", file=sys.stderr)
         return EXIT_DIVERGED

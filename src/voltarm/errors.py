@@ -50,6 +50,20 @@ class MalformedURDFError(RobotModelError):
         super().__init__(f"malformed URDF {path!r}: {reason}")
 
 
+class MeshPathError(RobotModelError):
+    """A URDF's mesh path leads outside the URDF's folder and its package folders."""
+
+    def __init__(self, path: str, mesh: str, target: str, allowed: Sequence[str]) -> None:
+        self.path = path
+        self.mesh = mesh
+        self.target = target
+        super().__init__(
+            f"URDF {path!r}: mesh {mesh!r} leads to {target!r}, outside the URDF's folder and its "
+            f"package folders ({_listing(allowed, 4)}); a mesh must lie inside one of them: copy "
+            "it there, or declare its folder in robot.package_dirs"
+        )
+
+
 class FrameNotFoundError(RobotModelError):
     """A frame name is not in the model; the message lists the valid ones."""
 
@@ -72,6 +86,23 @@ class JointNotFoundError(RobotModelError):
 
 class UnsupportedJointError(RobotModelError):
     """A joint type voltarm does not drive with a motor (e.g. continuous or floating joints)."""
+
+
+class NoActiveJointError(RobotModelError):
+    """A model with no active joint (nv = 0): every joint fixed in the URDF, or locked."""
+
+    def __init__(self, path: str, locked: Sequence[str]) -> None:
+        self.path = path
+        self.locked = list(locked)
+        why = (
+            f"every movable joint is locked ({_listing(locked)})"
+            if locked
+            else "its joints are all fixed"
+        )
+        super().__init__(
+            f"{path!r} leaves no active joint: {why}; voltarm drives an arm's active joints with "
+            "motors: leave at least one revolute, continuous or prismatic joint unlocked"
+        )
 
 
 class BackendError(VoltarmError):

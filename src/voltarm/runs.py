@@ -159,21 +159,28 @@ def copy_robot(
 ) -> None:
     """``robot/robot.urdf`` (a user URDF, with the meshes it names by a local path copied to
     ``robot/meshes/`` and renamed in the copy) and ``robot/motors.yaml``. ``package://`` meshes
-    and the arms of example-robot-data (``urdf`` None) are referred to, not copied."""
+    and the arms of example-robot-data (``urdf`` None) are referred to, not copied. A mesh
+    outside the URDF's folder and ``package_dirs`` is refused
+    (:func:`voltarm.robot.meshes.confine`).
+
+    Raises:
+        MeshPathError: For a mesh path that leads outside.
+    """
     robot = folder / ROBOT
     robot.mkdir(exist_ok=True)
     (folder / ROBOT_MOTORS).write_text(yaml.safe_dump(dict(motors), sort_keys=False))
     if urdf is None:
         return
+    from voltarm.robot.meshes import confine
+
     tree = ET.parse(urdf)
     meshes = robot / "meshes"
     for i, mesh in enumerate(tree.getroot().iter("mesh")):
         name = mesh.get("filename", "")
         if not name or name.startswith("package://"):
             continue
-        source = Path(name.removeprefix("file://"))
-        source = source if source.is_absolute() else urdf.parent / source
-        if not source.is_file():
+        source = confine(name, urdf, [urdf.parent, *package_dirs])  # never a file from outside
+        if source is None or not source.is_file():
             continue
         meshes.mkdir(exist_ok=True)
         target = meshes / f"{i}_{source.name}"

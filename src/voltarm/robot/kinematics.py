@@ -41,7 +41,7 @@ class FrameKinematics:
     def linear_jacobian(self, q: FloatArray) -> FloatArray:
         """Linear Jacobian of the frame's origin, world-aligned [m/rad or -], 3 x n (eq. 9)."""
         J = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)
-        return np.array(J[:3])
+        return np.array(np.asarray(J).reshape(6, self.model.nv)[:3])  # 1-D from eigenpy if nv = 1
 
     def pose_and_jacobian(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """One pass: position (3), rotation (3 x 3) and the 6 x n world-aligned Jacobian

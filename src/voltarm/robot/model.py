@@ -9,32 +9,40 @@ expressed in the world-aligned frame at that point (eq. 9), and ``Jdot qd`` its 
 from __future__ import annotations
 
 import contextlib
-import logging
 import os
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
+from voltarm.capture import library_output, one_line
 from voltarm.errors import (
     FrameNotFoundError,
     JointNotFoundError,
     MalformedURDFError,
+    MeshPathError,
+    NoActiveJointError,
     RobotModelError,
     StateError,
     UnsupportedJointError,
     URDFNotFoundError,
 )
-from voltarm.robot.joints import bounded_revolute, classify_joint
+from voltarm.robot import meshes
+from voltarm.robot.joints import (
+    build_model,
+    classify_joint,
+    continuous_as_revolute,
+    lock_all_but,
+    massless_joints,
+)
 from voltarm.robot.kinematics import FrameKinematics
 from voltarm.robot.sources import example_robot_data_share, example_robot_urdf
+from voltarm.robot.urdf_check import check_urdf, refuse_active_mimics
+from voltarm.robot.urdf_description import URDFDescription
 
-if TYPE_CHECKING:
-    import yourdfpy  # imported when a URDF is parsed: it imports trimesh (0.5 s)
+__all__ = ["JointInfo", "Robot", "continuous_as_revolute", "lock_all_but"]
 
 FloatArray = np.ndarray
 
@@ -60,340 +68,6 @@ class JointInfo:
     upper: float
     effort: float
     velocity: float
-
-
-def continuous_as_revolute(model: pin.Model) -> pin.Model:
-    """The model with every continuous joint turned into a revolute joint without limits.
-
-    Pinocchio parses a URDF ``continuous`` joint into an unbounded revolute joint whose
-    configuration is ``(cos q, sin q)`` (nq = 2, nv = 1). voltarm's state keeps one coordinate per
-    joint, so this rebuilds the model with the bounded revolute joint of the same axis
-    (``RX``/``RY``/``RZ``/``RevoluteUnaligned``) and position limits ``(-inf, inf)``, keeping
-    everything else: joint ids, names, parents and placements, body inertias, frames (same order,
-    same parents, so geometry built from the URDF still attaches), effort, velocity, friction and
-    damping. The dynamics are identical at the same angle; the angle may wind past +-pi.
-
-    Args:
-        model: A Pinocchio model (not modified).
-
-    Returns:
-        A new model; a plain copy if it has no continuous joint.
-    """
-    replacements = {jid: bounded_revolute(model.joints[jid]) for jid in range(1, model.njoints)}
-    if all(r is None for r in replacements.values()):
-        return pin.Model(model)
-    new = pin.Model()
-    new.name = model.name
-    new.gravity = model.gravity.copy()
-    for jid in range(1, model.njoints):
-        joint = replacements[jid] or model.joints[jid]
-        new_id = new.addJoint(
-            model.parents[jid], joint, model.jointPlacements[jid], model.names[jid]
-        )
-        if new_id != jid:  # pragma: no cover - Pinocchio numbers joints in the order added
-            raise RobotModelError(f"rebuilding the model renumbered joint {model.names[jid]!r}")
-        new.appendBodyToJoint(new_id, model.inertias[jid], pin.SE3.Identity())
-    for frame in list(model.frames)[1:]:  # frame 0 is the universe, already in the new model
-        new.addFrame(pin.Frame(frame), False)  # the inertias are already in the bodies
-    # per-velocity vectors: nv and the joints' velocity indices are unchanged
-    for name in (
-        "effortLimit", "lowerEffortLimit", "upperEffortLimit", "velocityLimit",
-        "lowerVelocityLimit", "upperVelocityLimit", "friction", "lowerDryFrictionLimit",
-        "upperDryFrictionLimit", "damping", "armature", "rotorInertia", "rotorGearRatio",
-    ):  # fmt: skip
-        if hasattr(model, name):
-            setattr(new, name, np.array(getattr(model, name), dtype=float))
-    # per-position vectors: one angle where the old joint had (cos, sin)
-    unbounded = {"lowerPositionLimit": -np.inf, "upperPositionLimit": np.inf}
-    for name in ("lowerPositionLimit", "upperPositionLimit", "positionLimitMargin"):
-        if not hasattr(model, name):
-            continue
-        before = np.asarray(getattr(model, name), dtype=float)
-        after = np.zeros(new.nq)
-        for jid in range(1, model.njoints):
-            old, cur = model.joints[jid], new.joints[jid]
-            if replacements[jid] is None:
-                after[cur.idx_q : cur.idx_q + cur.nq] = before[old.idx_q : old.idx_q + old.nq]
-            else:
-                after[cur.idx_q] = unbounded.get(name, 0.0)
-        setattr(new, name, after)
-    return new
-
-
-def lock_all_but(path: str | Path, active: Sequence[str]) -> dict[str, float]:
-    """Locks for every movable joint of a URDF except ``active``: at 0, or its nearest limit.
-
-    Args:
-        path: The URDF file.
-        active: The joints to keep (an arm of a robot with several).
-
-    Returns:
-        Joint name -> locked value [rad or m].
-
-    Raises:
-        JointNotFoundError: If an active joint is not in the URDF.
-    """
-    model = continuous_as_revolute(pin.buildModelFromUrdf(str(path)))
-    names = list(model.names)[1:]
-    for name in active:
-        if name not in names:
-            raise JointNotFoundError(name, names, purpose="keep active")
-    locks = {}
-    for jid in range(1, model.njoints):
-        if model.names[jid] in active:
-            continue
-        i = model.joints[jid].idx_q
-        lo, hi = model.lowerPositionLimit[i], model.upperPositionLimit[i]
-        locks[model.names[jid]] = float(np.clip(0.0, lo, hi))
-    return locks
-
-
-def _resolve_package_path(filename: str, package_dirs: Sequence[Path], urdf_dir: Path) -> str:
-    """Resolve ``package://pkg/rest`` (or a relative path) against the package directories."""
-    if filename.startswith("package://"):
-        rest = filename[len("package://") :]
-        for base in package_dirs:
-            candidate = Path(base) / rest
-            if candidate.exists():
-                return str(candidate)
-        return filename
-    if filename.startswith("file://"):
-        return filename[len("file://") :]
-    path = Path(filename)
-    return str(path if path.is_absolute() else urdf_dir / path)
-
-
-@dataclass(frozen=True)
-class URDFMimic:
-    """A joint's ``<mimic>``: leader joint, multiplier, offset (None where the URDF omits it)."""
-
-    joint: str
-    multiplier: float | None
-    offset: float | None
-
-
-@dataclass(frozen=True)
-class URDFJoint:
-    """What voltarm reads of a URDF ``<joint>`` beyond Pinocchio's model."""
-
-    name: str
-    type: str
-    child: str
-    mimic: URDFMimic | None
-
-
-@dataclass(frozen=True)
-class URDFLink:
-    """A URDF ``<link>``: its name and whether it has an ``<inertial>`` (None if not)."""
-
-    name: str
-    inertial: bool | None
-
-
-@dataclass(frozen=True)
-class URDFSummary:
-    """The ``<robot>`` of a validated URDF: its joints and links."""
-
-    joints: tuple[URDFJoint, ...]
-    links: tuple[URDFLink, ...]
-
-
-@dataclass(frozen=True)
-class URDFDescription:
-    """What voltarm keeps of a URDF validated by yourdfpy (``.robot.joints``, ``.robot.links``).
-
-    yourdfpy imports trimesh (half a second), so a validated description is cached by the
-    file's content (:func:`_check_urdf`): a run of an unchanged URDF does not import either.
-    """
-
-    robot: URDFSummary
-
-    @classmethod
-    def from_yourdfpy(cls, desc: yourdfpy.URDF) -> URDFDescription:
-        def mimic(j: object) -> URDFMimic | None:
-            m = getattr(j, "mimic", None)
-            return None if m is None else URDFMimic(m.joint, m.multiplier, m.offset)
-
-        joints = tuple(URDFJoint(j.name, j.type, j.child, mimic(j)) for j in desc.robot.joints)
-        links = tuple(
-            URDFLink(lk.name, None if lk.inertial is None else True) for lk in desc.robot.links
-        )
-        return cls(URDFSummary(joints, links))
-
-    def to_json(self) -> str:
-        import json
-        from dataclasses import asdict
-
-        return json.dumps(asdict(self))
-
-    @classmethod
-    def from_json(cls, text: str) -> URDFDescription:
-        import json
-
-        raw = json.loads(text)["robot"]
-        joints = tuple(
-            URDFJoint(j["name"], j["type"], j["child"],
-                      URDFMimic(**j["mimic"]) if j["mimic"] is not None else None)
-            for j in raw["joints"]
-        )  # fmt: skip
-        links = tuple(URDFLink(lk["name"], lk["inertial"]) for lk in raw["links"])
-        return cls(URDFSummary(joints, links))
-
-
-def _description_cache(data: bytes) -> Path | None:
-    """Where the validated description of a URDF with these bytes is cached (None: nowhere)."""
-    import hashlib
-    import os
-
-    try:
-        from platformdirs import user_cache_dir
-    except ImportError:  # pragma: no cover - a dependency
-        return None
-    folder = os.environ.get("VOLTARM_URDF_CACHE") or os.path.join(
-        user_cache_dir("voltarm", appauthor=False), "urdf"
-    )
-    return Path(folder) / (hashlib.sha256(data).hexdigest()[:32] + ".json")
-
-
-def _check_urdf(path: Path, package_dirs: Sequence[Path]) -> URDFDescription:
-    """Parse and validate a URDF with yourdfpy; return what voltarm needs of the description.
-
-    The validation depends on the file's content only (meshes are not loaded), so its result is
-    cached by content in the user cache folder; a URDF seen before skips yourdfpy.
-
-    Raises:
-        MalformedURDFError: If the XML does not parse or the description is incomplete.
-    """
-    try:
-        data = path.read_bytes()
-        ET.fromstring(data)
-    except ET.ParseError as exc:
-        raise MalformedURDFError(str(path), f"XML does not parse: {exc}") from exc
-    cached = _description_cache(data)
-    if cached is not None and cached.is_file():
-        with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
-            return URDFDescription.from_json(cached.read_text())
-    urdf_dir = path.parent
-
-    def handler(fname: str) -> str:
-        return _resolve_package_path(fname, package_dirs, urdf_dir)
-
-    import yourdfpy
-
-    yd_logger = logging.getLogger("yourdfpy")
-    previous = yd_logger.level
-    yd_logger.setLevel(logging.ERROR)
-    try:
-        desc = yourdfpy.URDF.load(
-            str(path), build_scene_graph=False, load_meshes=False, filename_handler=handler
-        )
-    except Exception as exc:  # yourdfpy raises assorted types on bad input
-        raise MalformedURDFError(str(path), f"{type(exc).__name__}: {exc}") from exc
-    finally:
-        yd_logger.setLevel(previous)
-    if not desc.validate():
-        reasons = "; ".join(str(e) for e in desc.errors)
-        raise MalformedURDFError(str(path), reasons or "yourdfpy validation failed")
-    if desc.robot is None or not desc.robot.links:
-        raise MalformedURDFError(str(path), "no <link> in the description")
-    _check_inertials(path, desc)
-    out = URDFDescription.from_yourdfpy(desc)
-    if cached is not None:
-        import os
-        import tempfile
-
-        with contextlib.suppress(OSError):  # a read-only cache folder: validate every time
-            cached.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=cached.parent, suffix=".tmp")
-            with os.fdopen(fd, "w") as fh:
-                fh.write(out.to_json())
-            os.replace(tmp, cached)
-    return out
-
-
-def _check_inertials(path: Path, desc: yourdfpy.URDF) -> None:
-    """Refuse a physically impossible ``<inertial>``: a negative or non-finite mass, or an
-    inertia matrix that is not symmetric positive semi-definite (a zero inertia, a point mass,
-    is accepted, and so is rounding noise: an eigenvalue above -1e-6 kg m^2 or -1e-3 of the
-    largest).
-
-    Raises:
-        MalformedURDFError: Naming the link.
-    """
-    for link in desc.robot.links:
-        inertial = link.inertial
-        if inertial is None:
-            continue
-        mass = float(inertial.mass) if inertial.mass is not None else 0.0
-        if not np.isfinite(mass) or mass < 0:
-            raise MalformedURDFError(
-                str(path), f"link {link.name!r} has mass {mass:g} kg: a mass must be >= 0"
-            )
-        inertia = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)),
-                             dtype=float)  # fmt: skip
-        if not np.all(np.isfinite(inertia)):
-            raise MalformedURDFError(str(path), f"link {link.name!r} has a non-finite inertia")
-        eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
-        # tolerance: published URDFs carry rounding noise of ~1e-8 kg m^2 in tiny inertias
-        if eig[0] < -max(1e-6, 1e-3 * float(np.max(np.abs(eig)))):
-            raise MalformedURDFError(
-                str(path),
-                f"link {link.name!r} has an inertia matrix that is not positive semi-definite "
-                f"(eigenvalues {', '.join(f'{e:.3g}' for e in eig)} kg m^2): every principal "
-                "moment must be >= 0",
-            )
-
-
-def _refuse_active_mimics(desc: URDFDescription, locked: Mapping[str, float]) -> None:
-    """Refuse a ``<mimic>`` joint that is not locked: its own motor would drive it freely.
-
-    Raises:
-        UnsupportedJointError: Naming the joint, its leader, and the fix.
-    """
-    for joint in desc.robot.joints:
-        mimic = getattr(joint, "mimic", None)
-        if mimic is None or joint.type == "fixed" or joint.name in locked:
-            continue  # a fixed joint with a <mimic> tag (Talos' fingers) does not move
-        raise UnsupportedJointError(
-            f"joint {joint.name!r} mimics joint {mimic.joint!r} (multiplier "
-            f"{mimic.multiplier if mimic.multiplier is not None else 1.0:g}, offset "
-            f"{mimic.offset if mimic.offset is not None else 0.0:g}); voltarm drives every active "
-            f"joint with its own motor and does not model the coupling: lock it "
-            f"(locked_joints: {{{joint.name}: value}}) or remove the <mimic>"
-        )
-
-
-def _massless_joints(model: pin.Model, desc: URDFDescription | None) -> dict[str, str]:
-    """Active joints whose whole moving subtree has no mass and no inertia, name -> why.
-
-    Such a joint has no inertia of its own (a zero row and column of D). Massless links on fixed
-    joints (``tool0``, flanges) are merged into their parent body and harmless; so is a massless
-    link whose children carry mass.
-    """
-    child_of = {j.name: j.child for j in desc.robot.joints} if desc is not None else {}
-    without = {lk.name for lk in desc.robot.links if lk.inertial is None} if desc else None
-    out = {}
-    for jid in range(1, model.njoints):
-        subtree = set(model.subtrees[jid])
-        if any(model.inertias[k].mass > 0.0 or np.any(model.inertias[k].inertia != 0.0)
-               for k in subtree):  # fmt: skip
-            continue
-        name = model.names[jid]
-        moved = [
-            f.name
-            for f in model.frames
-            if f.type == pin.FrameType.BODY
-            and f.parentJoint in subtree
-            and (without is None or f.name in without)
-        ]
-        link = child_of.get(name, moved[0] if moved else "?")
-        out[name] = (
-            f"joint {name!r} moves only massless links ({', '.join(repr(n) for n in moved)} "
-            f"have no <inertial>): its motor would drive no inertia of the arm; add an "
-            f"<inertial> to link {link!r}, or lock the joint (locked_joints: {{{name}: value}}) "
-            "or make it fixed in the URDF"
-        )
-    return out
 
 
 def _frame_id(model: pin.Model, name: str) -> int:
@@ -449,8 +123,10 @@ class Robot:
             else pin.neutral(self.full_model)
         )
         self.description = description
+        if model.nv == 0:  # Pinocchio's task kinematics crash on an empty configuration
+            raise NoActiveJointError(str(self.urdf_path), list(self.locked_joints))
         self.joints = self._active_joints()
-        self._massless = _massless_joints(model, description)
+        self._massless = massless_joints(model, description)
         if not model.existFrame(end_effector):
             raise FrameNotFoundError(end_effector, self.frame_names)
         self.end_effector = end_effector
@@ -498,14 +174,10 @@ class Robot:
         dirs = [Path(p) for p in (package_dirs or [])] + [path.parent]
         with contextlib.suppress(URDFNotFoundError):
             dirs.append(example_robot_data_share())
-        desc = _check_urdf(path, dirs)
-        try:
-            full = pin.buildModelFromUrdf(str(path))
-        except (ValueError, RuntimeError) as exc:
-            raise MalformedURDFError(str(path), f"Pinocchio cannot build it: {exc}") from exc
-        full = continuous_as_revolute(full)
+        desc = check_urdf(path, dirs)
+        full = continuous_as_revolute(build_model(path))
         locked = dict(locked_joints or {})
-        _refuse_active_mimics(desc, locked)
+        refuse_active_mimics(desc, locked)
         q_ref = pin.neutral(full)
         lock_ids = []
         valid = [n for n in list(full.names)[1:]]
@@ -685,13 +357,19 @@ class Robot:
             gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
             dirs = [str(p) for p in self.package_dirs]
             try:
-                full_geom = pin.buildGeomFromUrdf(
-                    self.full_model, str(self.urdf_path), gtype, package_dirs=dirs
-                )
+                with library_output() as said:
+                    full_geom = pin.buildGeomFromUrdf(
+                        self.full_model, str(self.urdf_path), gtype, package_dirs=dirs
+                    )
             except (ValueError, RuntimeError) as exc:  # e.g. "Mesh x.stl could not be found."
+                extra = said.reason()
+                reason = one_line(str(exc)) + (
+                    f" ({extra})" if extra and extra not in str(exc) else ""
+                )
                 raise MalformedURDFError(
-                    str(self.urdf_path), f"its {kind} geometry cannot be loaded: {exc}"
+                    str(self.urdf_path), f"its {kind} geometry cannot be loaded: {reason}"
                 ) from exc
+            self._confine_meshes(full_geom)
             if self.locked_joint_ids:
                 _, geom = pin.buildReducedModel(
                     self.full_model, full_geom, list(self.locked_joint_ids),
@@ -701,6 +379,19 @@ class Robot:
                 geom = full_geom
             self._geometry[kind] = geom
         return self._geometry[kind]
+
+    def _confine_meshes(self, geom: pin.GeometryModel) -> None:
+        """Refuse a mesh file Pinocchio found outside the URDF's folder and package folders.
+
+        Raises:
+            MeshPathError: Naming the mesh.
+        """
+        allowed = meshes.roots(self.urdf_path.parent, self.package_dirs)
+        for obj in geom.geometryObjects:
+            mesh = str(getattr(obj, "meshPath", "") or "")
+            if mesh and Path(mesh).suffix and not meshes.inside(Path(mesh), allowed):
+                raise MeshPathError(str(self.urdf_path), mesh, os.path.realpath(mesh),
+                                    [str(r) for r in allowed])  # fmt: skip
 
     def check_geometry(self, kind: str = "visual") -> None:
         """Load the visual (or collision) geometry now and check that every mesh file it names
