@@ -60,10 +60,12 @@ def test_numba_cache_goes_to_the_user_cache_folder_not_the_source_tree(tmp_path:
 
 
 def test_a_numba_cache_dir_set_by_the_user_is_kept(tmp_path: Path) -> None:
+    from voltarm.kernels import _sources_digest
+
     mine = tmp_path / "mine"
     out = _python("from voltarm.kernels import cache_dir; print(cache_dir())",
                   _env(NUMBA_CACHE_DIR=str(mine)))  # fmt: skip
-    assert Path(out.strip()) == mine
+    assert Path(out.strip()) == mine / f"voltarm-{_sources_digest()}"  # per source version
 
 
 def test_importing_the_cli_imports_no_heavy_library() -> None:

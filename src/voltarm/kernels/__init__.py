@@ -2,11 +2,12 @@
 
 Numba caches the compiled kernels on disk (``cache=True``). By default it writes the cache into
 ``__pycache__`` beside the sources, which fails in a read-only install and mixes build products
-into the source tree; voltarm points it at a per-user cache folder instead
-(``platformdirs.user_cache_dir("voltarm")/numba/<hash of the kernels' sources>``), unless
-``NUMBA_CACHE_DIR`` is already set.
-This module is imported before any kernel module imports numba, and the setting is an
-environment variable, so Dask worker processes started from here share the same cache.
+into the source tree; voltarm caches its kernels in a folder per version of their sources
+instead (:func:`cache_dir`): ``platformdirs.user_cache_dir("voltarm")/numba/<digest>``, or
+``$NUMBA_CACHE_DIR/voltarm-<digest>`` when ``NUMBA_CACHE_DIR`` is set. A damaged cache file is
+set aside, and a cache folder that cannot be written means compiling in memory
+(:mod:`voltarm.numba_cache`). This module is imported before any kernel module is decorated,
+and Dask worker processes import it too, so they share the same cache.
 """
 
 from __future__ import annotations
@@ -45,15 +46,19 @@ def default_cache_dir() -> str:
 
 
 def cache_dir() -> str:
-    """The numba cache folder in use (``NUMBA_CACHE_DIR``, set here when it was not)."""
-    return os.environ["NUMBA_CACHE_DIR"]
+    """The folder voltarm's kernels are cached in: ``$NUMBA_CACHE_DIR/voltarm-<digest>`` when
+    ``NUMBA_CACHE_DIR`` is set, else :func:`default_cache_dir` (``<digest>``: a hash of the
+    kernels' sources)."""
+    base = os.environ.get("NUMBA_CACHE_DIR")
+    if base:
+        return os.path.join(base, f"voltarm-{_sources_digest()}")
+    return default_cache_dir()
 
 
-if not os.environ.get("NUMBA_CACHE_DIR"):
-    os.environ["NUMBA_CACHE_DIR"] = default_cache_dir()
-    import sys
+def _install() -> None:
+    from voltarm.numba_cache import install
 
-    if "numba" in sys.modules:  # imported before voltarm: numba read its config already
-        from numba.core import config as _numba_config
+    install(cache_dir(), os.path.dirname(os.path.abspath(__file__)))
 
-        setattr(_numba_config, "CACHE_DIR", os.environ["NUMBA_CACHE_DIR"])  # noqa: B010
+
+_install()

@@ -1,0 +1,166 @@
+"""Where numba caches voltarm's compiled kernels, and what happens when it cannot.
+
+voltarm's kernels (the modules of :mod:`voltarm.kernels`) are cached in one folder per version
+of their sources (:func:`voltarm.kernels.cache_dir`): ``<user cache>/voltarm/numba/<digest>``,
+or ``$NUMBA_CACHE_DIR/voltarm-<digest>`` when ``NUMBA_CACHE_DIR`` is set, so that a kernel
+compiled from other sources is never loaded. :func:`install` makes numba's dispatchers of those
+modules (and only those) use this folder through a cache of voltarm's:
+
+- a cache file that cannot be read back (garbage, truncated, from another build) is set aside
+  as ``<file>.damaged`` with a one-line warning, and the kernel compiled again;
+- a cache folder that cannot be written (read-only, a file in the way, a full disk) means the
+  kernels are compiled in memory for this process, with a one-line notice: numba never falls
+  back to writing beside the sources (``voltarm/kernels/__pycache__``).
+
+This relies on numba's caching classes (``numba.core.caching``), stable from numba 0.59 to 0.68.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import inspect
+import os
+import sys
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from numba.core import caching
+from numba.core.dispatcher import Dispatcher
+
+#: Messages said once per process (a warning or a notice on stderr).
+_SAID: set[str] = set()
+_STATE: dict[str, Any] = {"root": None, "usable": None, "why": ""}
+
+
+def _say(kind: str, message: str) -> None:
+    if kind not in _SAID:
+        _SAID.add(kind)
+        print(f"voltarm: {kind.split(':')[0]}: {message}", file=sys.stderr, flush=True)
+
+
+def usable() -> bool:
+    """Whether the cache folder can be written (checked once per process)."""
+    if _STATE["usable"] is None:
+        root = _STATE["root"]
+        try:
+            os.makedirs(root, exist_ok=True)
+            tempfile.TemporaryFile(dir=root).close()
+            _STATE["usable"] = True
+        except OSError as exc:
+            _STATE["usable"] = False
+            _STATE["why"] = exc.strerror or type(exc).__name__
+    return bool(_STATE["usable"])
+
+
+def _in_memory(why: str) -> caching.NullCache:
+    _say(
+        "note:memory",
+        f"the numba cache folder {_STATE['root']} cannot be written ({why}): compiling the "
+        "kernels in memory for this run (set NUMBA_CACHE_DIR to a writable folder to keep them)",
+    )
+    return caching.NullCache()
+
+
+class _KernelLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
+    """A kernel's cache folder: a subfolder of the cache root per source folder."""
+
+    def __init__(self, py_func: Callable[..., Any], py_file: str) -> None:
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        self._cache_path = os.path.join(_STATE["root"], self.get_suitable_cache_subpath(py_file))
+
+    def get_cache_path(self) -> str:
+        return self._cache_path
+
+
+_CompileResultCacheImpl: Any = caching.CompileResultCacheImpl
+
+
+class _KernelCacheImpl(_CompileResultCacheImpl):
+    """numba's cache of compile results, located by :class:`_KernelLocator` only (never in the
+    source tree, whatever ``NUMBA_CACHE_LOCATOR_CLASSES`` says)."""
+
+    def __init__(self, py_func: Callable[..., Any]) -> None:
+        source = inspect.getfile(py_func)
+        locator = _KernelLocator.from_function(py_func, source)
+        if locator is None:
+            raise OSError(f"cannot write the cache folder of {source}")
+        self._lineno = py_func.__code__.co_firstlineno
+        self._locator = locator
+        qualname = getattr(py_func, "__qualname__", py_func.__name__)
+        modname = os.path.splitext(os.path.basename(source))[0]
+        self._filename_base = self.get_filename_base(
+            f"{modname}.{qualname}", getattr(sys, "abiflags", "")
+        )
+
+
+class _KernelCache(caching.FunctionCache):
+    """numba's function cache, which sets damaged files aside and gives up writing quietly."""
+
+    _impl_class = _KernelCacheImpl
+
+    def load_overload(self, sig: Any, target_context: Any) -> Any:
+        try:
+            return super().load_overload(sig, target_context)
+        except Exception as exc:  # unpickling garbage raises assorted types
+            self._set_aside()
+            reason = ascii(str(exc).splitlines()[0][:100]) if str(exc) else "''"
+            _say(
+                "warning:damaged",
+                f"damaged numba cache files in {self._cache_path} set aside as *.damaged "
+                f"(first: {type(exc).__name__}: {reason}); compiling those kernels again",
+            )
+            return None
+
+    def save_overload(self, sig: Any, data: Any) -> None:
+        try:
+            super().save_overload(sig, data)
+        except OSError as exc:
+            self.disable()
+            _in_memory(exc.strerror or type(exc).__name__)
+
+    def _set_aside(self) -> int:
+        """Rename this kernel's index and data files to ``*.damaged``; how many were."""
+        index = Path(self._cache_file._index_path)
+        moved = 0
+        for path in [index, *index.parent.glob(index.stem + ".*.nbc")]:
+            with contextlib.suppress(OSError):
+                os.replace(path, path.with_name(path.name + ".damaged"))
+                moved += 1
+        return moved
+
+
+def _is_kernel(py_func: Callable[..., Any], folder: str) -> bool:
+    try:
+        source = os.path.realpath(inspect.getfile(py_func))
+    except TypeError:
+        return False
+    return os.path.dirname(source) == folder
+
+
+def install(root: str, kernels_folder: str) -> None:
+    """Make numba cache the functions defined in ``kernels_folder`` in ``root`` (see the module
+    docstring). Idempotent; the root may change between calls (tests)."""
+    if _STATE["root"] != root:
+        _STATE.update(root=root, usable=None, why="")
+    if getattr(Dispatcher.enable_caching, "_voltarm", False):
+        return
+    original = Dispatcher.enable_caching
+    folder = os.path.realpath(kernels_folder)
+
+    def enable_caching(self: Any) -> None:
+        if not _is_kernel(self.py_func, folder):
+            original(self)
+            return
+        if not usable():
+            self._cache = _in_memory(_STATE["why"])
+            return
+        try:
+            self._cache = _KernelCache(self.py_func)
+        except OSError as exc:
+            self._cache = _in_memory(exc.strerror or str(exc))
+
+    enable_caching._voltarm = True  # type: ignore[attr-defined]
+    Dispatcher.enable_caching = enable_caching  # type: ignore[method-assign]

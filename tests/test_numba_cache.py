@@ -1,0 +1,125 @@
+"""numba's cache of voltarm's kernels (issue 18, item 4): one folder per version of the kernels'
+sources with ``NUMBA_CACHE_DIR`` too, damaged files set aside with one warning, and an
+unwritable cache folder meaning compiling in memory, never writing beside the sources.
+
+Every test compiles a real kernel with real numba in a child process (a small one,
+``amplifier_into``, so that it takes a second or two).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT
+
+SRC = ROOT / "src"
+COMPILE = (
+    "import numpy as np\n"
+    "from voltarm.kernels import cache_dir\n"
+    "from voltarm.kernels.rigid_body import amplifier_into\n"
+    "out = np.zeros(2)\n"
+    "assert amplifier_into(np.array([1.0, 9.0]), np.array([5.0, 5.0]), out)\n"
+    "assert list(out) == [1.0, 5.0]\n"
+    "print(cache_dir())\n"
+)
+
+
+def _env(extra: dict[str, str]) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["PYTHONPATH"] = os.pathsep.join([str(SRC), env.get("PYTHONPATH", "")])
+    return env | extra
+
+
+def _compile(
+    env_extra: dict[str, str], prefix: tuple[str, ...] = ()
+) -> subprocess.CompletedProcess[str]:
+    res = subprocess.run([*prefix, sys.executable, "-c", COMPILE], capture_output=True,
+                         text=True, env=_env(env_extra), timeout=300)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert "Traceback" not in res.stderr
+    return res
+
+
+def _numba_files(folder: Path) -> set[Path]:
+    return {p for p in folder.rglob("*") if p.suffix in (".nbi", ".nbc")}
+
+
+def test_the_source_version_subfolder_applies_to_numba_cache_dir(tmp_path: Path) -> None:
+    from voltarm.kernels import _sources_digest
+
+    res = _compile({"NUMBA_CACHE_DIR": str(tmp_path)})
+    used = Path(res.stdout.strip())
+    assert used == tmp_path / f"voltarm-{_sources_digest()}"
+    assert any("amplifier_into" in p.name for p in _numba_files(used))
+    assert _numba_files(tmp_path) == _numba_files(used)  # nothing of ours outside it
+    # a stale kernel of other sources, left directly in NUMBA_CACHE_DIR, is never looked at
+    assert res.stderr == ""
+
+
+def test_damaged_cache_files_are_set_aside_with_one_warning(tmp_path: Path) -> None:
+    env = {"NUMBA_CACHE_DIR": str(tmp_path)}
+    used = Path(_compile(env).stdout.strip())
+    files = [p for p in _numba_files(used) if "amplifier_into" in p.name]
+    assert {p.suffix for p in files} == {".nbi", ".nbc"}
+    for path in files:  # garbage where the cache was, and a stray file beside
+        path.write_bytes(os.urandom(64))
+    (files[0].parent / "stray.bin").write_bytes(os.urandom(64))
+    res = _compile(env)
+    lines = res.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(
+        "voltarm: warning: damaged numba cache files in "
+    ), res.stderr
+    assert "set aside as *.damaged" in lines[0] and "compiling those kernels again" in lines[0]
+    for path in files:
+        assert path.with_name(path.name + ".damaged").is_file()
+    res = _compile(env)  # compiled again and cached afresh: quiet from now on
+    assert res.stderr == ""
+
+
+def test_a_cache_folder_in_a_file_means_compiling_in_memory(tmp_path: Path) -> None:
+    before = _numba_files(SRC)
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("a file where the cache folder would be")
+    res = _compile({"NUMBA_CACHE_DIR": str(blocker)})
+    lines = res.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("voltarm: note: the numba cache folder ")
+    assert "cannot be written" in lines[0] and "compiling the kernels in memory" in lines[0]
+    assert _numba_files(SRC) == before  # numba did not fall back to kernels/__pycache__
+
+
+def _read_only(folder: Path) -> tuple[str, ...]:
+    """A command prefix under which ``folder`` is read-only: for root (whom file modes do not
+    bind), a read-only bind mount in a private mount namespace that ends with the child;
+    otherwise none (the folder's mode is enough)."""
+    if os.geteuid() != 0:
+        folder.chmod(0o555)
+        return ()
+    prefix = ("unshare", "--mount", "--propagation", "private", "sh", "-c",
+              'mount --bind -o ro "$0" "$0" && exec "$@"', str(folder))  # fmt: skip
+    probe = subprocess.run([*prefix, "true"], capture_output=True, text=True, check=False)
+    if probe.returncode != 0:
+        pytest.skip(f"cannot make a read-only folder as root here: {probe.stderr.strip()}")
+    return prefix
+
+
+def test_a_read_only_cache_folder_means_compiling_in_memory(tmp_path: Path) -> None:
+    before = _numba_files(SRC)
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    try:
+        res = _compile({"NUMBA_CACHE_DIR": str(cache)}, _read_only(cache))
+    finally:
+        cache.chmod(0o755)
+    lines = res.stderr.splitlines()
+    assert len(lines) == 1, res.stderr
+    assert "cannot be written (Read-only file system)" in lines[0] or (
+        "cannot be written (Permission denied)" in lines[0]
+    )
+    assert "compiling the kernels in memory" in lines[0]
+    assert not _numba_files(cache)
+    assert _numba_files(SRC) == before  # numba did not fall back to kernels/__pycache__
