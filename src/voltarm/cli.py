@@ -133,6 +133,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from voltarm.runs import FIGURES, PLAYBACK, check_parent, write_run
     from voltarm.validation import check_name
 
+    if args.live:
+        _check_host(args.host)
     loaded = load_config(args.config, args.set)
     cfg = loaded.config
     check_name(loaded.name, "run name")
@@ -414,6 +416,7 @@ def _cmd_play(args: argparse.Namespace) -> int:
     from voltarm.runs import load_run
     from voltarm.viz import play, start_server
 
+    _check_host(args.host)
     folder = Path(args.run_dir)
     result, _ = load_run(folder)
     robot = _run_robot(folder)
@@ -424,6 +427,16 @@ def _cmd_play(args: argparse.Namespace) -> int:
         play(result, robot, vis, speed=args.speed, fps=args.fps, loops=args.loops,
              geometry=args.geometry)  # fmt: skip
     return 0
+
+
+def _check_host(host: str) -> None:
+    """Refuse a ``--host`` meshcat may not listen on; warn when it opens the page to the
+    network (:func:`voltarm.listen.check_host`)."""
+    from voltarm.listen import check_host
+
+    warning = check_host(host).warning
+    if warning:
+        print(f"voltarm: warning: {warning}", file=sys.stderr, flush=True)
 
 
 def _default_frame(urdf: Path) -> str:
@@ -477,8 +490,8 @@ def _non_negative(text: str) -> float:
 
 
 HOST_HELP = (
-    "address the meshcat server listens on (default 127.0.0.1: this machine only; "
-    "0.0.0.0 opens it to the network)"
+    "address meshcat's page listens on (default 127.0.0.1: this machine only; an address of "
+    "this machine opens it to that network, and exactly 0.0.0.0 or :: to every interface)"
 )
 
 

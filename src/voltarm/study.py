@@ -400,13 +400,12 @@ def _check_identity(folder: Path, spec: SweepSpec, identity: str, config: Path) 
 
 
 def _connect(scheduler: str | None, workers: int | None) -> tuple[Any, Any]:
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
 
     if scheduler is None:
-        n = workers or os.cpu_count() or 1
-        cluster = LocalCluster(
-            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0"
-        )
+        from voltarm.cluster import local_cluster
+
+        cluster = local_cluster(workers)
         return Client(cluster), cluster
     try:
         return Client(scheduler, timeout=5), None

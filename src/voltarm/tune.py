@@ -49,7 +49,6 @@ import csv
 import hashlib
 import json
 import math
-import os
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
@@ -509,7 +508,7 @@ def _run_trials(
 ) -> None:
     """Ask, run on Dask and tell until the study has ``trials`` finished trials, keeping up to
     one trial per worker in flight (all its scenarios at once)."""
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import Client, as_completed
     from tqdm import tqdm
 
     from voltarm.study import run_point
@@ -522,9 +521,9 @@ def _run_trials(
         from voltarm.warmup import compile_before_workers
 
         compile_before_workers(config, dict(next(iter(scenarios.values()), {})), log=tqdm.write)
-        n = workers or os.cpu_count() or 1
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=":0")  # fmt: skip
+        from voltarm.cluster import local_cluster
+
+        cluster = local_cluster(workers)
     client = Client(scheduler or cluster)
     try:
         parallel = workers or (sum(client.nthreads().values()) or 1)

@@ -243,8 +243,13 @@ def export_html(
 
 
 def start_server(host: str = "127.0.0.1") -> meshcat.Visualizer:
-    """Start a meshcat server (a child process listening on ``host`` only, see
-    :mod:`voltarm.viz.server`) and return a visualizer connected to it."""
+    """Start a meshcat server (a child process whose page listens on ``host`` only, see
+    :mod:`voltarm.viz.server`) and return a visualizer connected to it.
+
+    Raises:
+        ConfigError: If ``host`` is not an address voltarm listens on
+            (:func:`voltarm.listen.check_host`).
+    """
     from voltarm.viz.server import Server
 
     server = Server(host)

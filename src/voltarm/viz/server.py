@@ -1,13 +1,15 @@
 """The meshcat server, started by voltarm as a child process that listens on one address.
 
 meshcat's own server listens for the browser on every interface (tornado's ``listen(port)``),
-although it prints ``127.0.0.1``. This module runs the same server bound to one address
-(``127.0.0.1`` by default; ``0.0.0.0`` opens it deliberately). The child runs in its own process
+although it prints ``127.0.0.1``. This module runs the same server with its web page bound to
+one address (``127.0.0.1`` by default; what else may be asked is :func:`voltarm.listen.check_host`)
+and its ZeroMQ command socket on ``127.0.0.1`` always. The child runs in its own process
 group and session, asks the kernel to terminate it when its parent dies (``PR_SET_PDEATHSIG`` on
 Linux, so a ``kill -9`` of ``voltarm play`` does not leave it orphaned), and is terminated by the
 parent at exit and on SIGTERM.
 
-Run as ``python -m voltarm.viz.server HOST``; it prints ``zmq_url=...`` and ``web_url=...``.
+Run as ``python -m voltarm.viz.server BIND PARENT_PID SHOWN``; it prints ``zmq_url=...`` and
+``web_url=...``.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import sys
 from typing import Any
 
 from voltarm.errors import VoltarmError
+from voltarm.listen import LOOPBACK, check_host
 
 _PR_SET_PDEATHSIG = 1
 
@@ -34,20 +37,21 @@ def _die_with_parent(parent: int) -> None:
         sys.exit(0)
 
 
-def serve(host: str) -> None:  # pragma: no cover - runs in the child
-    """Run the meshcat server bound to ``host``."""
+def serve(bind: str, shown: str) -> None:  # pragma: no cover - runs in the child
+    """Run the meshcat server: its web page on ``bind`` (shown as ``shown`` in its URL), its
+    command socket on 127.0.0.1."""
     import tornado.web
     from meshcat.servers import zmqserver
 
     listen = tornado.web.Application.listen
 
     def bound(self: Any, port: int, address: str = "", **kwargs: Any) -> Any:
-        return listen(self, port, address=host, **kwargs)
+        return listen(self, port, address=bind, **kwargs)
 
     tornado.web.Application.listen = bound  # type: ignore[method-assign,assignment]
-    bridge = zmqserver.ZMQWebSocketBridge(host="127.0.0.1" if host == "0.0.0.0" else host)
+    bridge = zmqserver.ZMQWebSocketBridge(host=LOOPBACK)
     print(f"zmq_url={bridge.zmq_url}", flush=True)
-    print(f"web_url={bridge.web_url}", flush=True)
+    print(f"web_url=http://{shown}:{bridge.fileserver_port}/static/", flush=True)
     with contextlib.suppress(KeyboardInterrupt):
         bridge.run()
 
@@ -55,10 +59,14 @@ def serve(host: str) -> None:  # pragma: no cover - runs in the child
 class Server:
     """A meshcat server child process bound to ``host``."""
 
-    def __init__(self, host: str = "127.0.0.1", timeout: float = 20.0) -> None:
+    def __init__(self, host: str = LOOPBACK, timeout: float = 20.0) -> None:
+        spec = check_host(host)
+        #: What to tell the user about where the page listens ("" on loopback).
+        self.warning = spec.warning
         env = dict(os.environ)
         self.proc = subprocess.Popen(
-            [sys.executable, "-u", "-m", "voltarm.viz.server", host, str(os.getpid())],
+            [sys.executable, "-u", "-m", "voltarm.viz.server", spec.bind, str(os.getpid()),
+             spec.shown],
             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env,
             start_new_session=True,  # its own process group: a Ctrl-C of ours is ours
         )  # fmt: skip
@@ -115,4 +123,5 @@ def _terminate_on_sigterm() -> None:
 
 if __name__ == "__main__":  # pragma: no cover
     _die_with_parent(int(sys.argv[2]) if len(sys.argv) > 2 else os.getppid())
-    serve(sys.argv[1] if len(sys.argv) > 1 else "127.0.0.1")
+    serve(sys.argv[1] if len(sys.argv) > 1 else LOOPBACK,
+          sys.argv[3] if len(sys.argv) > 3 else LOOPBACK)  # fmt: skip
