@@ -468,12 +468,12 @@ def sweep(
     config = str(config_path)
     points = sweep_points(spec)
     identity = sweep_identity(spec, config_path)
-    folder = check_parent(out) / spec.name
-    if folder.exists() and not folder.is_dir():
-        raise ConfigError(f"sweep folder {str(folder)!r} is a file")
-    points_dir = folder / "points"
-    points_dir.mkdir(parents=True, exist_ok=True)
+    from voltarm.study_folder import open_study_folder
+
+    folder = open_study_folder(check_parent(out), spec.name, "sweep", IDENTITY)
     _check_identity(folder, spec, identity, config_path)
+    points_dir = folder / "points"
+    points_dir.mkdir(exist_ok=True)
     (folder / "spec.yaml").write_text(spec_path.read_text())
     done = {pid for pid, rec in _iter_done(points_dir, warn)
             if not (retry_failed and rec.get("status") == "failed")}  # fmt: skip

@@ -739,10 +739,11 @@ def tune(
         except ConfigError as exc:
             raise ConfigError(f"scenario {scen_name}: {exc}") from exc
     from voltarm.runs import check_parent
+    from voltarm.study_folder import open_study_folder
     from voltarm.validation import check_name
 
-    folder = check_parent(out) / check_name(name or loaded.name, "tune name")
-    folder.mkdir(parents=True, exist_ok=True)
+    name = check_name(name or loaded.name, "tune name")
+    folder = open_study_folder(check_parent(out), name, "tune", JOURNAL)
     problem = {
         "config": loaded.raw,
         "params": [s.text for s in specs],
