@@ -235,7 +235,7 @@ def test_a_mesh_path_that_leaves_its_folders_is_refused(
 def test_meshes_inside_the_urdf_folder_or_a_declared_package_folder_are_used(
     tmp_path: Path, capfd
 ) -> None:
-    shared = tmp_path / "shared"
+    shared = tmp_path / "common"
     shared.mkdir()
     _stl_triangle(shared / "box.stl")
     robot = tmp_path / "robot"
@@ -243,11 +243,11 @@ def test_meshes_inside_the_urdf_folder_or_a_declared_package_folder_are_used(
     _stl_triangle(robot / "own.stl")
     visual = (
         '<visual><geometry><mesh filename="own.stl" scale="0.1 0.1 0.1"/></geometry></visual>'
-        '<visual><geometry><mesh filename="../shared/box.stl" scale="0.1 0.1 0.1"/></geometry>'
+        '<visual><geometry><mesh filename="../common/box.stl" scale="0.1 0.1 0.1"/></geometry>'
         "</visual>"
     )
     urdf = _arm(robot, visual=visual)
-    with pytest.raises(MeshPathError, match=r"box\.stl"):  # ../shared is not declared
+    with pytest.raises(MeshPathError, match=r"box\.stl"):  # ../common is not declared
         Robot.from_urdf(urdf, "tool")
     config = _config(robot, urdf, package_dirs=[str(shared)])
     rc, _, err = _cli(capfd, "run", str(config), "--out", str(tmp_path / "o"), *FAST)

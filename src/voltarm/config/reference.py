@@ -71,7 +71,8 @@ NOTES: dict[str, str] = {
     "outputs": "What the run writes.",
     "robot.urdf": "URDF file, relative to the config file.",
     "robot.name": "An example-robot-data arm by name (`voltarm robots` lists them).",
-    "robot.package_dirs": "Where `package://` meshes of the URDF are looked up.",
+    "robot.package_dirs": "Where `package://` meshes of the URDF are looked up; a mesh outside "
+    "the URDF's folder and these is refused.",
     "robot.end_effector": "The task frame (required with `urdf`; a named arm has its own).",
     "robot.locked_joints": "Joints removed from the model, held at the given value.",
     "robot.initial": "The state at t = 0.",
