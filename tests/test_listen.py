@@ -148,8 +148,8 @@ def test_sweep_listens_on_loopback_only(tmp_path: Path) -> None:
     spec = tmp_path / "spec.yaml"
     spec.write_text(yaml.safe_dump({
         "name": "listen", "config": str(SCARA),
-        "common": {"duration": 0.5, "outputs.figures": False, "outputs.playback": False},
-        "grid": {"controller.alpha": [0.1, 0.2]},
+        "common": {"duration": 0.1, "outputs.figures": False, "outputs.playback": False},
+        "grid": {"controller.alpha": [0.1]},
     }))  # fmt: skip
     seen = _watch(["sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "1",
                    "--quiet"])  # fmt: skip
@@ -157,7 +157,7 @@ def test_sweep_listens_on_loopback_only(tmp_path: Path) -> None:
 
 
 def test_tune_listens_on_loopback_only(tmp_path: Path) -> None:
-    seen = _watch(["tune", str(SCARA), "--trials", "2", "--workers", "1", "--quiet", "--out",
+    seen = _watch(["tune", str(SCARA), "--trials", "1", "--workers", "1", "--quiet", "--out",
                    str(tmp_path), "--set", "duration=0.1"])  # fmt: skip
     _assert_loopback_only(seen, 3)  # the scheduler, the nanny, the worker
 

@@ -17,7 +17,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from voltarm.capture import quiet_numerics
 from voltarm.errors import ConfigError, UnstableLoopError, VoltarmError
+from voltarm.listen import announce_host
 
 #: Exit status of a run that diverged, or of a loop predicted unstable.
 EXIT_DIVERGED = 3
@@ -134,7 +136,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from voltarm.validation import check_name
 
     if args.live:
-        _check_host(args.host)
+        announce_host(args.host)
     loaded = load_config(args.config, args.set)
     cfg = loaded.config
     check_name(loaded.name, "run name")
@@ -416,7 +418,7 @@ def _cmd_play(args: argparse.Namespace) -> int:
     from voltarm.runs import load_run
     from voltarm.viz import play, start_server
 
-    _check_host(args.host)
+    announce_host(args.host)
     folder = Path(args.run_dir)
     result, _ = load_run(folder)
     robot = _run_robot(folder)
@@ -427,16 +429,6 @@ def _cmd_play(args: argparse.Namespace) -> int:
         play(result, robot, vis, speed=args.speed, fps=args.fps, loops=args.loops,
              geometry=args.geometry)  # fmt: skip
     return 0
-
-
-def _check_host(host: str) -> None:
-    """Refuse a ``--host`` meshcat may not listen on; warn when it opens the page to the
-    network (:func:`voltarm.listen.check_host`)."""
-    from voltarm.listen import check_host
-
-    warning = check_host(host).warning
-    if warning:
-        print(f"voltarm: warning: {warning}", file=sys.stderr, flush=True)
 
 
 def _default_frame(urdf: Path) -> str:
@@ -657,11 +649,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``voltarm`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    from voltarm.capture import quiet_numerics
-
     previous = _sigterm_as_interrupt()
     try:
-        with quiet_numerics():
+        with quiet_numerics():  # voltarm says what numpy's warnings lead to, in its words
             return int(args.func(args))
     except UnstableLoopError as exc:
         print(f"voltarm: error: {exc}", file=sys.stderr)

@@ -104,3 +104,13 @@ def _warning(where: str) -> str:
         f"meshcat's page listens on {where}: anyone who can reach this machine there can watch "
         "the arm (its command socket stays on 127.0.0.1)"
     )
+
+
+def announce_host(host: str) -> Host:
+    """:func:`check_host`, and its warning printed on stderr in one line when there is one."""
+    import sys
+
+    spec = check_host(host)
+    if spec.warning:
+        print(f"voltarm: warning: {spec.warning}", file=sys.stderr, flush=True)
+    return spec
