@@ -17,7 +17,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from voltarm.capture import quiet_numerics
 from voltarm.errors import ConfigError, UnstableLoopError, VoltarmError
+from voltarm.listen import announce_host
 
 #: Exit status of a run that diverged, or of a loop predicted unstable.
 EXIT_DIVERGED = 3
@@ -133,6 +135,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from voltarm.runs import FIGURES, PLAYBACK, check_parent, write_run
     from voltarm.validation import check_name
 
+    if args.live:
+        announce_host(args.host)
     loaded = load_config(args.config, args.set)
     cfg = loaded.config
     check_name(loaded.name, "run name")
@@ -422,6 +426,7 @@ def _cmd_play(args: argparse.Namespace) -> int:
     from voltarm.runs import load_run
     from voltarm.viz import play, start_server
 
+    announce_host(args.host)
     folder = Path(args.run_dir)
     result, _ = load_run(folder)
     robot = _run_robot(folder)
@@ -485,8 +490,8 @@ def _non_negative(text: str) -> float:
 
 
 HOST_HELP = (
-    "address the meshcat server listens on (default 127.0.0.1: this machine only; "
-    "0.0.0.0 opens it to the network)"
+    "address meshcat's page listens on (default 127.0.0.1: this machine only; an address of "
+    "this machine opens it to that network, and exactly 0.0.0.0 or :: to every interface)"
 )
 
 
@@ -654,7 +659,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     previous = _sigterm_as_interrupt()
     try:
-        return int(args.func(args))
+        with quiet_numerics():  # voltarm says what numpy's warnings lead to, in its words
+            return int(args.func(args))
     except UnstableLoopError as exc:
         print(f"voltarm: error: {exc}", file=sys.stderr)
         return EXIT_DIVERGED

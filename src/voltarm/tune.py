@@ -49,7 +49,6 @@ import csv
 import hashlib
 import json
 import math
-import os
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
@@ -522,7 +521,7 @@ def _run_trials(
 ) -> None:
     """Ask, run on Dask and tell until the study has ``trials`` finished trials, keeping up to
     one trial per worker in flight (all its scenarios at once)."""
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import Client, as_completed
     from tqdm import tqdm
 
     from voltarm.study import run_point
@@ -535,9 +534,9 @@ def _run_trials(
         from voltarm.warmup import compile_before_workers
 
         compile_before_workers(config, dict(next(iter(scenarios.values()), {})), log=tqdm.write)
-        n = workers or os.cpu_count() or 1
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=":0")  # fmt: skip
+        from voltarm.cluster import local_cluster
+
+        cluster = local_cluster(workers)
     client = Client(scheduler or cluster)
     try:
         parallel = workers or (sum(client.nthreads().values()) or 1)
@@ -753,10 +752,11 @@ def tune(
         except ConfigError as exc:
             raise ConfigError(f"scenario {scen_name}: {exc}") from exc
     from voltarm.runs import check_parent
+    from voltarm.study_folder import open_study_folder
     from voltarm.validation import check_name
 
-    folder = check_parent(out) / check_name(name or loaded.name, "tune name")
-    folder.mkdir(parents=True, exist_ok=True)
+    name = check_name(name or loaded.name, "tune name")
+    folder = open_study_folder(check_parent(out), name, "tune", JOURNAL)
     problem = {
         "config": loaded.raw,
         "params": [s.text for s in specs],
