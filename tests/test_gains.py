@@ -334,7 +334,9 @@ def test_an_unstable_run_is_diverged_exit_3_and_its_summary_is_strict_json(
                  "--no-figures", "--no-playback"])  # fmt: skip
     captured = capsys.readouterr()
     assert code == 3
-    assert "warning: with the estimator frozen the linearised loop grows" in captured.err
+    assert "warning: check: unstable: with the estimator frozen the linearised loop grows" in (
+        captured.err
+    )
     assert "the run diverged: a motor sat at its voltage limit" in captured.err
     (folder,) = tmp_path.iterdir()
     summary_ = _strict_json(folder / "summary.json")

@@ -366,7 +366,8 @@ class Objective:
             "tracking_rms_last_half_m": metrics.get("tracking_rms_last_half_m"),
             "orientation_rms_last_half_rad": metrics.get("orientation_rms_last_half_rad", 0.0),
             "saturation_fraction": metrics.get("saturation_fraction", 0.0),
-            "voltage_ratio_max_after_100ms": metrics.get("voltage_ratio_max_after_100ms", 0.0),
+            # undefined for a run of 0.1 s or less: no command after the start to count
+            "voltage_ratio_max_after_100ms": metrics.get("voltage_ratio_max_after_100ms") or 0.0,
         }
         for key, v in terms.items():
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):

@@ -1,0 +1,90 @@
+"""The record's tracking error is the tool's, not the sensor's: ``X, e, ed, edd`` of the plant's
+true state, the controller's view kept as ``*_measured``, and the metrics of each.
+
+Truth: the SCARA's closed-form forward kinematics and Jacobian (tests/scara_closed_form.py) of
+the recorded ``q, qd``; for the 6-D pose task, Pinocchio's frame placement and ``log3``; for a pure
+delay, the measurement is the truth of d ticks before.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import scara_closed_form as cf
+from conftest import CONFIGS
+from voltarm.analysis import summary
+from voltarm.analysis.metrics import error_norm
+from voltarm.config import load_config
+from voltarm.experiment import Experiment
+
+SIM1 = CONFIGS / "scara_sim1.yaml"
+
+
+def _run(config: object, overrides: list[str]) -> tuple[Experiment, object]:
+    exp = Experiment.build(load_config(config, overrides))  # type: ignore[arg-type]
+    return exp, exp.run()
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_delayed_sensor_records_the_true_and_the_measured_tool(compiled: bool) -> None:
+    overrides = ["duration=2", "uncertainty.sensor.delay_ticks=2", "controller.kd=60",
+                 "controller.kp=900", "controller.alpha=0.05"]  # fmt: skip
+    if not compiled:
+        overrides.append("integration.backend=pinocchio")
+    exp, result = _run(SIM1, overrides)
+    assert result.meta["loop"] == ("compiled" if compiled else "python")
+    q, qd = result["q"], result["qd"]
+    X_true = np.array([cf.position(row) for row in q])
+    np.testing.assert_allclose(result["X"], X_true, atol=1e-12)
+    np.testing.assert_allclose(result["e"], result["X_d"] - X_true, atol=1e-12)
+    V_true = np.array([cf.jacobian(a) @ b for a, b in zip(q, qd, strict=True)])
+    np.testing.assert_allclose(result["ed"], result["V_d"] - V_true, atol=1e-10)
+    A_true = np.vstack([np.zeros(3), np.diff(V_true, axis=0) / 1e-3])
+    np.testing.assert_allclose(result["edd"], result["A_d"] - A_true, atol=1e-6)
+    # the controller saw the state of two ticks before (the first one until there was one)
+    np.testing.assert_allclose(result["X_measured"][2:], X_true[:-2], atol=1e-12)
+    np.testing.assert_allclose(result["X_measured"][:2], X_true[[0, 0]], atol=1e-12)
+    assert np.max(np.abs(result["X_measured"] - result["X"])) > 1e-5  # they differ
+    metrics = summary(result)
+    half = len(result) // 2
+    true_rms = float(np.sqrt(np.mean(np.sum((result["X_d"] - X_true) ** 2, axis=1)[half:])))
+    assert metrics["tracking_rms_last_half_m"] == pytest.approx(true_rms, rel=1e-9)
+    measured = np.linalg.norm(result["X_d"] - result["X_measured"], axis=1)[half:]
+    assert metrics["measured_tracking_rms_last_half_m"] == pytest.approx(
+        float(np.sqrt(np.mean(measured**2))), rel=1e-9
+    )
+    assert metrics["measured_tracking_rms_last_half_m"] != metrics["tracking_rms_last_half_m"]
+
+
+def test_without_a_sensor_there_is_one_view() -> None:
+    _, result = _run(SIM1, ["duration=0.5"])
+    assert not any(name.endswith("_measured") for name in result.signals)
+    assert "measured_tracking_rms_last_half_m" not in summary(result)
+    X_true = np.array([cf.position(row) for row in result["q"]])
+    np.testing.assert_allclose(result["X"], X_true, atol=1e-12)
+
+
+def test_noise_makes_the_measured_error_larger_than_the_true_one() -> None:
+    overrides = ["duration=2", "uncertainty.sensor.noise_q=2e-5", "controller.alpha=0.02"]
+    _, result = _run(SIM1, overrides)
+    true = error_norm(result)
+    measured = error_norm(result, measured=True)
+    X_true = np.array([cf.position(row) for row in result["q"]])
+    np.testing.assert_allclose(true, np.linalg.norm(result["X_d"] - X_true, axis=1), atol=1e-12)
+    assert np.mean(measured[1000:] ** 2) > 1.5 * np.mean(true[1000:] ** 2)
+
+
+def test_the_pose_tasks_true_orientation_error_is_the_log_of_the_plants_rotation() -> None:
+    overrides = ["duration=0.3", "uncertainty.sensor.delay_ticks=1"]
+    exp, result = _run(CONFIGS / "ur5_pose.yaml", overrides)
+    model = exp.robot.model
+    data = model.createData()
+    for k in (0, 50, 150, len(result) - 1):
+        pin.framesForwardKinematics(model, data, result["q"][k])
+        placement = data.oMf[exp.robot.frame_id]
+        e = result["e"][k]
+        np.testing.assert_allclose(e[:3], result["X_d"][k] - placement.translation, atol=1e-12)
+        log = pin.log3(exp.task.R_desired @ placement.rotation.T)
+        np.testing.assert_allclose(e[3:], log, atol=1e-10)
