@@ -43,7 +43,7 @@ from voltarm.robot.reach import PathCheck, check_path, ready_configurations
 from voltarm.sim import SimResult, compute_substeps, compute_ticks, simulate
 from voltarm.sim.loop import ProgressFn, TickFn, record_row_bytes
 from voltarm.trajectories import Circle, Line, PointToPoint, Trajectory, Waypoints, starting_at
-from voltarm.uncertainty import Sensor, perturbed_motors, perturbed_rigid_body
+from voltarm.uncertainty import Sensor, joint_values, perturbed_motors, perturbed_rigid_body
 
 FloatArray = np.ndarray
 
@@ -99,21 +99,8 @@ def build_plant(
     if unc.payload_mass > 0 or unc.link_mass_scale != 1.0:
         rigid = perturbed_rigid_body(robot, unc.payload_mass, unc.link_mass_scale)
     plant_motors = perturbed_motors(motors, unc.motor_scale) if unc.motor_scale else motors
-    names = robot.joint_names
-
-    def per_joint(value: Any, key: str) -> FloatArray:
-        if isinstance(value, dict):
-            unknown = [k for k in value if k not in names]
-            if unknown or len(value) != len(names):
-                raise ConfigError(f"uncertainty.{key}: give every joint of {', '.join(names)}")
-            return np.array([value[j] for j in names], dtype=float)
-        arr = np.broadcast_to(np.asarray(value, dtype=float), (len(names),))
-        if np.any(arr < 0):
-            raise ConfigError(f"uncertainty.{key}: friction must be >= 0")
-        return arr.copy()
-
-    viscous = per_joint(unc.viscous_friction, "viscous_friction")
-    coulomb = per_joint(unc.coulomb_friction, "coulomb_friction")
+    viscous = joint_values(unc.viscous_friction, robot.joint_names, "viscous_friction")
+    coulomb = joint_values(unc.coulomb_friction, robot.joint_names, "coulomb_friction")
     try:
         arm = ElectricArm(robot, plant_motors, backend=loaded.config.integration.backend,
                           rigid_body=rigid, viscous=viscous, coulomb=coulomb)  # fmt: skip

@@ -42,11 +42,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from pydantic import Field, ValidationError, field_validator, model_validator
 
 from voltarm.analysis.metrics import json_safe
-from voltarm.errors import ConfigError, VoltarmError
+from voltarm.errors import ConfigError, ParameterError, VoltarmError
+from voltarm.safe_yaml import load_json, load_yaml
 from voltarm.validation import StrictModel, check_name, read_text
 
 METRIC_KEYS = (
@@ -140,11 +140,9 @@ class SweepSpec(_Spec):
 def _read_spec(path: Path, model: type[_Spec]) -> Any:
     if not path.is_file():
         raise ConfigError(f"study spec not found: {str(path)!r}")
+    raw = load_yaml(read_text(path, "study spec"), str(path))
     try:
-        raw = yaml.safe_load(read_text(path, "study spec"))
         spec = model.model_validate(raw)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {exc}") from exc
     except ValidationError as exc:
         first = exc.errors()[0]
         where = ".".join(str(p) for p in first["loc"])
@@ -362,7 +360,7 @@ def _iter_done(
 ) -> Iterator[tuple[str, dict[str, Any]]]:
     for path in sorted(points_dir.glob("*.json")):
         try:
-            record = json.loads(path.read_text(encoding="utf-8"))
+            record = load_json(path.read_bytes(), str(path), ParameterError)
             if not isinstance(record, dict):
                 raise ValueError("not a mapping")
         except (ValueError, OSError) as exc:
@@ -381,7 +379,7 @@ def _check_identity(folder: Path, spec: SweepSpec, identity: str, config: Path) 
     marker = folder / IDENTITY
     if marker.is_file():
         try:
-            old = json.loads(marker.read_text()).get("identity")
+            old = load_json(marker.read_bytes(), str(marker), ParameterError).get("identity")
         except (ValueError, OSError, AttributeError):
             old = None
         if old is not None and old != identity:

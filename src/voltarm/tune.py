@@ -61,6 +61,8 @@ import yaml
 from voltarm.analysis.metrics import METRICS
 from voltarm.config.loader import LoadedConfig, load_config, set_key
 from voltarm.errors import ConfigError, TuneError
+from voltarm.safe_yaml import load_yaml
+from voltarm.validation import read_text
 
 if TYPE_CHECKING:
     import optuna
@@ -306,16 +308,19 @@ def parse_scenarios(items: Sequence[str]) -> dict[str, dict[str, Any]]:
         if path.suffix in (".yaml", ".yml"):
             if not path.is_file():
                 raise ConfigError(f"--scenario {item!r}: scenario file not found")
-            try:
-                raw = yaml.safe_load(path.read_text())
-            except yaml.YAMLError as exc:
-                raise ConfigError(f"{path}: not valid YAML: {exc}".replace("\n", " ")) from exc
+            raw = load_yaml(read_text(path, "scenario file"), str(path))
             if not isinstance(raw, dict) or not all(isinstance(v, dict) for v in raw.values()):
                 raise ConfigError(
                     f"{path}: a scenario file is a mapping name -> {{key.path: value, ...}}"
                 )
             for name, updates in raw.items():
-                add(str(name), dict(updates), str(path))
+                for key in (name, *updates):
+                    if not isinstance(key, str):
+                        raise ConfigError(
+                            f"{path}: {key!r} is not a name: scenario names and their keys "
+                            "are text (quote a number)"
+                        )
+                add(name, dict(updates), str(path))
             continue
         inline: dict[str, Any] = {}
         for assignment in _split_top(item):
@@ -325,10 +330,7 @@ def parse_scenarios(items: Sequence[str]) -> dict[str, dict[str, Any]]:
                     "(a scenario is KEY=VALUE,KEY=VALUE,... or a .yaml file)"
                 )
             key, text = assignment.split("=", 1)
-            try:
-                inline[key.strip()] = yaml.safe_load(text)
-            except yaml.YAMLError as exc:
-                raise ConfigError(f"--scenario {key.strip()}: {text!r} is not valid YAML") from exc
+            inline[key.strip()] = load_yaml(text, f"--scenario {key.strip()}: {text[:40]!r}")
         add(f"s{i}", inline, f"--scenario {item!r}")
     return out or {"nominal": {}}
 

@@ -9,7 +9,7 @@ ticks).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -59,6 +59,40 @@ def perturbed_motors(motors: MotorBank, scales: Mapping[str, float]) -> MotorBan
     return MotorBank.create(joint_names=motors.joint_names, source="perturbed motors", **params)
 
 
+#: The most memory the sensor's delay line may take [bytes]: it holds ``delay_ticks + 1``
+#: measurements of ``2 n`` floats, allocated whole before the run (a delay of 1e9 ticks asked
+#: for 44.7 GiB).
+DELAY_LINE_MAX_BYTES = 1_000_000_000
+
+
+def joint_values(value: Any, names: Sequence[str], key: str) -> FloatArray:
+    """One value >= 0 per joint from a scalar, a list (one per joint) or a mapping joint ->
+    value, for the ``uncertainty.<key>`` of a config (friction coefficients).
+
+    Raises:
+        ConfigError: A list of the wrong length, a mapping without every joint or with another
+            name, or a negative value; naming the key and the joints.
+    """
+    n = len(names)
+    joints = ", ".join(names)
+    if isinstance(value, Mapping):
+        unknown = [k for k in value if k not in names]
+        if unknown or len(value) != n:
+            problem = f"no joint {unknown[0]!r}" if unknown else "a joint is missing"
+            raise ConfigError(f"uncertainty.{key}: {problem}; give every joint of {joints}")
+        value = [value[j] for j in names]
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim > 1 or (arr.ndim == 1 and arr.shape != (n,)):
+        raise ConfigError(
+            f"uncertainty.{key}: {arr.size} values for {n} joints ({joints}): give one value, "
+            "one per joint, or a mapping joint -> value"
+        )
+    arr = np.broadcast_to(arr, (n,)).copy()
+    if np.any(arr < 0):
+        raise ConfigError(f"uncertainty.{key}: friction must be >= 0, got {arr.tolist()}")
+    return arr
+
+
 class Sensor:
     """What the controller measures of the plant's ``q, qd``.
 
@@ -82,6 +116,14 @@ class Sensor:
     ) -> None:
         if min(noise_q, noise_qd, quantization) < 0 or delay_ticks < 0:
             raise ConfigError("uncertainty.sensor: noise, quantization and delay must be >= 0")
+        line = (int(delay_ticks) + 1) * 2 * n * 8
+        if line > DELAY_LINE_MAX_BYTES:
+            most = DELAY_LINE_MAX_BYTES // (16 * max(n, 1)) - 1
+            raise ConfigError(
+                f"uncertainty.sensor.delay_ticks: {delay_ticks} ticks would need a delay line of "
+                f"{line / 1e9:.3g} GB for {n} joints; at most {most} ticks "
+                f"({DELAY_LINE_MAX_BYTES / 1e9:g} GB)"
+            )
         self.n = n
         self.noise_q = float(noise_q)
         self.noise_qd = float(noise_qd)

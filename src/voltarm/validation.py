@@ -2,8 +2,11 @@
 
 :class:`StrictModel` is the base of every pydantic model that reads user input (experiment
 sections, controller parameters, study specs): unknown keys are refused, values are frozen, no
-float may be NaN or infinite (``allow_inf_nan=False``), and a boolean is never taken as a number
-(``sampling_period: true`` is refused, not read as 1 s).
+float may be NaN or infinite (``allow_inf_nan=False``), a boolean is never taken as a number
+(``sampling_period: true`` is refused, not read as 1 s), and no number lies beyond the magnitudes
+voltarm can compute with (:data:`MAGNITUDE_RULE`: ``damping: 1e308`` overflowed the check before
+every run). The walk over a section's values visits a container shared by several keys (a YAML
+alias) once.
 
 :func:`check_name` is the one rule for the names that become folders (runs, compares, sweeps,
 tunings): a name stays inside ``--out``.
@@ -11,13 +14,16 @@ tunings): a name stays inside ``--out``.
 
 from __future__ import annotations
 
+import math
 import re
 import types
 import typing
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, model_validator
+from pydantic import BaseModel, ConfigDict, field_validator, model_validator
+from pydantic_core import PydanticCustomError
 
 from voltarm.errors import ConfigError
 
@@ -72,18 +78,52 @@ def _yaml_words(annotation: Any) -> dict[bool, str]:
     return found
 
 
-def _has_bool(value: Any) -> bool:
-    if isinstance(value, bool):
+#: The largest magnitude of a number in an input [SI units]: no quantity of a robot arm comes
+#: near it (the observable universe weighs 1e53 kg), and the plant and the controller multiply
+#: up to three inputs together (a gain, a parameter, a state), which stays inside float64
+#: (1.8e308) below it.
+MAGNITUDE_MAX = 1e100
+#: The smallest magnitude of a number other than 0 (the Planck time is 5e-44 s): inputs are
+#: divided by (periods, inductances, gear ratios), and their reciprocals stay below
+#: :data:`MAGNITUDE_MAX`.
+MAGNITUDE_MIN = 1e-100
+#: The rule, as the messages state it.
+MAGNITUDE_RULE = f"0 or a magnitude from {MAGNITUDE_MIN:g} to {MAGNITUDE_MAX:g}"
+
+
+def out_of_range(value: object) -> bool:
+    """Whether ``value`` is a finite number outside :data:`MAGNITUDE_RULE` (a non-finite one
+    is the finiteness check's to refuse)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    try:
+        size = abs(float(value))
+    except OverflowError:  # an int beyond float64
         return True
-    if isinstance(value, list | tuple):
-        return any(_has_bool(v) for v in value)
-    if isinstance(value, dict):
-        return any(_has_bool(v) for v in value.values())
-    return False
+    return math.isfinite(size) and (size > MAGNITUDE_MAX or 0.0 < size < MAGNITUDE_MIN)
+
+
+def _scalars(value: Any) -> Iterator[Any]:
+    """Every scalar in ``value`` (through lists, tuples and dict values), without recursion and
+    walking a container shared by several keys (a YAML alias) once."""
+    seen: set[int] = set()
+    stack = [value]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, dict | list | tuple):
+            if id(node) not in seen:
+                seen.add(id(node))
+                stack.extend(node.values() if isinstance(node, dict) else node)
+        else:
+            yield node
+
+
+def _first_bool(value: Any) -> bool | None:
+    return next((v for v in _scalars(value) if isinstance(v, bool)), None)
 
 
 class StrictModel(BaseModel):
-    """Unknown keys refused, frozen, finite floats, no boolean taken as a number."""
+    """Unknown keys refused, frozen, finite floats in range, no boolean taken as a number."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
@@ -93,22 +133,46 @@ class StrictModel(BaseModel):
         if isinstance(data, dict):
             for key, value in list(data.items()):
                 field = cls.model_fields.get(key) if isinstance(key, str) else None
-                if field is None or not _has_bool(value) or _allows_bool(field.annotation):
+                if field is None or _allows_bool(field.annotation):
+                    continue
+                bad = _first_bool(value)
+                if bad is None:
                     continue
                 words = _yaml_words(field.annotation)
                 if isinstance(value, bool) and words.get(value):
                     data = {**data, key: words[value]}  # YAML 1.1 read `off` as false
                     continue
                 raise ValueError(
-                    f"{key}: a boolean ({value!r}) is not valid here (YAML reads yes, no, on, "
+                    f"{key}: a boolean ({bad!r}) is not valid here (YAML reads yes, no, on, "
                     "off, true and false as booleans: give a number, or quote a word)"
                 )
         return data
 
+    @field_validator("*", mode="after")
+    @classmethod
+    def _in_range(cls, value: Any) -> Any:
+        # after the field's own validation: "1e300" (a string to YAML 1.1) is a number here
+        bad = next((v for v in _scalars(value) if out_of_range(v)), None)
+        if bad is not None:
+            raise PydanticCustomError(
+                "out_of_range",
+                "{bad} is out of range: give {rule} (beyond, products of inputs overflow float64)",
+                {"bad": repr(bad), "rule": MAGNITUDE_RULE},
+            )
+        return value
+
 
 def read_text(path: Path, what: str) -> str:
-    """The text of a file, or a :class:`ConfigError` naming it (unreadable, not UTF-8 text)."""
+    """The text of a file, or a :class:`ConfigError` naming it (unreadable, not UTF-8 text, or
+    longer than :data:`voltarm.safe_yaml.MAX_BYTES`: no input of voltarm is)."""
+    from voltarm.safe_yaml import MAX_BYTES
+
     try:
+        size = path.stat().st_size
+        if size > MAX_BYTES:
+            raise ConfigError(
+                f"{what} {str(path)!r} is {size} bytes, more than the {MAX_BYTES} voltarm reads"
+            )
         return path.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
         raise ConfigError(

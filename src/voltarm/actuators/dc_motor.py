@@ -17,9 +17,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from voltarm.errors import ConfigError, MotorParameterError
+from voltarm.safe_yaml import load_yaml
 from voltarm.validation import read_text
 
 FloatArray = np.ndarray
@@ -50,6 +50,14 @@ PARAMETERS: dict[str, tuple[str, str]] = {
 }
 
 
+#: The range of every motor parameter, in SI units. No DC motor comes near its ends (a
+#: nano-ohm winding, a gigahenry coil, a 10^9:1 gear), and within it the coefficients the plant
+#: integrates (``Km/r``, ``Kb/r``, ``B/r^2``, ``J/r^2``, ``R/L``) stay below 1e27, so that
+#: the plant's derivative and the matrix exponential of the check before every run are finite
+#: (``L = 1e-50`` or ``Kb = 1e50`` made the check raise before every run).
+PARAMETER_RANGE = (1e-9, 1e9)
+
+
 def _readonly(
     values: Any, name: str, n: int, joint_names: Sequence[str], source: str
 ) -> FloatArray:
@@ -65,9 +73,17 @@ def _readonly(
                 source,
             )
         values = [values[j] for j in joint_names]
+    items = values if isinstance(values, list | tuple | np.ndarray) else [values]
+    for item in items:
+        # a YAML boolean is not a number (``R: true`` was taken as 1 ohm); a string may be
+        # one (YAML 1.1 reads ``1e-3`` as a string), which np.array converts below
+        if isinstance(item, bool | np.bool_) or not isinstance(item, int | float | str | np.number):
+            raise MotorParameterError(
+                name, f"{item!r} is not a number", "give numbers, one per joint or one", source
+            )
     try:
         arr = np.array(values, dtype=float)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise MotorParameterError(
             name, f"{values!r} is not a number", "give numbers", source
         ) from exc
@@ -80,12 +96,22 @@ def _readonly(
             f"give one value per joint ({', '.join(joint_names)}) or a single scalar",
             source,
         )
+    low, high = PARAMETER_RANGE
     for i, value in enumerate(arr):
         if not np.isfinite(value) or value <= 0.0:
             raise MotorParameterError(
                 name,
                 f"value {value} for joint {joint_names[i]!r} is not positive and finite",
                 f"{PARAMETERS[name][0]} must be > 0 [{PARAMETERS[name][1]}]",
+                source,
+            )
+        if not low <= value <= high:
+            raise MotorParameterError(
+                name,
+                f"value {value:g} for joint {joint_names[i]!r} is out of range",
+                f"{PARAMETERS[name][0]} must be from {low:g} to {high:g} "
+                f"[{PARAMETERS[name][1]}] (the plant's coefficients, ratios of up to three "
+                "parameters, must stay far inside float64)",
                 source,
             )
     arr.setflags(write=False)
@@ -175,6 +201,14 @@ class MotorBank:
         Raises:
             MotorParameterError: As :meth:`create`; the message names the source.
         """
+        for key in table:
+            if not isinstance(key, str):
+                raise MotorParameterError(
+                    str(key),
+                    f"{key!r} is not a parameter name",
+                    f"the keys of a motor table are the names {', '.join(PARAMETERS)}",
+                    source,
+                )
         return cls.create(joint_names=joint_names, source=source, **dict(table))
 
     @classmethod
@@ -188,10 +222,7 @@ class MotorBank:
         path = Path(path)
         if not path.is_file():
             raise ConfigError(f"motor table not found: {str(path)!r}")
-        try:
-            table = yaml.safe_load(read_text(path, "motor table"))
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"motor table {str(path)!r} is not valid YAML: {exc}") from exc
+        table = load_yaml(read_text(path, "motor table"), f"motor table {str(path)!r}")
         if not isinstance(table, dict):
             raise ConfigError(f"motor table {str(path)!r} must be a mapping of R, L, Kb, ...")
         return cls.from_mapping(table, joint_names, source=str(path))

@@ -9,12 +9,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
 from pydantic import BaseModel, ValidationError
 
+from voltarm.config.bounds import check_bounds
 from voltarm.config.schema import ExperimentConfig
 from voltarm.control import ControllerParams, controller_spec
 from voltarm.errors import ConfigError
+from voltarm.safe_yaml import load_yaml
 from voltarm.validation import read_text
 
 
@@ -164,10 +165,7 @@ def _set_override(raw: dict[str, Any], assignment: str) -> None:
     parts = [p for p in key.strip().split(".") if p]
     if not parts:
         raise ConfigError(f"--set {assignment!r}: empty key")
-    try:
-        value = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"--set {key}: value {text!r} is not valid YAML: {exc}") from exc
+    value = load_yaml(text, f"--set {key}: value {text[:40]!r}")
     _motor_table_on_top(raw, parts)
     node: Any = raw
     for i, part in enumerate(parts[:-1]):
@@ -283,10 +281,7 @@ def load_config(
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"config file not found: {str(path)!r}")
-    try:
-        raw = yaml.safe_load(read_text(path, "config file"))
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {exc}".replace("\n", " ")) from exc
+    raw = load_yaml(read_text(path, "config file"), str(path))
     if not isinstance(raw, dict):
         raise ConfigError(f"{path}: an experiment must be a mapping of sections")
     _switch_robot(raw, overrides)
@@ -299,6 +294,10 @@ def load_config(
         config = ExperimentConfig.model_validate(raw)
     except ValidationError as exc:
         raise ConfigError(f"{path}: {_format(exc, ExperimentConfig)}") from exc
+    try:
+        check_bounds(config)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from exc
     spec = controller_spec(config.controller.type)
     params_raw = config.controller_params()
     try:
