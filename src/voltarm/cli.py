@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import os
 import signal
 import sys
 from collections.abc import Sequence
@@ -373,6 +374,10 @@ def _check_html_target(html: Path, folder: Path) -> Path:
         raise RunDirectoryError(
             f"--html {str(html)!r}: folder {str(html.parent)!r} does not exist (create it first)"
         )
+    if not os.access(html.parent, os.W_OK | os.X_OK):
+        raise RunDirectoryError(
+            f"--html {str(html)!r}: folder {str(html.parent)!r} is not writable"
+        )
     target = html.resolve()
     own = target in run_files(folder) and target != (folder / PLAYBACK).resolve()
     if own or (html.exists() and html.suffix.lower() not in (".html", ".htm")):
@@ -392,15 +397,23 @@ def _geometry_note(robot: Any, geometry: str) -> None:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from voltarm.runs import load_run
+    from voltarm.errors import RunDirectoryError
+    from voltarm.runs import RESULTS, load_run
+    from voltarm.sim.record_check import check_matches_robot
     from voltarm.viz import export_html
 
     folder = Path(args.run_dir)
     result, _ = load_run(folder)
     html = _check_html_target(Path(args.html), folder)
     robot = _run_robot(folder)
+    check_matches_robot(result, robot.nq, folder / RESULTS)
     _geometry_note(robot, args.geometry)
-    info = export_html(result, robot, html, fps=args.fps, speed=args.speed, geometry=args.geometry)
+    try:
+        info = export_html(result, robot, html, fps=args.fps, speed=args.speed,
+                           geometry=args.geometry)  # fmt: skip
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise RunDirectoryError(f"--html {str(html)!r}: cannot write: {reason}") from exc
     print(
         f"wrote {info.path} ({info.size_bytes / 1e6:.2f} MB, {info.frames} frames, "
         f"{info.link_tracks} moving links)"
@@ -411,12 +424,14 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_play(args: argparse.Namespace) -> int:
-    from voltarm.runs import load_run
+    from voltarm.runs import RESULTS, load_run
+    from voltarm.sim.record_check import check_matches_robot
     from voltarm.viz import play, start_server
 
     folder = Path(args.run_dir)
     result, _ = load_run(folder)
     robot = _run_robot(folder)
+    check_matches_robot(result, robot.nq, folder / RESULTS)
     _geometry_note(robot, args.geometry)
     vis = start_server(args.host)
     print(f"meshcat: {vis.url()}  (Ctrl-C to stop)", flush=True)

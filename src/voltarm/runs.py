@@ -35,6 +35,7 @@ import yaml
 
 from voltarm.analysis.metrics import json_safe
 from voltarm.errors import RunDirectoryError
+from voltarm.safe_yaml import load_json
 from voltarm.sim import SimResult
 from voltarm.validation import check_name
 
@@ -310,7 +311,11 @@ def load_run(folder: str | Path) -> tuple[SimResult, dict[str, Any]]:
     summary: dict[str, Any] = {}
     if (folder / SUMMARY).is_file():
         try:
-            summary = json.loads((folder / SUMMARY).read_text())
-        except (ValueError, UnicodeDecodeError) as exc:
-            raise RunDirectoryError(f"{str(folder / SUMMARY)!r} is not valid JSON: {exc}") from exc
+            text = (folder / SUMMARY).read_bytes()
+        except OSError as exc:
+            raise RunDirectoryError(f"cannot read {str(folder / SUMMARY)!r}: {exc}") from exc
+        loaded = load_json(text, repr(str(folder / SUMMARY)), RunDirectoryError)
+        if not isinstance(loaded, dict):
+            raise RunDirectoryError(f"{str(folder / SUMMARY)!r} is not a JSON object")
+        summary = loaded
     return result, summary

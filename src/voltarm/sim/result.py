@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from voltarm.errors import RunDirectoryError
+from voltarm.sim.record_check import check_npz_headers, check_record, parse_meta
 
 FloatArray = np.ndarray
 
@@ -114,14 +115,17 @@ class SimResult:
 
     @classmethod
     def load(cls, path: str | Path) -> SimResult:
-        """Read a result written by :meth:`save`.
+        """Read a result written by :meth:`save`, checked before use
+        (:mod:`voltarm.sim.record_check`: array headers before allocating, then shapes, finite
+        values and metadata).
 
         Raises:
-            RunDirectoryError: If the file is missing or not a voltarm result.
+            RunDirectoryError: If the file is missing, not a voltarm result, or not usable.
         """
         path = Path(path)
         if not path.is_file():
             raise RunDirectoryError(f"no results file at {str(path)!r}")
+        check_npz_headers(path)  # before anything is allocated
         try:
             with np.load(path, allow_pickle=False) as data:
                 files = set(data.files)
@@ -129,10 +133,12 @@ class SimResult:
                     raise RunDirectoryError(
                         f"{str(path)!r} is not a voltarm result (it lacks t, meta, final_state)"
                     )
-                meta = json.loads(str(data["meta"]))
+                meta = parse_meta(str(data["meta"]), path)
                 signals = {k: data[k] for k in files - {"t", "meta", "final_state"}}
-                return cls(data["t"], signals, data["final_state"], meta)
-        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+                t, final_state = data["t"], data["final_state"]
+            check_record(t, signals, final_state, meta, path)
+            return cls(t, signals, final_state, meta)
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, MemoryError) as exc:
             reason = str(exc) or type(exc).__name__
             raise RunDirectoryError(
                 f"cannot read results {str(path)!r} (truncated or not a voltarm record): {reason}"
