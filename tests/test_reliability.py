@@ -238,7 +238,7 @@ def test_d4_binary_files(tmp_path: Path, capsys) -> None:
         ("controller.alpha=.inf", "finite"),
         ("controller.membership={e: {center: 0.1, width: .inf}, ed: 0.5, edd: 5.0}", "finite"),
         ("sampling_period=1e-9", "ticks"),
-        ("sampling_period=1e-320", "ticks"),
+        ("sampling_period=1e-320", "out of range"),  # below the magnitudes computed with
         ("monitor.path_samples=1000000000", "path_samples"),
         ("integration.substeps=1000000000", "substeps"),
     ],

@@ -16,7 +16,7 @@ import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from voltarm.errors import ConfigError, UnstableLoopError, VoltarmError
 
@@ -497,6 +497,25 @@ HOST_HELP = (
 )
 
 
+def _seed(text: str) -> int:
+    """A seed of the TPE sampler: numpy's RandomState takes 32-bit seeds."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if not 0 <= value < 2**32:
+        raise argparse.ArgumentTypeError(f"must be from 0 to {2**32 - 1}, got {text}")
+    return value
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser with one-line errors: the message and where to find the usage, not
+    the usage block (ten lines for ``tune``) before it."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def _count(text: str) -> int:
     try:
         value = int(text)
@@ -517,7 +536,7 @@ def _add_set(parser: argparse.ArgumentParser, what: str) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``voltarm`` command."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="voltarm",
         description="Simulate and control electrically driven robot manipulators.",
     )
@@ -579,13 +598,13 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     tun.add_argument("--aggregate", choices=("worst", "mean"), default="worst",
                      help="objective over the scenarios (default: worst)")  # fmt: skip
-    tun.add_argument("--saturation-weight", type=float, default=1.0,
+    tun.add_argument("--saturation-weight", type=_non_negative, default=1.0,
                      help="w in rms * (1 + w * saturation_fraction) (default: 1)")  # fmt: skip
     tun.add_argument(
-        "--orientation-weight", type=float, default=1.0,
+        "--orientation-weight", type=_non_negative, default=1.0,
         help="m/rad of orientation error added for pose tasks (default: 1)",
     )  # fmt: skip
-    tun.add_argument("--seed", type=int, default=0, help="seed of the TPE sampler")
+    tun.add_argument("--seed", type=_seed, default=0, help="seed of the TPE sampler")
     tun.add_argument("--name", help="folder name (default: the experiment's name)")
     tun.add_argument("--quiet", action="store_true", help="no progress bar")
     tun.set_defaults(func=_cmd_tune)

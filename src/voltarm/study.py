@@ -36,17 +36,18 @@ import json
 import os
 import sys
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections import Counter
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from pydantic import Field, ValidationError, field_validator, model_validator
 
 from voltarm.analysis.metrics import json_safe
 from voltarm.errors import ConfigError, ParameterError, VoltarmError
 from voltarm.safe_yaml import load_json, load_yaml
+from voltarm.study_points import MAX_POINTS, GridPoints, RandomPoints, grid_size
 from voltarm.validation import StrictModel, check_name, read_text
 
 METRIC_KEYS = (
@@ -102,7 +103,7 @@ class CompareSpec(_Spec):
 class RandomSample(_Spec):
     """A seeded uniform sample of ``samples`` points in the given ranges."""
 
-    samples: int = Field(gt=0, le=1_000_000)
+    samples: int = Field(gt=0, le=MAX_POINTS)
     seed: int = Field(default=0, ge=0, lt=2**63)
     ranges: dict[str, tuple[float, float]]
 
@@ -130,10 +131,18 @@ class SweepSpec(_Spec):
         for key, values in self.grid.items():
             if not values:
                 raise ValueError(f"grid.{key}: no values: give a list of at least one value")
-            texts = [json.dumps(v, sort_keys=True, default=str) for v in values]
-            twice = sorted({t for t in texts if texts.count(t) > 1})
+            counts = Counter(json.dumps(v, sort_keys=True, default=str) for v in values)
+            twice = sorted(t for t, c in counts.items() if c > 1)
             if twice:
                 raise ValueError(f"grid.{key}: value {twice[0]} appears more than once")
+        size = grid_size(self.grid)
+        if size > MAX_POINTS:
+            lengths = " x ".join(str(len(v)) for v in self.grid.values())
+            raise ValueError(
+                f"grid: {lengths} = {size:.3g} points, more than the {MAX_POINTS} a sweep may "
+                "have (each point is a run and a file); sweep fewer values, or sample the "
+                "space with random: {samples: N, ranges: ...}"
+            )
         return self
 
 
@@ -322,21 +331,16 @@ def compare(
 # --- sweep -----------------------------------------------------------------------------------
 
 
-def sweep_points(spec: SweepSpec) -> list[dict[str, Any]]:
-    """The points of a sweep: every grid combination, or the seeded random sample."""
+def sweep_points(spec: SweepSpec) -> Sequence[dict[str, Any]]:
+    """The points of a sweep, as a lazy sequence (:mod:`voltarm.study_points`): every grid
+    combination, or the seeded random sample."""
     if spec.random is not None and spec.grid:
         raise ConfigError("a sweep has either grid or random, not both")
     if spec.random is not None:
-        rng = np.random.default_rng(spec.random.seed)
-        keys = list(spec.random.ranges)
-        return [
-            {k: float(rng.uniform(*spec.random.ranges[k])) for k in keys}
-            for _ in range(spec.random.samples)
-        ]
+        return RandomPoints(spec.random.samples, spec.random.seed, spec.random.ranges)
     if not spec.grid:
         raise ConfigError("a sweep needs a grid or a random sample")
-    keys = list(spec.grid)
-    return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*spec.grid.values())]
+    return GridPoints(spec.grid)
 
 
 def point_id(point: Mapping[str, Any], identity: str = "") -> str:
@@ -416,6 +420,59 @@ def _connect(scheduler: str | None, workers: int | None) -> tuple[Any, Any]:
         ) from None
 
 
+def _check_base(config: str, spec: SweepSpec, points: Sequence[dict[str, Any]]) -> None:
+    """Refuse a sweep whose every point would fail alike, as ``compare`` refuses an invalid
+    variant: the base config with the spec's ``common`` part does not build, and neither does
+    it with the first point's values (which may be what the base lacks).
+
+    Raises:
+        ConfigError: With the base config's error.
+    """
+    from voltarm.config import load_config
+    from voltarm.experiment import Experiment
+
+    try:
+        Experiment.build(load_config(config, updates=dict(spec.common)))
+        return
+    except VoltarmError as exc:
+        error = exc
+    try:
+        Experiment.build(load_config(config, updates={**spec.common, **points[0]}))
+    except VoltarmError:
+        raise ConfigError(f"sweep {spec.name}: every point would fail: {error}") from error
+
+
+def _run_points(
+    client: Any, config: str, common: Mapping[str, Any], todo: Iterator[dict[str, Any]]
+) -> Iterator[tuple[dict[str, Any], dict[str, Any]]]:
+    """Run the points on Dask, a few per worker in flight (never the whole sweep submitted at
+    once); yield ``(point, metrics)`` as each finishes. A lost worker is recorded as the
+    point's failure."""
+    from dask.distributed import as_completed
+
+    window = 4 * max(1, sum(client.nthreads().values()))
+    queue = as_completed()
+    owner: dict[Any, dict[str, Any]] = {}
+
+    def submit() -> None:
+        point = next(todo, None)
+        if point is not None:
+            future = client.submit(run_point, config, {**common, **point}, pure=False)
+            owner[future.key] = point
+            queue.add(future)
+
+    for _ in range(window):
+        submit()
+    for future in queue:
+        point = owner.pop(future.key)
+        try:
+            metrics = future.result()
+        except Exception as exc:  # a worker lost: recorded, the sweep goes on
+            metrics = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+        submit()
+        yield point, metrics
+
+
 def sweep(
     spec_path: str | Path,
     out: str | Path,
@@ -450,7 +507,6 @@ def sweep(
         retry_failed: Run the points recorded as ``failed`` again.
         warn: Where warnings go (default: stderr).
     """
-    from dask.distributed import as_completed
     from tqdm import tqdm
 
     from voltarm.runs import check_parent
@@ -466,6 +522,7 @@ def sweep(
         raise ConfigError(f"{spec_path}: config: file not found: {str(config_path)!r}")
     config = str(config_path)
     points = sweep_points(spec)
+    _check_base(config, spec, points)
     identity = sweep_identity(spec, config_path)
     folder = check_parent(out) / spec.name
     if folder.exists() and not folder.is_dir():
@@ -476,27 +533,21 @@ def sweep(
     (folder / "spec.yaml").write_text(spec_path.read_text())
     done = {pid for pid, rec in _iter_done(points_dir, warn)
             if not (retry_failed and rec.get("status") == "failed")}  # fmt: skip
-    todo = [p for p in points if point_id(p, identity) not in done]
-    if limit is not None:
-        todo = todo[:limit]
-    if todo:
+    missing = sum(1 for p in points if point_id(p, identity) not in done)
+    count = missing if limit is None else min(limit, missing)
+    todo = itertools.islice((p for p in points if point_id(p, identity) not in done), count)
+    if count:
+        first = next(todo)
         if scheduler is None:
             from voltarm.warmup import compile_before_workers
 
-            compile_before_workers(config, {**spec.common, **todo[0]}, log=tqdm.write)
+            compile_before_workers(config, {**spec.common, **first}, log=tqdm.write)
         client, cluster = _connect(scheduler, workers)
         try:
-            futures = {
-                client.submit(run_point, config, {**spec.common, **p}, pure=False): p for p in todo
-            }
-            bar = tqdm(total=len(points), initial=len(points) - len(todo), unit="run",
+            bar = tqdm(total=len(points), initial=len(points) - count, unit="run",
                        desc=spec.name, disable=not progress)  # fmt: skip
-            for future in as_completed(futures):
-                point = futures[future]
-                try:
-                    metrics = future.result()
-                except Exception as exc:  # a worker lost: recorded, the sweep goes on
-                    metrics = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+            runs = _run_points(client, config, spec.common, itertools.chain([first], todo))
+            for point, metrics in runs:
                 record = {"point": point, **metrics}
                 target = points_dir / f"{point_id(point, identity)}.json"
                 tmp = target.with_suffix(".partial")

@@ -1,0 +1,100 @@
+"""The points of a sweep, counted and indexed without building them.
+
+A grid of ``k`` keys is the Cartesian product of their value lists, in the order of
+``itertools.product`` (the last key varies fastest). :class:`GridPoints` counts it as the
+product of the lengths and makes point ``i`` from ``i``'s mixed-radix digits, so a spec of 3 x
+1000 values (10^9 points, 27 kB) is counted, and refused, in microseconds instead of being built
+(it reached 12 GB in 90 s). :class:`RandomPoints` holds a seeded uniform sample as one array, the
+same numbers a loop of ``rng.uniform(low, high)`` per key and point draws.
+
+:data:`MAX_POINTS` bounds both.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterator, Mapping, Sequence
+from typing import Any, overload
+
+import numpy as np
+
+#: The most points a sweep may have. Each point is a run of its own (0.1 s to minutes) and a
+#: file in ``points/``, and the table and figures are made from every point's record in memory
+#: (a few kB each): a million points is days of a 12-core machine and a few GB.
+MAX_POINTS = 1_000_000
+
+
+class GridPoints(Sequence[dict[str, Any]]):
+    """Every combination of a grid's values, as a lazy sequence of ``{key: value}``.
+
+    Args:
+        grid: Key -> its values (each list non-empty).
+    """
+
+    def __init__(self, grid: Mapping[str, Sequence[Any]]) -> None:
+        self.keys = list(grid)
+        self.values = [list(v) for v in grid.values()]
+        self._len = math.prod(len(v) for v in self.values)
+
+    def __len__(self) -> int:
+        return self._len
+
+    @overload
+    def __getitem__(self, index: int) -> dict[str, Any]: ...
+
+    @overload
+    def __getitem__(self, index: slice) -> list[dict[str, Any]]: ...
+
+    def __getitem__(self, index: int | slice) -> dict[str, Any] | list[dict[str, Any]]:
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(self._len))]
+        if index < 0:
+            index += self._len
+        if not 0 <= index < self._len:
+            raise IndexError(f"point {index} of a grid of {self._len}")
+        digits: list[Any] = []
+        for values in reversed(self.values):  # the last key varies fastest
+            index, digit = divmod(index, len(values))
+            digits.append(values[digit])
+        return dict(zip(self.keys, reversed(digits), strict=True))
+
+    def __iter__(self) -> Iterator[dict[str, Any]]:
+        for combo in itertools.product(*self.values):
+            yield dict(zip(self.keys, combo, strict=True))
+
+
+class RandomPoints(Sequence[dict[str, Any]]):
+    """A seeded uniform sample of ``samples`` points in ``ranges`` (key -> ``(low, high)``):
+    the numbers of ``rng.uniform(low, high)`` drawn key by key, point by point."""
+
+    def __init__(self, samples: int, seed: int, ranges: Mapping[str, tuple[float, float]]) -> None:
+        self.keys = list(ranges)
+        low = np.array([ranges[k][0] for k in self.keys], dtype=float)
+        high = np.array([ranges[k][1] for k in self.keys], dtype=float)
+        unit = np.random.default_rng(seed).random((samples, len(self.keys)))
+        self._values = low + (high - low) * unit
+
+    def __len__(self) -> int:
+        return int(self._values.shape[0])
+
+    @overload
+    def __getitem__(self, index: int) -> dict[str, Any]: ...
+
+    @overload
+    def __getitem__(self, index: slice) -> list[dict[str, Any]]: ...
+
+    def __getitem__(self, index: int | slice) -> dict[str, Any] | list[dict[str, Any]]:
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(len(self)))]
+        row = self._values[index]
+        return {k: float(v) for k, v in zip(self.keys, row, strict=True)}
+
+    def __iter__(self) -> Iterator[dict[str, Any]]:
+        for i in range(len(self)):
+            yield self[i]
+
+
+def grid_size(grid: Mapping[str, Sequence[Any]]) -> int:
+    """The number of points of a grid (the product of its lists' lengths)."""
+    return math.prod(len(v) for v in grid.values())
