@@ -8,6 +8,7 @@ Python loop, and the compiled tick in the compiled loop.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -111,9 +112,11 @@ def test_an_unstable_integration_stops_both_loops_with_a_non_finite_state() -> N
 
 @pytest.mark.filterwarnings("ignore:overflow encountered")
 def test_a_diverging_estimator_stops_both_loops_with_a_non_finite_voltage() -> None:
-    exp = Experiment.build(
-        load_config(CONFIGS / "scara_sim1.yaml", ["duration=1.0", "controller.alpha=1e306"])
-    )
+    # alpha = 1e306 is beyond what a config may give (voltarm.validation.MAGNITUDE_MAX): set
+    # past the validation, on the parameters, to drive the estimator to overflow
+    loaded = load_config(CONFIGS / "scara_sim1.yaml", ["duration=1.0"])
+    params = loaded.controller.model_copy(update={"alpha": 1e306})
+    exp = Experiment.build(dataclasses.replace(loaded, controller=params))
     partial = _same_failure(_runs(exp), NonFiniteStateError)
     assert "voltage became non-finite" in partial.meta["error"]
     assert not np.isfinite(partial["v_cmd"][-1]).all()

@@ -67,7 +67,7 @@ class LimitedLoader(yaml.SafeLoader):
         #: expanded); a node is in it once it is complete.
         self._shape: dict[int, tuple[int, int]] = {}
 
-    def compose_node(self, parent: Node | None, index: Any) -> Node:
+    def compose_node(self, parent: Node | None, index: Any) -> Node | None:
         if self.check_event(yaml.AliasEvent):
             event = self.peek_event()
             target = self.anchors.get(event.anchor)
@@ -77,17 +77,18 @@ class LimitedLoader(yaml.SafeLoader):
                     "cannot contain itself)",
                     event.start_mark,
                 )
-            return super().compose_node(parent, index)  # type: ignore[no-any-return]
+            return super().compose_node(parent, index)
         self._depth += 1
         if self._depth > self.max_depth:
             raise _Refused(
                 f"nested deeper than {self.max_depth} levels", self.peek_event().start_mark
             )
         try:
-            node: Node = super().compose_node(parent, index)
+            node = super().compose_node(parent, index)
         finally:
             self._depth -= 1
-        self._measure(node)
+        if node is not None:
+            self._measure(node)
         return node
 
     def _measure(self, node: Node) -> None:
@@ -115,7 +116,7 @@ class LimitedLoader(yaml.SafeLoader):
             )
         self._shape[id(node)] = (size, depth)
 
-    def compose_mapping_node(self, anchor: str | None) -> MappingNode:
+    def compose_mapping_node(self, anchor: Any) -> MappingNode:
         node: MappingNode = super().compose_mapping_node(anchor)
         seen: dict[Any, Node] = {}
         for key_node, _ in node.value:

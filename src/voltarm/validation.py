@@ -88,7 +88,7 @@ MAGNITUDE_MAX = 1e100
 #: :data:`MAGNITUDE_MAX`.
 MAGNITUDE_MIN = 1e-100
 #: The rule, as the messages state it.
-MAGNITUDE_RULE = f"0 or a magnitude from {MAGNITUDE_MIN:g} to {MAGNITUDE_MAX:g}"
+MAGNITUDE_RULE = f"0 or of magnitude {MAGNITUDE_MIN:g} to {MAGNITUDE_MAX:g}"
 
 
 def out_of_range(value: object) -> bool:
@@ -156,7 +156,8 @@ class StrictModel(BaseModel):
         if bad is not None:
             raise PydanticCustomError(
                 "out_of_range",
-                "{bad} is out of range: give {rule} (beyond, products of inputs overflow float64)",
+                "{bad} is out of range: an input is {rule} (beyond, products of inputs "
+                "overflow float64)",
                 {"bad": repr(bad), "rule": MAGNITUDE_RULE},
             )
         return value

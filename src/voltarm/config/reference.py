@@ -49,6 +49,16 @@ default is *required* must be given. The `controller` section takes the keys of 
 its `type` names (see [Controllers](#controllers)). The physics behind the keys is in
 [model.md](model.md), [loop.md](loop.md) and [controller.md](controller.md); the gains of a new
 arm in [gains.md](gains.md).
+
+Every number is finite, never a boolean, and {magnitude} (beyond,
+products of inputs overflow float64); a motor table's entries lie in {motor_low:g} to
+{motor_high:g} (SI). Keys are checked against the run too (`src/voltarm/config/bounds.py`): a
+sensor delay shorter than the run, a record step no longer than it, a circle period or a
+pulse-train period of at least 2 `sampling_period`, a sine no faster than 1 / (2
+`sampling_period`), moves and waypoint intervals of at least one `sampling_period`, one segment
+duration per move and one time per waypoint. The file itself is read with limits: no duplicate
+keys, no nesting deeper than {depth}, no more than {nodes} nodes with its aliases expanded, at
+most {size} characters.
 """
 
 #: Descriptions of the keys whose models do not describe them (no field description, docstring
@@ -420,7 +430,16 @@ def render() -> str:
         ValueError: If a key of :data:`NOTES` is not in the schema any more.
     """
     _USED.clear()
-    lines = [_HEADER.format(command=COMMAND)]
+    from voltarm.actuators.dc_motor import PARAMETER_RANGE
+    from voltarm.safe_yaml import MAX_BYTES, MAX_DEPTH, MAX_NODES
+    from voltarm.validation import MAGNITUDE_RULE
+
+    lines = [
+        _HEADER.format(
+            command=COMMAND, magnitude=MAGNITUDE_RULE, motor_low=PARAMETER_RANGE[0],
+            motor_high=PARAMETER_RANGE[1], depth=MAX_DEPTH, nodes=MAX_NODES, size=MAX_BYTES,
+        )
+    ]  # fmt: skip
     lines.extend(_section(ExperimentConfig, "", 2))
     lines.extend(_controllers())
     stale = sorted(set(NOTES) - _USED)
