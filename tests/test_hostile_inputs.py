@@ -168,6 +168,33 @@ CONFIG_CASES = [
     ),
 ]
 
+CONFIG_CASES += [
+    Case(
+        "info --lock word",
+        ["info", str(SCARA_URDF), "--lock", "joint4=abc"],
+        ["--lock joint4", "'abc' is not a number"],
+    ),
+    Case(
+        "info --q nan",
+        ["info", str(SCARA_URDF), "--lock", "joint4=0", "--q", "1,nan,2"],
+        ["--q", "'nan' is not a finite number"],
+    ),
+    Case(
+        "tune --param beyond 1e100",
+        [
+            "tune",
+            "exp.yaml",
+            "--trials",
+            "1",
+            "--out",
+            "out",
+            "--param",
+            "controller.kp=1e-300:1e300:log",
+        ],
+        ["--param", "LOW and HIGH"],
+    ),
+]
+
 STUDY_CASES = [
     Case(
         "sweep common bomb",

@@ -36,13 +36,26 @@ def _parse_assignments(items: Sequence[str], what: str) -> dict[str, str]:
     return out
 
 
+def _finite(text: str, what: str) -> float:
+    """A finite number from the command line, or a one-line :class:`ConfigError`."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise ConfigError(f"{what}: {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise ConfigError(f"{what}: {text!r} is not a finite number")
+    return value
+
+
 def _cmd_info(args: argparse.Namespace) -> int:
     import numpy as np
 
     from voltarm.actuators import MotorBank
     from voltarm.robot import ARMS, Robot
 
-    locked = {k: float(v) for k, v in _parse_assignments(args.lock, "--lock").items()}
+    locked = {
+        k: _finite(v, f"--lock {k}") for k, v in _parse_assignments(args.lock, "--lock").items()
+    }
     urdf = Path(args.urdf)
     if args.urdf in ARMS and not urdf.is_file():  # a robot name of example-robot-data
         robot = Robot.from_example_robot_data(args.urdf, args.end_effector, locked or None)
@@ -52,7 +65,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
         ee = args.end_effector or probe.end_effector
         robot = probe if ee == probe.end_effector else Robot.from_urdf(urdf, ee, locked)
     np.set_printoptions(precision=5, suppress=True, linewidth=100)
-    q = np.array([float(s) for s in args.q.split(",")]) if args.q else robot.neutral()
+    q = np.array([_finite(s, "--q") for s in args.q.split(",")]) if args.q else robot.neutral()
     if q.shape != (robot.nq,):
         raise ConfigError(f"--q needs {robot.nq} comma-separated values, got {q.size}")
 

@@ -63,7 +63,7 @@ from voltarm.config.loader import LoadedConfig, load_config, set_key
 from voltarm.errors import ConfigError, TuneError
 from voltarm.journal import repair_journal
 from voltarm.safe_yaml import load_yaml
-from voltarm.validation import read_text
+from voltarm.validation import MAGNITUDE_RULE, out_of_range, read_text
 
 if TYPE_CHECKING:
     import optuna
@@ -145,6 +145,8 @@ class ParamSpec:
         """Refuse an empty, reversed or non-finite range, or a log range through 0."""
         if not (math.isfinite(self.low) and math.isfinite(self.high)):
             raise ConfigError(f"{where}: the range must be finite")
+        if out_of_range(self.low) or out_of_range(self.high):
+            raise ConfigError(f"{where}: LOW and HIGH must be {MAGNITUDE_RULE}, as every input")
         if not self.low < self.high:
             raise ConfigError(
                 f"{where}: LOW must be below HIGH (got {self.low:g} to {self.high:g})"
