@@ -16,8 +16,9 @@ import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
+from voltarm.cli_args import OneLineParser, finite_number, seed_number
 from voltarm.errors import ConfigError, UnstableLoopError, VoltarmError
 
 #: Exit status of a run that diverged, or of a loop predicted unstable.
@@ -36,26 +37,14 @@ def _parse_assignments(items: Sequence[str], what: str) -> dict[str, str]:
     return out
 
 
-def _finite(text: str, what: str) -> float:
-    """A finite number from the command line, or a one-line :class:`ConfigError`."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise ConfigError(f"{what}: {text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise ConfigError(f"{what}: {text!r} is not a finite number")
-    return value
-
-
 def _cmd_info(args: argparse.Namespace) -> int:
     import numpy as np
 
     from voltarm.actuators import MotorBank
     from voltarm.robot import ARMS, Robot
 
-    locked = {
-        k: _finite(v, f"--lock {k}") for k, v in _parse_assignments(args.lock, "--lock").items()
-    }
+    assignments = _parse_assignments(args.lock, "--lock")
+    locked = {k: finite_number(v, f"--lock {k}") for k, v in assignments.items()}
     urdf = Path(args.urdf)
     if args.urdf in ARMS and not urdf.is_file():  # a robot name of example-robot-data
         robot = Robot.from_example_robot_data(args.urdf, args.end_effector, locked or None)
@@ -65,7 +54,8 @@ def _cmd_info(args: argparse.Namespace) -> int:
         ee = args.end_effector or probe.end_effector
         robot = probe if ee == probe.end_effector else Robot.from_urdf(urdf, ee, locked)
     np.set_printoptions(precision=5, suppress=True, linewidth=100)
-    q = np.array([_finite(s, "--q") for s in args.q.split(",")]) if args.q else robot.neutral()
+    given = [finite_number(s, "--q") for s in args.q.split(",")] if args.q else None
+    q = robot.neutral() if given is None else np.array(given)
     if q.shape != (robot.nq,):
         raise ConfigError(f"--q needs {robot.nq} comma-separated values, got {q.size}")
 
@@ -510,25 +500,6 @@ HOST_HELP = (
 )
 
 
-def _seed(text: str) -> int:
-    """A seed of the TPE sampler: numpy's RandomState takes 32-bit seeds."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-    if not 0 <= value < 2**32:
-        raise argparse.ArgumentTypeError(f"must be from 0 to {2**32 - 1}, got {text}")
-    return value
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse's parser with one-line errors: the message and where to find the usage, not
-    the usage block (ten lines for ``tune``) before it."""
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
-
-
 def _count(text: str) -> int:
     try:
         value = int(text)
@@ -549,7 +520,7 @@ def _add_set(parser: argparse.ArgumentParser, what: str) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``voltarm`` command."""
-    parser = _Parser(
+    parser = OneLineParser(
         prog="voltarm",
         description="Simulate and control electrically driven robot manipulators.",
     )
@@ -617,7 +588,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--orientation-weight", type=_non_negative, default=1.0,
         help="m/rad of orientation error added for pose tasks (default: 1)",
     )  # fmt: skip
-    tun.add_argument("--seed", type=_seed, default=0, help="seed of the TPE sampler")
+    tun.add_argument("--seed", type=seed_number, default=0, help="seed of the TPE sampler")
     tun.add_argument("--name", help="folder name (default: the experiment's name)")
     tun.add_argument("--quiet", action="store_true", help="no progress bar")
     tun.set_defaults(func=_cmd_tune)

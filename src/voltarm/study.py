@@ -48,6 +48,7 @@ from voltarm.analysis.metrics import json_safe
 from voltarm.errors import ConfigError, ParameterError, VoltarmError
 from voltarm.safe_yaml import load_json, load_yaml
 from voltarm.study_points import MAX_POINTS, GridPoints, RandomPoints, grid_size
+from voltarm.study_run import check_base, run_points
 from voltarm.validation import StrictModel, check_name, read_text
 
 METRIC_KEYS = (
@@ -420,59 +421,6 @@ def _connect(scheduler: str | None, workers: int | None) -> tuple[Any, Any]:
         ) from None
 
 
-def _check_base(config: str, spec: SweepSpec, points: Sequence[dict[str, Any]]) -> None:
-    """Refuse a sweep whose every point would fail alike, as ``compare`` refuses an invalid
-    variant: the base config with the spec's ``common`` part does not build, and neither does
-    it with the first point's values (which may be what the base lacks).
-
-    Raises:
-        ConfigError: With the base config's error.
-    """
-    from voltarm.config import load_config
-    from voltarm.experiment import Experiment
-
-    try:
-        Experiment.build(load_config(config, updates=dict(spec.common)))
-        return
-    except VoltarmError as exc:
-        error = exc
-    try:
-        Experiment.build(load_config(config, updates={**spec.common, **points[0]}))
-    except VoltarmError:
-        raise ConfigError(f"sweep {spec.name}: every point would fail: {error}") from error
-
-
-def _run_points(
-    client: Any, config: str, common: Mapping[str, Any], todo: Iterator[dict[str, Any]]
-) -> Iterator[tuple[dict[str, Any], dict[str, Any]]]:
-    """Run the points on Dask, a few per worker in flight (never the whole sweep submitted at
-    once); yield ``(point, metrics)`` as each finishes. A lost worker is recorded as the
-    point's failure."""
-    from dask.distributed import as_completed
-
-    window = 4 * max(1, sum(client.nthreads().values()))
-    queue = as_completed()
-    owner: dict[Any, dict[str, Any]] = {}
-
-    def submit() -> None:
-        point = next(todo, None)
-        if point is not None:
-            future = client.submit(run_point, config, {**common, **point}, pure=False)
-            owner[future.key] = point
-            queue.add(future)
-
-    for _ in range(window):
-        submit()
-    for future in queue:
-        point = owner.pop(future.key)
-        try:
-            metrics = future.result()
-        except Exception as exc:  # a worker lost: recorded, the sweep goes on
-            metrics = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
-        submit()
-        yield point, metrics
-
-
 def sweep(
     spec_path: str | Path,
     out: str | Path,
@@ -522,7 +470,7 @@ def sweep(
         raise ConfigError(f"{spec_path}: config: file not found: {str(config_path)!r}")
     config = str(config_path)
     points = sweep_points(spec)
-    _check_base(config, spec, points)
+    check_base(config, spec.name, spec.common, points)
     identity = sweep_identity(spec, config_path)
     folder = check_parent(out) / spec.name
     if folder.exists() and not folder.is_dir():
@@ -546,7 +494,8 @@ def sweep(
         try:
             bar = tqdm(total=len(points), initial=len(points) - count, unit="run",
                        desc=spec.name, disable=not progress)  # fmt: skip
-            runs = _run_points(client, config, spec.common, itertools.chain([first], todo))
+            rest = itertools.chain([first], todo)
+            runs = run_points(client, run_point, config, spec.common, rest)
             for point, metrics in runs:
                 record = {"point": point, **metrics}
                 target = points_dir / f"{point_id(point, identity)}.json"

@@ -49,7 +49,6 @@ import csv
 import hashlib
 import json
 import math
-import sys
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
@@ -61,8 +60,8 @@ import yaml
 from voltarm.analysis.metrics import METRICS
 from voltarm.config.loader import LoadedConfig, load_config, set_key
 from voltarm.errors import ConfigError, TuneError
-from voltarm.journal import repair_journal
 from voltarm.safe_yaml import load_yaml
+from voltarm.tune_checks import SEED_END, check_options, journal_errors, repair_journal
 from voltarm.validation import MAGNITUDE_RULE, out_of_range, read_text
 
 if TYPE_CHECKING:
@@ -73,9 +72,6 @@ PENALTY = 1.0e3
 
 #: Trials the TPE sampler draws at random (after the starting config) before it models them.
 STARTUP_TRIALS = 10
-
-#: Seeds of the TPE sampler are below this (numpy's RandomState takes 32-bit seeds).
-SEED_END = 2**32
 
 #: Name of the study in the journal.
 STUDY_NAME = "voltarm-tune"
@@ -493,8 +489,7 @@ def _open_study(
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         sampler = optuna.samplers.TPESampler(
             seed=(seed + len(study.trials)) % SEED_END, n_startup_trials=STARTUP_TRIALS,
-            multivariate=True,
-            constant_liar=True,
+            multivariate=True, constant_liar=True,
         )  # fmt: skip
     return optuna.load_study(study_name=STUDY_NAME, storage=storage, sampler=sampler)
 
@@ -690,27 +685,6 @@ def format_result(result: TuneResult) -> str:
     return "\n".join(lines)
 
 
-def _warn(message: str) -> None:
-    print(message, file=sys.stderr, flush=True)
-
-
-def _check_options(seed: int, objective: Objective) -> None:
-    """Refuse a seed the sampler cannot take and objective weights that are not finite and
-    >= 0 (``nan`` scored every trial as the penalty and wrote a ``tuned.yaml`` anyway).
-
-    Raises:
-        ConfigError: Naming the option and its valid range.
-    """
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < SEED_END:
-        raise ConfigError(f"--seed {seed!r}: give a whole number from 0 to {SEED_END - 1}")
-    for option, value in (
-        ("--saturation-weight", objective.saturation_weight),
-        ("--orientation-weight", objective.orientation_weight),
-    ):
-        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-            raise ConfigError(f"{option} {value!r}: give a finite number >= 0")
-
-
 def tune(
     config: str | Path,
     out: str | Path,
@@ -756,7 +730,8 @@ def tune(
         raise ConfigError(f"--workers must be at least 1 (got {workers})")
     if objective.aggregate not in ("worst", "mean"):
         raise ConfigError(f"aggregate {objective.aggregate!r}: valid are 'worst' and 'mean'")
-    _check_options(seed, objective)
+    check_options(seed, {"--saturation-weight": objective.saturation_weight,
+                         "--orientation-weight": objective.orientation_weight})  # fmt: skip
     loaded = load_config(config, overrides)
     specs = [ParamSpec.parse(p) for p in params] if params else default_params(loaded)
     start = check_params(loaded, specs)
@@ -777,15 +752,9 @@ def tune(
         "scenarios": scen,
         "objective": asdict(objective),
     }
-    repair_journal(folder / JOURNAL, _warn)
-    try:
+    repair_journal(folder / JOURNAL)
+    with journal_errors(folder / JOURNAL):
         study = _open_study(folder, problem, specs, start, seed)
-    except (KeyError, ValueError, TypeError, AttributeError, IndexError) as exc:
-        raise TuneError(
-            f"{folder / JOURNAL}: not a study voltarm can resume ({type(exc).__name__}: "
-            f"{' '.join(str(exc).split())[:200]}); move it away to start again, or give another "
-            "--out or --name"
-        ) from exc
     start_file = folder / START  # written after the check that this is the folder's problem
     text = yaml.safe_dump(loaded.raw, sort_keys=False)
     if not start_file.is_file() or start_file.read_text() != text:

@@ -1,4 +1,5 @@
-"""Checking and repairing a tuning's ``study.journal`` before Optuna reads it.
+"""A tuning's inputs checked before Optuna uses them: the sampler's seed, the objective's
+weights, and the ``study.journal`` (repaired or refused).
 
 Optuna's journal file holds one JSON object per line, appended whole. A process killed while it
 appends (kill -9, a full disk) leaves a last line without its newline; the next append is then
@@ -10,12 +11,35 @@ all JSON objects (damaged otherwise: it is not guessed at).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+import math
+import sys
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-from voltarm.errors import TuneError
+from voltarm.cli_args import SEED_END
+from voltarm.errors import ConfigError, TuneError
 from voltarm.safe_yaml import load_json
+
+
+def check_options(seed: int, weights: dict[str, float]) -> None:
+    """Refuse a seed the sampler cannot take and objective weights that are not finite and
+    >= 0 (``--saturation-weight nan`` scored every trial as the penalty and wrote a
+    ``tuned.yaml`` anyway).
+
+    Args:
+        seed: The sampler's seed.
+        weights: Option name -> its value.
+
+    Raises:
+        ConfigError: Naming the option and its valid range.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < SEED_END:
+        raise ConfigError(f"--seed {seed!r}: give a whole number from 0 to {SEED_END - 1}")
+    for option, value in weights.items():
+        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+            raise ConfigError(f"{option} {value!r}: give a finite number >= 0")
 
 
 def _lock(path: Path) -> Any:
@@ -27,9 +51,13 @@ def _lock(path: Path) -> Any:
     return JournalFileSymlinkLock(str(path))
 
 
-def repair_journal(path: Path, warn: Callable[[str], None]) -> None:
-    """Cut a partial last line off ``path`` (warning through ``warn``) and check that every
-    complete line is a JSON object; nothing if the file does not exist.
+def _stderr(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def repair_journal(path: Path, warn: Callable[[str], None] = _stderr) -> None:
+    """Cut a partial last line off ``path`` (warning through ``warn``, default stderr) and
+    check that every complete line is a JSON object; nothing if the file does not exist.
 
     Raises:
         TuneError: If a complete line is not a JSON object (or is nested too deeply).
@@ -59,3 +87,17 @@ def repair_journal(path: Path, warn: Callable[[str], None]) -> None:
         ) from None
     finally:
         lock.release()
+
+
+@contextlib.contextmanager
+def journal_errors(path: Path) -> Iterator[None]:
+    """Optuna's errors on a journal whose entries are JSON but not a study's (a key or a type
+    it does not expect) as one :class:`TuneError` line."""
+    try:
+        yield
+    except (KeyError, ValueError, TypeError, AttributeError, IndexError) as exc:
+        reason = " ".join(str(exc).split())[:200]
+        raise TuneError(
+            f"{path}: not a study voltarm can resume ({type(exc).__name__}: {reason}); move it "
+            "away to start again, or give another --out or --name"
+        ) from exc
