@@ -56,7 +56,11 @@ def perturbed_motors(motors: MotorBank, scales: Mapping[str, float]) -> MotorBan
     params: dict[str, Any] = {
         p: np.array(getattr(motors, p)) * float(scales.get(p, 1.0)) for p in PARAMETERS
     }
-    return MotorBank.create(joint_names=motors.joint_names, source="perturbed motors", **params)
+    return MotorBank.create(
+        joint_names=motors.joint_names,
+        source="the motors scaled by uncertainty.motor_scale",
+        **params,
+    )
 
 
 #: The most memory the sensor's delay line may take [bytes]: it holds ``delay_ticks + 1``
