@@ -27,7 +27,8 @@ UR5 = CONFIGS / "ur5_circle.yaml"
 OK = ("stable", "marginal")
 
 
-def _verdict_and_status(config: Any, overrides: list[str]) -> tuple[str, str, Any]:
+def _checked_run(config: Any, overrides: list[str]) -> tuple[str, str, Any, Any]:
+    """The check's verdict, the run's status, the report and the record."""
     exp = Experiment.build(load_config(config, overrides))
     report = exp.check()
     assert report is not None
@@ -36,7 +37,12 @@ def _verdict_and_status(config: Any, overrides: list[str]) -> tuple[str, str, An
     except SimulationError as exc:
         assert exc.result is not None
         result = exc.result
-    return report.verdict, summary(result)["status"], report
+    return report.verdict, summary(result)["status"], report, result
+
+
+def _verdict_and_status(config: Any, overrides: list[str]) -> tuple[str, str, Any]:
+    verdict, status, report, _ = _checked_run(config, overrides)
+    return verdict, status, report
 
 
 @pytest.mark.parametrize("delay", [0, 1, 2, 3])
@@ -107,7 +113,7 @@ def test_a_start_that_saturates_is_at_risk_with_its_voltage() -> None:
     exp = Experiment.build(load_config(SIM1, ["duration=1"]))
     x0 = exp.trajectory(0.0)[0] + np.array([0.02, 0.0, 0.0])
     q0 = Task(exp.robot).inverse_kinematics(x0, exp.x0[:3])
-    verdict, status, report = _verdict_and_status(
+    verdict, _, report = _verdict_and_status(
         SIM1, ["duration=3", f"robot.initial={{q: {q0.tolist()}}}"]
     )
     start = [f for f in report.findings if f.topic == "start"]
@@ -124,12 +130,7 @@ def test_wind_up_off_and_on_from_a_start_off_the_path() -> None:
     for on in (False, True):
         overrides = ["duration=3", f"robot.initial={{q: {q0.tolist()}}}",
                      f"controller.anti_windup={str(on).lower()}"]  # fmt: skip
-        verdict, status, report = _verdict_and_status(SIM1, overrides)
-        run = Experiment.build(load_config(SIM1, overrides))
-        try:
-            result = run.run()
-        except SimulationError as exc:
-            result = exc.result
+        verdict, status, _, result = _checked_run(SIM1, overrides)
         out[on] = (verdict, status, result)
     wound = float(np.max(np.abs(out[False][2]["ybar"])))
     bounded = float(np.max(np.abs(out[True][2]["ybar"])))
@@ -145,7 +146,8 @@ def test_wind_up_off_and_on_from_a_start_off_the_path() -> None:
 
 def test_every_report_ends_with_what_it_does_not_model() -> None:
     overrides = ["duration=1", "uncertainty.payload_mass=1.0",
-                 "uncertainty.sensor.quantization=1e-4", "uncertainty.coulomb_friction=0.5"]  # fmt: skip
+                 "uncertainty.sensor.quantization=1e-4",
+                 "uncertainty.coulomb_friction=0.5"]  # fmt: skip
     exp = Experiment.build(load_config(SIM1, overrides))
     report = exp.check()
     assert report is not None

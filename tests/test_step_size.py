@@ -89,10 +89,13 @@ def test_auto_takes_the_armature_mode_and_refuses_nothing_it_could_run(planar: P
     assert 1e-3 / (step.smallest_stable - 1) / tau_e > RK4_REAL_BOUND
     assert exp.resolved_config()["integration"]["substeps"] == 60
     report = exp.check()
-    assert report is not None and any(n.startswith("integrator: RK4, 60 steps") for n in report.notes)
+    assert report is not None
+    assert any(n.startswith("integrator: RK4, 60 steps") for n in report.notes)
 
 
-def test_an_unstable_configured_step_is_refused_before_the_run(planar: Path, tmp_path: Path) -> None:
+def test_an_unstable_configured_step_is_refused_before_the_run(
+    planar: Path, tmp_path: Path
+) -> None:
     with pytest.raises(ConfigError) as info:
         Experiment.build(load_config(planar, ["integration.substeps=4"]))
     message = str(info.value)

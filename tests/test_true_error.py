@@ -33,7 +33,7 @@ def test_a_delayed_sensor_records_the_true_and_the_measured_tool(compiled: bool)
                  "controller.kp=900", "controller.alpha=0.05"]  # fmt: skip
     if not compiled:
         overrides.append("integration.backend=pinocchio")
-    exp, result = _run(SIM1, overrides)
+    _, result = _run(SIM1, overrides)
     assert result.meta["loop"] == ("compiled" if compiled else "python")
     q, qd = result["q"], result["qd"]
     X_true = np.array([cf.position(row) for row in q])

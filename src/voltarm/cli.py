@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import os
 import signal
 import sys
 from collections.abc import Sequence
@@ -18,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from voltarm.capture import quiet_numerics
+from voltarm.cli_args import OneLineParser, finite_number, seed_number
 from voltarm.errors import ConfigError, UnstableLoopError, VoltarmError
 from voltarm.listen import announce_host
 
@@ -43,7 +45,8 @@ def _cmd_info(args: argparse.Namespace) -> int:
     from voltarm.actuators import MotorBank
     from voltarm.robot import ARMS, Robot
 
-    locked = {k: float(v) for k, v in _parse_assignments(args.lock, "--lock").items()}
+    assignments = _parse_assignments(args.lock, "--lock")
+    locked = {k: finite_number(v, f"--lock {k}") for k, v in assignments.items()}
     urdf = Path(args.urdf)
     if args.urdf in ARMS and not urdf.is_file():  # a robot name of example-robot-data
         robot = Robot.from_example_robot_data(args.urdf, args.end_effector, locked or None)
@@ -53,7 +56,8 @@ def _cmd_info(args: argparse.Namespace) -> int:
         ee = args.end_effector or probe.end_effector
         robot = probe if ee == probe.end_effector else Robot.from_urdf(urdf, ee, locked)
     np.set_printoptions(precision=5, suppress=True, linewidth=100)
-    q = np.array([float(s) for s in args.q.split(",")]) if args.q else robot.neutral()
+    given = [finite_number(s, "--q") for s in args.q.split(",")] if args.q else None
+    q = robot.neutral() if given is None else np.array(given)
     if q.shape != (robot.nq,):
         raise ConfigError(f"--q needs {robot.nq} comma-separated values, got {q.size}")
 
@@ -385,6 +389,10 @@ def _check_html_target(html: Path, folder: Path) -> Path:
         raise RunDirectoryError(
             f"--html {str(html)!r}: folder {str(html.parent)!r} does not exist (create it first)"
         )
+    if not os.access(html.parent, os.W_OK | os.X_OK):
+        raise RunDirectoryError(
+            f"--html {str(html)!r}: folder {str(html.parent)!r} is not writable"
+        )
     target = html.resolve()
     own = target in run_files(folder) and target != (folder / PLAYBACK).resolve()
     if own or (html.exists() and html.suffix.lower() not in (".html", ".htm")):
@@ -404,15 +412,23 @@ def _geometry_note(robot: Any, geometry: str) -> None:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from voltarm.runs import load_run
+    from voltarm.errors import RunDirectoryError
+    from voltarm.runs import RESULTS, load_run
+    from voltarm.sim.record_check import check_matches_robot
     from voltarm.viz import export_html
 
     folder = Path(args.run_dir)
     result, _ = load_run(folder)
     html = _check_html_target(Path(args.html), folder)
     robot = _run_robot(folder)
+    check_matches_robot(result, robot.nq, folder / RESULTS)
     _geometry_note(robot, args.geometry)
-    info = export_html(result, robot, html, fps=args.fps, speed=args.speed, geometry=args.geometry)
+    try:
+        info = export_html(result, robot, html, fps=args.fps, speed=args.speed,
+                           geometry=args.geometry)  # fmt: skip
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise RunDirectoryError(f"--html {str(html)!r}: cannot write: {reason}") from exc
     print(
         f"wrote {info.path} ({info.size_bytes / 1e6:.2f} MB, {info.frames} frames, "
         f"{info.link_tracks} moving links)"
@@ -423,13 +439,15 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_play(args: argparse.Namespace) -> int:
-    from voltarm.runs import load_run
+    from voltarm.runs import RESULTS, load_run
+    from voltarm.sim.record_check import check_matches_robot
     from voltarm.viz import play, start_server
 
     announce_host(args.host)
     folder = Path(args.run_dir)
     result, _ = load_run(folder)
     robot = _run_robot(folder)
+    check_matches_robot(result, robot.nq, folder / RESULTS)
     _geometry_note(robot, args.geometry)
     vis = start_server(args.host)
     print(f"meshcat: {vis.url()}  (Ctrl-C to stop)", flush=True)
@@ -515,7 +533,7 @@ def _add_set(parser: argparse.ArgumentParser, what: str) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``voltarm`` command."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="voltarm",
         description="Simulate and control electrically driven robot manipulators.",
     )
@@ -577,13 +595,13 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     tun.add_argument("--aggregate", choices=("worst", "mean"), default="worst",
                      help="objective over the scenarios (default: worst)")  # fmt: skip
-    tun.add_argument("--saturation-weight", type=float, default=1.0,
+    tun.add_argument("--saturation-weight", type=_non_negative, default=1.0,
                      help="w in rms * (1 + w * saturation_fraction) (default: 1)")  # fmt: skip
     tun.add_argument(
-        "--orientation-weight", type=float, default=1.0,
+        "--orientation-weight", type=_non_negative, default=1.0,
         help="m/rad of orientation error added for pose tasks (default: 1)",
     )  # fmt: skip
-    tun.add_argument("--seed", type=int, default=0, help="seed of the TPE sampler")
+    tun.add_argument("--seed", type=seed_number, default=0, help="seed of the TPE sampler")
     tun.add_argument("--name", help="folder name (default: the experiment's name)")
     tun.add_argument("--quiet", action="store_true", help="no progress bar")
     tun.set_defaults(func=_cmd_tune)

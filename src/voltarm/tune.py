@@ -60,6 +60,9 @@ import yaml
 from voltarm.analysis.metrics import METRICS
 from voltarm.config.loader import LoadedConfig, load_config, set_key
 from voltarm.errors import ConfigError, TuneError
+from voltarm.safe_yaml import load_yaml
+from voltarm.tune_checks import SEED_END, check_options, journal_errors, repair_journal
+from voltarm.validation import MAGNITUDE_RULE, out_of_range, read_text
 
 if TYPE_CHECKING:
     import optuna
@@ -140,6 +143,8 @@ class ParamSpec:
         """Refuse an empty, reversed or non-finite range, or a log range through 0."""
         if not (math.isfinite(self.low) and math.isfinite(self.high)):
             raise ConfigError(f"{where}: the range must be finite")
+        if out_of_range(self.low) or out_of_range(self.high):
+            raise ConfigError(f"{where}: LOW and HIGH must be {MAGNITUDE_RULE}, as every input")
         if not self.low < self.high:
             raise ConfigError(
                 f"{where}: LOW must be below HIGH (got {self.low:g} to {self.high:g})"
@@ -310,16 +315,19 @@ def parse_scenarios(items: Sequence[str]) -> dict[str, dict[str, Any]]:
         if path.suffix in (".yaml", ".yml"):
             if not path.is_file():
                 raise ConfigError(f"--scenario {item!r}: scenario file not found")
-            try:
-                raw = yaml.safe_load(path.read_text())
-            except yaml.YAMLError as exc:
-                raise ConfigError(f"{path}: not valid YAML: {exc}".replace("\n", " ")) from exc
+            raw = load_yaml(read_text(path, "scenario file"), str(path))
             if not isinstance(raw, dict) or not all(isinstance(v, dict) for v in raw.values()):
                 raise ConfigError(
                     f"{path}: a scenario file is a mapping name -> {{key.path: value, ...}}"
                 )
             for name, updates in raw.items():
-                add(str(name), dict(updates), str(path))
+                for key in (name, *updates):
+                    if not isinstance(key, str):
+                        raise ConfigError(
+                            f"{path}: {key!r} is not a name: scenario names and their keys "
+                            "are text (quote a number)"
+                        )
+                add(name, dict(updates), str(path))
             continue
         inline: dict[str, Any] = {}
         for assignment in _split_top(item):
@@ -329,10 +337,7 @@ def parse_scenarios(items: Sequence[str]) -> dict[str, dict[str, Any]]:
                     "(a scenario is KEY=VALUE,KEY=VALUE,... or a .yaml file)"
                 )
             key, text = assignment.split("=", 1)
-            try:
-                inline[key.strip()] = yaml.safe_load(text)
-            except yaml.YAMLError as exc:
-                raise ConfigError(f"--scenario {key.strip()}: {text!r} is not valid YAML") from exc
+            inline[key.strip()] = load_yaml(text, f"--scenario {key.strip()}: {text[:40]!r}")
         add(f"s{i}", inline, f"--scenario {item!r}")
     return out or {"nominal": {}}
 
@@ -497,8 +502,8 @@ def _open_study(
     with warnings.catch_warnings():  # multivariate TPE is experimental in optuna < 5
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         sampler = optuna.samplers.TPESampler(
-            seed=seed + len(study.trials), n_startup_trials=STARTUP_TRIALS, multivariate=True,
-            constant_liar=True,
+            seed=(seed + len(study.trials)) % SEED_END, n_startup_trials=STARTUP_TRIALS,
+            multivariate=True, constant_liar=True,
         )  # fmt: skip
     return optuna.load_study(study_name=STUDY_NAME, storage=storage, sampler=sampler)
 
@@ -522,23 +527,19 @@ def _run_trials(
 ) -> None:
     """Ask, run on Dask and tell until the study has ``trials`` finished trials, keeping up to
     one trial per worker in flight (all its scenarios at once)."""
-    from dask.distributed import Client, as_completed
+    from dask.distributed import as_completed
     from tqdm import tqdm
 
-    from voltarm.study import run_point
+    from voltarm.study import _connect, run_point
 
     done = _finished(study)
     if done >= trials:
         return
-    cluster = None
     if scheduler is None:
         from voltarm.warmup import compile_before_workers
 
         compile_before_workers(config, dict(next(iter(scenarios.values()), {})), log=tqdm.write)
-        from voltarm.cluster import local_cluster
-
-        cluster = local_cluster(workers)
-    client = Client(scheduler or cluster)
+    client, cluster = _connect(scheduler, workers)  # sweep's: a bad address is one line
     try:
         parallel = workers or (sum(client.nthreads().values()) or 1)
         futures = as_completed()
@@ -743,6 +744,8 @@ def tune(
         raise ConfigError(f"--workers must be at least 1 (got {workers})")
     if objective.aggregate not in ("worst", "mean"):
         raise ConfigError(f"aggregate {objective.aggregate!r}: valid are 'worst' and 'mean'")
+    check_options(seed, {"--saturation-weight": objective.saturation_weight,
+                         "--orientation-weight": objective.orientation_weight})  # fmt: skip
     loaded = load_config(config, overrides)
     specs = [ParamSpec.parse(p) for p in params] if params else default_params(loaded)
     start = check_params(loaded, specs)
@@ -764,7 +767,9 @@ def tune(
         "scenarios": scen,
         "objective": asdict(objective),
     }
-    study = _open_study(folder, problem, specs, start, seed)
+    repair_journal(folder / JOURNAL)
+    with journal_errors(folder / JOURNAL):
+        study = _open_study(folder, problem, specs, start, seed)
     start_file = folder / START  # written after the check that this is the folder's problem
     text = yaml.safe_dump(loaded.raw, sort_keys=False)
     if not start_file.is_file() or start_file.read_text() != text:
