@@ -9,10 +9,12 @@ diverges.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+import yaml
 
 from conftest import CONFIGS
 from voltarm.analysis import summary
@@ -23,8 +25,22 @@ from voltarm.experiment import Experiment
 from voltarm.robot import Task
 
 SIM1 = CONFIGS / "scara_sim1.yaml"
-UR5 = CONFIGS / "ur5_circle.yaml"
 OK = ("stable", "marginal")
+#: The UR5 as a new user writes it: the robot line, a relative circle, gains: auto.
+UR5_AUTO = {
+    "name": "ur5_auto", "robot": {"name": "ur5"}, "task": {"type": "position"},
+    "controller": {"type": "fuzzy_task_space", "gains": "auto", "jacobian_scale": 0.8},
+    "trajectory": {"type": "circle", "relative": True, "center": [0, 0, 0], "radius": 0.1,
+                   "period": 6.0, "plane": "xy", "phase_deg": 180.0},
+    "duration": 3.0, "sampling_period": 0.001,
+}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def ur5_auto(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("ur5") / "ur5_auto.yaml"
+    path.write_text(yaml.safe_dump(UR5_AUTO))
+    return path
 
 
 def _checked_run(config: Any, overrides: list[str]) -> tuple[str, str, Any, Any]:
@@ -47,8 +63,8 @@ def _verdict_and_status(config: Any, overrides: list[str]) -> tuple[str, str, An
 
 @pytest.mark.parametrize("delay", [0, 1, 2, 3])
 @pytest.mark.parametrize("arm", ["scara, the paper's gains", "ur5, gains: auto"])
-def test_the_check_sees_the_sensors_delay(arm: str, delay: int) -> None:
-    config = SIM1 if arm.startswith("scara") else UR5
+def test_the_check_sees_the_sensors_delay(arm: str, delay: int, ur5_auto: Path) -> None:
+    config = SIM1 if arm.startswith("scara") else ur5_auto
     overrides = ["duration=3", f"uncertainty.sensor.delay_ticks={delay}"]
     verdict, status, report = _verdict_and_status(config, overrides)
     if verdict in OK:
@@ -159,11 +175,18 @@ def test_every_report_ends_with_what_it_does_not_model() -> None:
 
 
 def test_the_null_space_check_sees_a_posture_that_drifts_to_a_limit() -> None:
-    # the Panda with a posture too soft to hold its self-motion against gravity
-    overrides = ["duration=3", "controller.null_space={gain: 1.0, damping: 2.0}"]
-    verdict, status, report = _verdict_and_status(CONFIGS / "panda_circle.yaml", overrides)
-    notes = [n for n in report.notes if n.startswith("null space")]
-    assert notes, report.notes
-    margin = report.figures["null_space_limit_margin"]
-    if status == "failed":
-        assert verdict != "stable" and margin < 0.02
+    # the Panda with a posture too soft to hold its self-motion against gravity: the ideal
+    # closed loop leaves joint 6's limits, and so does the run
+    overrides = ["duration=3", "controller.null_space={gain: 10.0, damping: 6.0}"]
+    verdict, status, report, result = _checked_run(CONFIGS / "panda_circle.yaml", overrides)
+    posture = [f for f in report.findings if f.topic == "posture"]
+    assert posture and posture[0].level == "unstable", report.findings
+    assert "joint 'panda_joint6'" in posture[0].text
+    assert report.figures["null_space_limit_margin"] < 0.0
+    assert verdict == "unstable" and status == "failed"
+    assert "joint 'panda_joint6' left its limits" in result.meta["error"]
+    # and with the rule's own posture the same arm stays inside them, as the check says
+    stiff, stiff_status, stiff_report = _verdict_and_status(CONFIGS / "panda_circle.yaml",
+                                                            ["duration=3"])  # fmt: skip
+    assert stiff_report.figures["null_space_limit_margin"] > 0.02
+    assert stiff_status == "completed" and stiff in OK + ("at risk",)

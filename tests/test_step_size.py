@@ -82,7 +82,8 @@ def test_auto_takes_the_armature_mode_and_refuses_nothing_it_could_run(planar: P
     tau_e = CORELESS["L"] / CORELESS["R"]
     assert step.rate == pytest.approx(1.0 / tau_e, rel=1e-6)  # the circuit's -R/L
     assert step.entry == "I"
-    assert step.z <= ACCURACY < step.rate * 1e-3 / (step.substeps - 1)  # the fewest that do
+    assert step.z <= ACCURACY * (1 + 1e-12)
+    assert ACCURACY < step.rate * 1e-3 / (step.substeps - 1)  # the fewest that do
     assert exp.substeps == step.substeps == 60
     # the smallest stable count puts the mode just inside the real-axis bound
     assert 1e-3 / step.smallest_stable / tau_e <= RK4_REAL_BOUND

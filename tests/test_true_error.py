@@ -66,14 +66,21 @@ def test_without_a_sensor_there_is_one_view() -> None:
     np.testing.assert_allclose(result["X"], X_true, atol=1e-12)
 
 
-def test_noise_makes_the_measured_error_larger_than_the_true_one() -> None:
-    overrides = ["duration=2", "uncertainty.sensor.noise_q=2e-5", "controller.alpha=0.02"]
+def test_noise_is_in_the_measured_tool_only() -> None:
+    # white noise of std sigma on q moves the measured tool by J w: E|X_m - X|^2 is
+    # sigma^2 trace(J J^T), averaged over the run; the true X has none of it
+    sigma = 2e-5
+    overrides = ["duration=2", f"uncertainty.sensor.noise_q={sigma}", "controller.alpha=0.02"]
     _, result = _run(SIM1, overrides)
-    true = error_norm(result)
-    measured = error_norm(result, measured=True)
     X_true = np.array([cf.position(row) for row in result["q"]])
-    np.testing.assert_allclose(true, np.linalg.norm(result["X_d"] - X_true, axis=1), atol=1e-12)
-    assert np.mean(measured[1000:] ** 2) > 1.5 * np.mean(true[1000:] ** 2)
+    np.testing.assert_allclose(result["X"], X_true, atol=1e-12)
+    np.testing.assert_allclose(error_norm(result), np.linalg.norm(result["X_d"] - X_true, axis=1),
+                               atol=1e-12)  # fmt: skip
+    gap = np.sum((result["X_measured"] - X_true) ** 2, axis=1)
+    predicted = sigma**2 * np.mean([np.trace(cf.jacobian(q) @ cf.jacobian(q).T)
+                                    for q in result["q"]])  # fmt: skip
+    assert np.mean(gap) == pytest.approx(predicted, rel=0.1)
+    assert error_norm(result, measured=True).shape == error_norm(result).shape
 
 
 def test_the_pose_tasks_true_orientation_error_is_the_log_of_the_plants_rotation() -> None:

@@ -111,18 +111,29 @@ def ideal_motion(
     steps = min(max_steps, max(1, int(np.ceil(duration / dt))))
     dt = duration / steps
     path = trajectory.evaluate(np.arange(steps) * dt)
+    with np.errstate(all="ignore"):  # an unstable self-motion ends the loop below, not a warning
+        return _integrate(robot, task, gains, q, qd, q_p, volt, rotor, damping, back_emf, lo, hi,
+                          span, dt, steps, path)  # fmt: skip
+
+
+def _integrate(
+    robot: Robot, task: Task, gains: LoopGains, q: FloatArray, qd: FloatArray, q_p: FloatArray,
+    volt: FloatArray, rotor: FloatArray, damping: FloatArray, back_emf: FloatArray,
+    lo: FloatArray, hi: FloatArray, span: FloatArray, dt: float, steps: int, path: tuple,
+) -> PostureCheck:  # fmt: skip
+    """The steps of :func:`ideal_motion`."""
+    n, m = q.shape[0], task.m
     model, data = robot.model, robot.model.createData()
     best = (np.inf, 0, 0.0, q[0])
     completed = True
-    m = task.m
+    k = 0
     for k in range(steps + 1):
         t = k * dt
-        with np.errstate(invalid="ignore"):
-            share = np.where(np.isfinite(span), np.minimum(q - lo, hi - q) / span, np.inf)
+        share = np.where(np.isfinite(span), np.minimum(q - lo, hi - q) / span, np.inf)
         j = int(np.argmin(share))
         if share[j] < best[0]:
             best = (float(share[j]), j, t, float(q[j]))
-        if k == steps:
+        if k == steps or share[j] < 0.0:  # through the limit: that is the answer
             break
         X_d, V_d, A_d = path[0][k], path[1][k], path[2][k]
         X, R, J = task.kinematics(q)
