@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
-import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -122,6 +121,12 @@ def _robot_label(loaded: Any) -> str:
     return str(sec.name) if sec.name else Path(sec.urdf).stem
 
 
+def _write_figures(result: Any, path: Path) -> None:
+    from voltarm.analysis.plots import write_figures  # matplotlib: 0.4 s to import
+
+    write_figures(result, path)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     import numpy as np
     from tqdm import tqdm
@@ -130,7 +135,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from voltarm.config import load_config
     from voltarm.errors import RunInterruptedError, SimulationError
     from voltarm.experiment import Experiment
-    from voltarm.runs import FIGURES, PLAYBACK, check_parent, write_run
+    from voltarm.interrupts import guarded
+    from voltarm.run_record import RunRecord
+    from voltarm.runs import FIGURES, PLAYBACK, check_parent, write_products
+    from voltarm.sim.stream import segment_ticks
     from voltarm.validation import check_name
 
     loaded = load_config(args.config, args.set)
@@ -197,44 +205,52 @@ def _cmd_run(args: argparse.Namespace) -> int:
                         q0=exp.x0[: exp.robot.nq], pace=args.live_pace)  # fmt: skip
         print(f"live view: {live.url}", flush=True)
 
-    error: SimulationError | None = None
-    try:
-        result = exp.run(
-            progress=progress,
-            on_tick=live.on_tick if live else None,
-            on_tick_every=live.TICK_EVERY if live else 1,
-        )
-    except SimulationError as exc:
-        error = exc
-        result = exc.result
-    finally:
-        for bar in bars:
-            bar.close()
-    metrics = summary(result)
-    metrics["experiment"] = loaded.name
+    extras: dict[str, Any] = {"experiment": loaded.name}
     if report is not None:
-        metrics["check"] = report.as_dict()
-    if error is not None:
-        metrics["error"] = str(error)
-
+        extras["check"] = report.as_dict()
+    figures_on = cfg.outputs.figures and not args.no_figures
+    robot_files = (_user_urdf(exp), _motor_table(exp.motors), tuple(exp.robot.package_dirs))
+    wanted = [FIGURES] * figures_on + [PLAYBACK] * playback
+    error: SimulationError | None = None
+    # From the last segment of the loop until the record is in place, Ctrl-C and SIGTERM are
+    # held (they act right after); the record is streamed to the partial folder meanwhile.
+    with guarded() as guard, RunRecord(parent, loaded.name, exp.resolved_config(), robot_files,
+                                       extras, wanted) as record:  # fmt: skip
+        stream = record.stream(on_last=guard.hold)
+        try:
+            result = exp.run(
+                progress=progress,
+                on_tick=live.on_tick if live else None,
+                on_tick_every=live.TICK_EVERY if live else 1,
+                on_segment=stream,
+                segment_ticks=segment_ticks(exp.substeps),
+            )
+        except SimulationError as exc:
+            error = exc
+            result = exc.result
+        finally:
+            guard.hold()
+            for bar in bars:
+                bar.close()
+        metrics = {**summary(result), **extras}
+        if error is not None:
+            metrics["error"] = str(error)
+        if len(result) == 0 and PLAYBACK in record.products:
+            record.products.remove(PLAYBACK)
+        folder = record.finish(result, metrics, error is not None)
+    if stream.failed:
+        print(f"voltarm: warning: the record was not streamed to disk while the run went: "
+              f"{stream.failed}", file=sys.stderr)  # fmt: skip
     products: dict[str, Any] = {}
-    if cfg.outputs.figures and not args.no_figures:
-
-        def figures(path: Path) -> None:
-            from voltarm.analysis.plots import write_figures  # matplotlib: 0.4 s to import
-
-            write_figures(result, path)
-
-        products[FIGURES] = figures
-    if playback and len(result) > 0:
+    if FIGURES in record.products:
+        products[FIGURES] = lambda path: _write_figures(result, path)
+    if PLAYBACK in record.products:
         from voltarm.viz import export_html
 
         products[PLAYBACK] = lambda path: export_html(
             result, exp.robot, path, fps=cfg.outputs.playback_fps
         )
-    robot_files = (_user_urdf(exp), _motor_table(exp.motors), tuple(exp.robot.package_dirs))
-    folder = write_run(parent, loaded.name, result, exp.resolved_config(), metrics, products,
-                       error is not None, robot_files)  # fmt: skip
+    write_products(folder, metrics, products)
     print(format_table(metrics))
     print(
         f"status:     {metrics['status']}"
@@ -392,15 +408,33 @@ def _geometry_note(robot: Any, geometry: str) -> None:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from voltarm.runs import load_run
+    from voltarm.runs import PLAYBACK, SUMMARY, load_run, write_products
     from voltarm.viz import export_html
 
     folder = Path(args.run_dir)
-    result, _ = load_run(folder)
+    result, summary = load_run(folder)
     html = _check_html_target(Path(args.html), folder)
     robot = _run_robot(folder)
     _geometry_note(robot, args.geometry)
-    info = export_html(result, robot, html, fps=args.fps, speed=args.speed, geometry=args.geometry)
+    infos: list[Any] = []
+
+    def write(path: Path) -> None:
+        infos.append(export_html(result, robot, path, fps=args.fps, speed=args.speed,
+                                 geometry=args.geometry))  # fmt: skip
+
+    if html.resolve() == (folder / PLAYBACK).resolve():  # the run's own: recorded in its summary
+        done = write_products(folder, summary if (folder / SUMMARY).is_file() else None,
+                              {PLAYBACK: write})  # fmt: skip
+        if not infos or done[PLAYBACK] != "written":
+            from voltarm.errors import RunDirectoryError
+
+            raise RunDirectoryError(f"{html} not written: {done[PLAYBACK]}")
+        import dataclasses
+
+        info = dataclasses.replace(infos[0], path=html)
+    else:
+        write(html)
+        info = infos[0]
     print(
         f"wrote {info.path} ({info.size_bytes / 1e6:.2f} MB, {info.frames} frames, "
         f"{info.link_tracks} moving links)"
@@ -602,6 +636,11 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     run.set_defaults(func=_cmd_run)
 
+    from voltarm.commands import figures, recover
+
+    figures.add_parser(sub)
+    recover.add_parser(sub)
+
     wup = sub.add_parser(
         "warmup", help="compile the simulation kernels now (the first run does it otherwise)"
     )
@@ -642,9 +681,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``voltarm`` console script."""
+    from voltarm.interrupts import install
+
     parser = build_parser()
     args = parser.parse_args(argv)
-    previous = _sigterm_as_interrupt()
+    restore = install()  # Ctrl-C and SIGTERM: KeyboardInterrupt, held while a record is placed
     try:
         return int(args.func(args))
     except UnstableLoopError as exc:
@@ -657,21 +698,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("voltarm: interrupted", file=sys.stderr)
         return 130
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
-
-
-def _sigterm_as_interrupt() -> Any:
-    """SIGTERM acts as Ctrl-C (a run keeps its finished ticks as a ``-failed`` run folder);
-    returns the previous handler (None when signals cannot be set: not the main thread)."""
-
-    def handler(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
-
-    try:
-        return signal.signal(signal.SIGTERM, handler)
-    except ValueError:
-        return None
+        restore()
 
 
 if __name__ == "__main__":

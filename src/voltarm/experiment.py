@@ -41,7 +41,7 @@ from voltarm.plants import LIMIT_TOLERANCE, ElectricArm
 from voltarm.robot import Robot, Task
 from voltarm.robot.reach import PathCheck, check_path, ready_configurations
 from voltarm.sim import SimResult, compute_substeps, compute_ticks, simulate
-from voltarm.sim.loop import ProgressFn, TickFn, record_row_bytes
+from voltarm.sim.loop import SEGMENT_TICKS, ProgressFn, SegmentFn, TickFn, record_row_bytes
 from voltarm.trajectories import Circle, Line, PointToPoint, Trajectory, Waypoints, starting_at
 from voltarm.uncertainty import Sensor, perturbed_motors, perturbed_rigid_body
 
@@ -434,8 +434,11 @@ class Experiment:
         progress: ProgressFn | None = None,
         on_tick: TickFn | None = None,
         on_tick_every: int = 1,
+        on_segment: SegmentFn | None = None,
+        segment_ticks: int | None = None,
     ) -> SimResult:
-        """Simulate the experiment.
+        """Simulate the experiment (``on_segment``, ``segment_ticks``: see
+        :func:`~voltarm.sim.simulate`; the record does not depend on the segment size).
 
         Raises:
             SimulationError: If the run stops early; ``.result`` holds the partial record.
@@ -478,4 +481,6 @@ class Experiment:
             on_tick_every=on_tick_every,
             meta=meta,
             record_every=self.record_plan()[0],
+            on_segment=on_segment,
+            segment_ticks=SEGMENT_TICKS if segment_ticks is None else segment_ticks,
         )

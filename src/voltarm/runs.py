@@ -13,8 +13,10 @@ into the run folder afterwards, each on its own: one that fails is recorded in `
 (``"products": {"playback.html": "failed: ..."}``) and the run is kept. A run that fails is
 written too, with ``"status": "failed"``, under a name ending in ``-failed``.
 
-A partial folder holds the id of the process that writes it (``.owner``); one whose process is
-gone (killed while writing) is removed by the next run in the same parent folder.
+A partial folder has its owner marker (``.owner``, locked by the writing process) from its first
+instant (:mod:`voltarm.partials`). One whose process is gone (killed while writing) is put in
+place or removed by the next command in the same parent folder (:mod:`voltarm.recovery`): a run
+killed mid-way keeps the rows it had streamed to disk as ``<name>_<date-time>-incomplete/``.
 """
 
 from __future__ import annotations
@@ -23,16 +25,16 @@ import contextlib
 import json
 import os
 import shutil
-import signal
-import tempfile
+import sys
 import xml.etree.ElementTree as ET
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from datetime import datetime
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from voltarm import partials
 from voltarm.analysis.metrics import json_safe
 from voltarm.errors import RunDirectoryError
 from voltarm.sim import SimResult
@@ -46,39 +48,14 @@ PLAYBACK = "playback.html"
 ROBOT = "robot"
 ROBOT_URDF = "robot/robot.urdf"
 ROBOT_MOTORS = "robot/motors.yaml"
-_OWNER = ".owner"
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def clean_stale_partials(parent: Path) -> list[Path]:
-    """Remove the hidden ``.*.partial`` folders of ``parent`` whose writing process is gone
-    (a run killed while writing); return them."""
-    removed: list[Path] = []
-    if not parent.is_dir():
-        return removed
-    for path in parent.glob(".*.partial"):
-        if not path.is_dir():
-            continue
-        try:
-            pid = int((path / _OWNER).read_text().strip())
-        except (OSError, ValueError):
-            pid = -1
-        if pid > 0 and pid != os.getpid() and _alive(pid):
-            continue
-        if pid == os.getpid():
-            continue
-        shutil.rmtree(path, ignore_errors=True)
-        removed.append(path)
-    return removed
+    """Put in place or remove the hidden ``.*.partial`` folders of ``parent`` whose writing
+    process is gone (a run killed while writing, :mod:`voltarm.recovery`); return them."""
+    from voltarm.recovery import recover_orphans
+
+    return [orphan for orphan, _ in recover_orphans(parent)]
 
 
 def check_parent(parent: str | Path, what: str = "--out") -> Path:
@@ -100,16 +77,22 @@ def check_parent(parent: str | Path, what: str = "--out") -> Path:
         ) from exc
     if not os.access(parent, os.W_OK | os.X_OK):
         raise RunDirectoryError(f"{what} {str(parent)!r}: the folder is not writable")
-    clean_stale_partials(parent)
+    from voltarm.recovery import recover_orphans
+
+    for _orphan, kept in recover_orphans(parent):
+        if kept is not None:
+            print(f"voltarm: note: the record of a run that was killed is kept in {kept}",
+                  file=sys.stderr)  # fmt: skip
     return parent
 
 
 def write_folder(
     parent: str | Path, base: str, fill: Callable[[Path], None], stamp: bool = True
 ) -> Path:
-    """Build a folder aside (hidden, in ``parent``), let ``fill`` write into it, then move it
-    into place as ``<base>_<YYYYmmdd-HHMMSS>[_N]`` (or ``<base>[_N]``) without ever replacing
-    an existing folder. On any error the partial folder is removed.
+    """Build a folder aside (hidden, in ``parent``, its owner marker in place from the start:
+    :mod:`voltarm.partials`), let ``fill`` write into it, then move it into place as
+    ``<base>_<YYYYmmdd-HHMMSS>[_N]`` (or ``<base>[_N]``) without ever replacing an existing
+    folder. On any error the partial folder is removed.
 
     Raises:
         RunDirectoryError: If the folder cannot be written, or ``base`` is not a name.
@@ -117,35 +100,29 @@ def write_folder(
     check_name(base.removesuffix("-failed"), "folder name")
     parent = check_parent(parent)
     try:
-        tmp = Path(tempfile.mkdtemp(prefix=f".{base}.", suffix=".partial", dir=parent))
-        (tmp / _OWNER).write_text(str(os.getpid()))
-        umask = os.umask(0)
-        os.umask(umask)
-        tmp.chmod(0o777 & ~umask)  # mkdtemp makes it private; a run folder is an ordinary one
+        partial = partials.create(parent, base)
     except OSError as exc:
         raise RunDirectoryError(f"cannot create a folder in {str(parent)!r}: {exc}") from exc
     try:
         try:
-            fill(tmp)
+            fill(partial.path)
         except OSError as exc:
             raise RunDirectoryError(
                 f"cannot write in {str(parent)!r}: {exc.strerror or exc}"
             ) from exc
-        (tmp / _OWNER).unlink()
         name = f"{base}_{datetime.now().strftime('%Y%m%d-%H%M%S')}" if stamp else base
-        for i in range(1000):
-            final = parent / (name if i == 0 else f"{name}_{i}")
-            if final.exists():
-                continue
-            try:
-                os.rename(tmp, final)  # fails if another run took the name meanwhile
-            except OSError:
-                continue
-            return final
-        raise RunDirectoryError(f"no free folder name for {name!r} in {str(parent)!r}")
+        try:
+            return partials.place(partial, parent, name)
+        except OSError as exc:
+            raise RunDirectoryError(f"no free folder name for {name!r} in {str(parent)!r}") from exc
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+        partial.discard()
         raise
+
+
+def write_summary(folder: Path, summary: Mapping[str, Any]) -> None:
+    """``summary.json``, strict JSON, replaced atomically."""
+    _write_summary(folder, summary)
 
 
 def _write_summary(folder: Path, summary: Mapping[str, Any]) -> None:
@@ -185,52 +162,58 @@ def copy_robot(
 Product = Callable[[Path], Any]
 
 
-@contextlib.contextmanager
-def _signals_held() -> Iterator[None]:
-    """Hold SIGINT and SIGTERM (delivered when the block ends), where signals can be masked."""
-    held = {signal.SIGINT, signal.SIGTERM}
-    try:
-        previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
-    except (AttributeError, ValueError, OSError):
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
-
-
 def write_products(
-    folder: Path, summary: dict[str, Any], products: Mapping[str, Product]
+    folder: Path, summary: dict[str, Any] | None, products: Mapping[str, Product]
 ) -> dict[str, str]:
     """Write each optional product (a file or folder named by its key) into a finished run
-    folder, on its own: a product that fails is removed, recorded as ``"failed: <reason>"`` in
-    ``summary.json`` and the others go on. Returns ``{name: "written" | "failed: ..."}``."""
-    done: dict[str, str] = {}
+    folder, on its own: each is written aside and renamed into place, and ``summary.json``
+    says what became of it as soon as it is done (``"written"``, or ``"failed: <reason>"``, a
+    failed one removed, the others going on). Products not reached (interrupted, killed) stay
+    ``"pending"`` as :class:`~voltarm.run_record.RunRecord` listed them; ``voltarm figures``
+    and ``voltarm export`` write them later. ``summary`` None: a folder without one, left so.
+    Returns ``{name: state}``."""
+    products_before = (summary or {}).get("products")
+    done: dict[str, str] = dict(products_before) if isinstance(products_before, dict) else {}
     for name, make in products.items():
         target = folder / name
+        aside = folder / f".{name}.partial"
         try:
-            make(target)
+            _cleanup(aside)
+            make(aside)
+            _replace(aside, target)
             done[name] = "written"
         except KeyboardInterrupt:
             done[name] = "failed: interrupted"
-            _cleanup(target)
-            summary["products"] = done
-            _write_summary(folder, summary)
+            _cleanup(aside)
+            if summary is not None:
+                summary["products"] = done
+                _write_summary(folder, summary)
             raise
         except Exception as exc:  # an optional product must not lose the run
             reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             done[name] = f"failed: {type(exc).__name__}: {reason}"[:300]
-            _cleanup(target)
-    if done:
-        summary["products"] = done
-        _write_summary(folder, summary)
+            _cleanup(aside)
+        if summary is not None:
+            summary["products"] = done
+            _write_summary(folder, summary)
     return done
+
+
+def _replace(aside: Path, target: Path) -> None:
+    """Move a product written aside onto its name (a folder replaces the old one)."""
+    if aside.is_dir() and target.is_dir():
+        old = target.with_name(f".{target.name}.old")
+        _cleanup(old)
+        os.rename(target, old)
+        os.rename(aside, target)
+        _cleanup(old)
+    else:
+        os.replace(aside, target)
 
 
 def _cleanup(target: Path) -> None:
     with contextlib.suppress(OSError):
-        if target.is_dir():
+        if target.is_dir() and not target.is_symlink():
             shutil.rmtree(target)
         else:
             target.unlink(missing_ok=True)
@@ -265,19 +248,11 @@ def write_run(
     Raises:
         RunDirectoryError: If the record cannot be written.
     """
+    from voltarm.interrupts import held
+    from voltarm.run_record import RunRecord
 
-    def fill(tmp: Path) -> None:
-        (tmp / CONFIG).write_text(yaml.safe_dump(config, sort_keys=False))
-        result.save(tmp / RESULTS)
-        if robot is not None:
-            copy_robot(tmp, *robot)
-        _write_summary(tmp, summary)
-
-    check_name(name, "run name")
-    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    with _signals_held():  # Ctrl-C or SIGTERM while the record is written acts after it
-        folder = write_folder(parent, f"{name}_{stamp}" + ("-failed" if failed else ""), fill,
-                              False)  # fmt: skip
+    with held(), RunRecord(parent, name, config, robot, products=list(products or {})) as rec:
+        folder = rec.finish(result, summary, failed)  # Ctrl-C or SIGTERM meanwhile acts after
     if products:
         write_products(folder, summary, products)
     return folder

@@ -44,6 +44,8 @@ from voltarm.uncertainty import Sensor
 FloatArray = np.ndarray
 ProgressFn = Callable[[int, int], None]
 TickFn = Callable[[int, float, FloatArray, FloatArray], None]
+#: ``on_segment(first_row, rows, meta)``: a segment's rows of the record, kept (streaming).
+SegmentFn = Callable[[int, dict[str, FloatArray], dict[str, Any]], None]
 
 _RTOL = 1e-9
 
@@ -378,6 +380,7 @@ def simulate(
     compiled: bool = True,
     record_every: int = 1,
     segment_ticks: int = SEGMENT_TICKS,
+    on_segment: SegmentFn | None = None,
 ) -> SimResult:
     """Run the closed loop and record every signal at every tick.
 
@@ -409,6 +412,10 @@ def simulate(
         record_every: Keep every this many-th tick in the record (1: every tick).
         segment_ticks: Ticks simulated per segment (the per-tick work arrays hold one
             segment, so memory is the record's plus one segment's, whatever the duration).
+        on_segment: Called as ``on_segment(first_row, rows, meta)`` after each segment's rows
+            are kept: ``rows`` maps every signal to its record rows ``first_row ..`` (views of
+            the record), ``meta`` is the run's metadata (streaming to disk,
+            :mod:`voltarm.sim.stream`).
 
     Returns:
         The full record.
@@ -515,6 +522,9 @@ def simulate(
             _run_segment(ticks, cursor, plant, k0, X_d, N, T, chunk, singular_value_min,
                          progress, progress_every, on_tick, on_tick_every)  # fmt: skip
             keep(k0, k1 - k0)
+            if on_segment is not None:
+                lo, hi = -(-k0 // r), -(-k1 // r)
+                on_segment(lo, {name: arr[lo:hi] for name, arr in kept.items()}, base_meta)
         if kernel is not None:
             for name, arr in tel.items():  # as after the last tick of the Python loop
                 arr[...] = tel_logs[name][(N - 1) - k0]
