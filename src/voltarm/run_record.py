@@ -103,9 +103,7 @@ class RunRecord:
         self.stream_writer = SegmentStream(self.path, self.info(), on_last=on_last)
         return self.stream_writer
 
-    def finish(
-        self, result: SimResult, summary: dict[str, Any], failed: bool = False
-    ) -> Path:
+    def finish(self, result: SimResult, summary: dict[str, Any], failed: bool = False) -> Path:
         """Write ``results.npz`` and ``summary.json`` (``products``: each ``"pending"``), and
         move the folder into place as ``<name>_<date-time>[-failed][_N]``; return it.
 
