@@ -350,10 +350,14 @@ def point_id(point: Mapping[str, Any], identity: str = "") -> str:
 
 
 def sweep_identity(spec: SweepSpec, config: Path) -> str:
-    """A hash of what every point shares: the base config file's bytes and the spec's
-    ``common`` updates."""
+    """A hash of what every point shares: the base config file's bytes, the spec's ``common``
+    updates, and the content of every file they name (URDF, meshes, motor table:
+    :func:`voltarm.identity.experiment_files`)."""
+    from voltarm.identity import config_files, files_text
+
     digest = hashlib.sha256(config.read_bytes() if config.is_file() else b"")
     digest.update(json.dumps(spec.common, sort_keys=True, default=str).encode())
+    digest.update(files_text(config_files(config, spec.common)).encode())
     return digest.hexdigest()[:16]
 
 
@@ -377,25 +381,34 @@ IDENTITY = "sweep.json"
 
 
 def _check_identity(folder: Path, spec: SweepSpec, identity: str, config: Path) -> None:
-    """Refuse to resume a sweep folder whose points come from another experiment."""
+    """Refuse to resume a sweep folder whose points come from another experiment (its base
+    config, its ``common`` part, or a file they name changed: the points would be stale)."""
+    from voltarm.identity import changed_files, config_files
+
     marker = folder / IDENTITY
+    files = config_files(config, spec.common)
     if marker.is_file():
         try:
-            old = json.loads(marker.read_text()).get("identity")
-        except (ValueError, OSError, AttributeError):
-            old = None
+            facts = json.loads(marker.read_text())
+            old, old_files = facts.get("identity"), facts.get("files")
+        except (ValueError, OSError, AttributeError, RecursionError):
+            old, old_files = None, None
         if old is not None and old != identity:
+            changed = changed_files(old_files, files) if old_files is not None else []
+            what = (f"the content of {', '.join(changed)} changed since its points were run"
+                    if changed else f"the base config {config.name} or the spec's common part "
+                    "(or a file they name) changed")  # fmt: skip
             raise ConfigError(
-                f"sweep folder {str(folder)!r} holds a sweep of another experiment (the base "
-                f"config {config.name} or the spec's common part changed): give another name "
-                "or --out, or remove the folder to start again"
+                f"sweep folder {str(folder)!r} holds a sweep of another experiment ({what}): "
+                "give another name or --out, or remove the folder to start again"
             )
     elif (folder / "points").is_dir() and any((folder / "points").glob("*.json")):
         raise ConfigError(
             f"sweep folder {str(folder)!r} holds points of an older voltarm whose experiment "
             "cannot be checked: give another name or --out, or remove the folder"
         )
-    facts = {"identity": identity, "config": str(config), "common": json_safe(spec.common)}
+    facts = {"identity": identity, "config": str(config), "common": json_safe(spec.common),
+             "files": files}  # fmt: skip
     marker.write_text(json.dumps(facts, indent=2, default=str))
 
 
@@ -455,6 +468,7 @@ def sweep(
     from dask.distributed import as_completed
     from tqdm import tqdm
 
+    from voltarm.identity import PointFiles
     from voltarm.runs import check_parent
 
     def _stderr(msg: str) -> None:
@@ -469,6 +483,11 @@ def sweep(
     config = str(config_path)
     points = sweep_points(spec)
     identity = sweep_identity(spec, config_path)
+    point_files = PointFiles(config_path, spec.common)
+
+    def id_of(point: Mapping[str, Any]) -> str:
+        return point_id(point, identity + point_files(point))
+
     folder = check_parent(out) / spec.name
     if folder.exists() and not folder.is_dir():
         raise ConfigError(f"sweep folder {str(folder)!r} is a file")
@@ -478,7 +497,7 @@ def sweep(
     (folder / "spec.yaml").write_text(spec_path.read_text())
     done = {pid for pid, rec in _iter_done(points_dir, warn)
             if not (retry_failed and rec.get("status") == "failed")}  # fmt: skip
-    todo = [p for p in points if point_id(p, identity) not in done]
+    todo = [p for p in points if id_of(p) not in done]
     if limit is not None:
         todo = todo[:limit]
     if todo:
@@ -500,7 +519,7 @@ def sweep(
                 except Exception as exc:  # a worker lost: recorded, the sweep goes on
                     metrics = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
                 record = {"point": point, **metrics}
-                target = points_dir / f"{point_id(point, identity)}.json"
+                target = points_dir / f"{id_of(point)}.json"
                 tmp = target.with_suffix(".partial")
                 tmp.write_text(
                     json.dumps(json_safe(record), indent=2, default=str, allow_nan=False)
@@ -514,9 +533,9 @@ def sweep(
                 cluster.close()
     records = {pid: rec for pid, rec in _iter_done(points_dir, warn)}
     rows = [
-        {**p, **{k: v for k, v in records[point_id(p, identity)].items() if k != "point"}}
+        {**p, **{k: v for k, v in records[id_of(p)].items() if k != "point"}}
         for p in points
-        if point_id(p, identity) in records
+        if id_of(p) in records
     ]
     if len(rows) == len(points):
         keys = list(points[0])

@@ -61,6 +61,7 @@ import yaml
 from voltarm.analysis.metrics import METRICS
 from voltarm.config.loader import LoadedConfig, load_config, set_key
 from voltarm.errors import ConfigError, TuneError
+from voltarm.identity import changed_files, experiment_files, file_digest
 
 if TYPE_CHECKING:
     import optuna
@@ -472,6 +473,9 @@ def _open_study(
         old = study.user_attrs.get("problem", {})
         changed = [k for k in problem if json.dumps(problem[k], sort_keys=True, default=str)
                    != json.dumps(old.get(k), sort_keys=True, default=str)]  # fmt: skip
+        if "files" in changed:  # name them: a motor table, a URDF, a mesh edited in place
+            names = changed_files(old.get("files"), problem["files"])
+            changed[changed.index("files")] = f"the content of {', '.join(names)}"
         raise TuneError(
             f"{folder} holds a tuning of a different problem (changed: "
             f"{', '.join(changed) or 'unknown'}); rerun with the same config, --set, --param, "
@@ -734,11 +738,15 @@ def tune(
     specs = [ParamSpec.parse(p) for p in params] if params else default_params(loaded)
     start = check_params(loaded, specs)
     scen = parse_scenarios(scenarios)
+    files = experiment_files(loaded)  # what the trials read, by content (the study's identity)
     for scen_name, updates in scen.items():
         try:
-            load_config(config, overrides, updates={**updates, **start})
+            files.update(experiment_files(load_config(config, overrides,
+                                                      updates={**updates, **start})))  # fmt: skip
         except ConfigError as exc:
             raise ConfigError(f"scenario {scen_name}: {exc}") from exc
+    files.update({item: file_digest(Path(item)) for item in scenarios
+                  if Path(item).suffix in (".yaml", ".yml")})  # fmt: skip
     from voltarm.runs import check_parent
     from voltarm.validation import check_name
 
@@ -749,6 +757,7 @@ def tune(
         "params": [s.text for s in specs],
         "scenarios": scen,
         "objective": asdict(objective),
+        "files": files,
     }
     study = _open_study(folder, problem, specs, start, seed)
     start_file = folder / START  # written after the check that this is the folder's problem
