@@ -189,7 +189,7 @@ def claim(path: Path) -> Partial | None:
     folder is live, being renamed, has no owner marker, or is not there any more."""
     owner = path / OWNER
     try:
-        fd = os.open(owner, os.O_RDWR)
+        fd = os.open(owner, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
     except OSError:
         return None  # no owner marker (yet, or any more): never an orphan
     try:

@@ -59,7 +59,10 @@ def _incomplete(path: Path, info: dict[str, Any]) -> bool:
     result = read_stream(path)
     if result is None:
         return False
-    metrics = metrics_of(result)
+    try:
+        metrics = metrics_of(result)
+    except Exception:  # rows of a damaged stream: kept, without metrics
+        metrics = {"steps": int(result.meta.get("ticks", len(result)))}
     extras = info.get("summary")
     if isinstance(extras, dict):
         metrics = {**extras, **metrics}
