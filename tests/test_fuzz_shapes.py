@@ -555,3 +555,65 @@ def test_planted_urdf_cache_entries_keep_the_contract(
                              "entry": entry[:80]}, outcome)  # fmt: skip
     if negative_mass and outcome.rc == 0 and command != "info":
         raise AssertionError(f"a planted cache entry let a negative mass through ({command})")
+
+
+# --- a damaged numba cache (opt-in: a damaged entry costs its kernel's compilation) -----------
+
+NUMBA_EXAMPLES = int(os.environ.get("VOLTARM_FUZZ_NUMBA", "0"))
+NUMBA_DAMAGE = ["truncate_index", "garbage_index", "garbage_data", "junk_files", "delete_data",
+                "read_only"]  # fmt: skip
+
+
+@KNOWN_H1
+@pytest.mark.skipif(NUMBA_EXAMPLES == 0, reason="VOLTARM_FUZZ_NUMBA=N runs N cases (each may "
+                    "compile a kernel anew: 10 to 30 s)")  # fmt: skip
+@settings(FUZZ, max_examples=max(1, NUMBA_EXAMPLES))
+@given(damage=st.sampled_from(NUMBA_DAMAGE), seed=st.integers(0, 10**6))
+def test_damaged_numba_cache_keeps_the_contract(damage: str, seed: int, ws: dict[str, Any]) -> None:
+    import subprocess
+
+    from conftest import ROOT
+    from voltarm.kernels import cache_dir
+
+    _reset(ws)
+    root = ws["root"]
+    cache = root / "cache" / "numba"
+    shutil.rmtree(cache, ignore_errors=True)
+    shutil.copytree(cache_dir(), cache)
+    suffix = ".nbi" if damage.endswith("index") else ".nbc"
+    files = sorted(p for p in cache.rglob(f"*{suffix}") if p.is_file())
+    rng = np.random.default_rng(seed)
+    picked = [files[i] for i in rng.choice(len(files), size=min(3, len(files)), replace=False)]
+    for path in picked:
+        if damage == "truncate_index" and path.suffix == ".nbi":
+            path.write_bytes(path.read_bytes()[:7])
+        elif damage == "garbage_index" and path.suffix == ".nbi":
+            path.write_bytes(rng.bytes(64))
+        elif damage == "garbage_data" and path.suffix == ".nbc":
+            path.write_bytes(rng.bytes(256))
+        elif damage == "delete_data" and path.suffix == ".nbc":
+            path.unlink()
+    if damage == "junk_files":
+        for i in range(5):
+            (cache / f"junk{i}.nbi").write_bytes(rng.bytes(32))
+    if damage == "read_only":
+        for p in [cache, *cache.rglob("*")]:
+            p.chmod(0o555 if p.is_dir() else 0o444)
+    pycache = ROOT / "src" / "voltarm" / "kernels" / "__pycache__"
+    before = sorted(p.name for p in pycache.iterdir()) if pycache.is_dir() else []
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache), "PYTHONPATH": str(ROOT / "src"),
+           "VOLTARM_URDF_CACHE": str(root / "cache")}  # fmt: skip
+    start = time.monotonic()
+    try:
+        done = subprocess.run([sys.executable, "-m", "voltarm.cli", "run", "in/exp.yaml", "--out",
+                               str(root / "out"), "--quiet"], cwd=root, env=env,
+                              capture_output=True, text=True, timeout=LIMIT_S * 6)  # fmt: skip
+        outcome = Outcome(done.returncode, done.stdout, done.stderr, time.monotonic() - start)
+    except subprocess.TimeoutExpired:
+        outcome = Outcome(None, "", "", time.monotonic() - start)
+    finally:
+        for p in [cache, *cache.rglob("*")]:
+            p.chmod(0o755 if p.is_dir() else 0o644)
+    check(ws, "numba_cache", {"damage": damage, "files": [p.name for p in picked]}, outcome)
+    after = sorted(p.name for p in pycache.iterdir()) if pycache.is_dir() else []
+    assert after == before, "numba wrote into the package's source tree"

@@ -31,6 +31,7 @@ class _State:
     def __init__(self) -> None:
         self.depth = 0  # holds in force
         self.pending: int | None = None  # a signal that arrived while held
+        self.after_first: int | None = None  # one that arrived after a first interrupt
         self.guards = 0  # guarded() blocks in force
         self.raised = False  # an interrupt was raised inside the guarded block
         self.masked: list[Any] = []  # previous thread masks of library-mode holds
@@ -41,8 +42,11 @@ _STATE = _State()
 
 def _handler(signum: int, frame: Any) -> None:
     state = _STATE
-    if state.depth > 0 or (state.guards > 0 and state.raised):
+    if state.depth > 0:  # held: acts when the hold ends
         state.pending = signum
+        return
+    if state.guards > 0 and state.raised:  # a second one: acts when the record is in place
+        state.after_first = signum
         return
     if state.guards > 0:
         state.raised = True
@@ -108,8 +112,10 @@ def release() -> None:
     """
     state = _STATE
     _end_hold()
-    if state.depth == 0 and state.guards == 0 and state.pending is not None:
+    if state.depth == 0 and state.pending is not None:
         state.pending = None
+        if state.guards > 0:
+            state.raised = True
         raise KeyboardInterrupt
 
 
@@ -154,12 +160,15 @@ def guarded() -> Iterator[Guard]:
         raise
     finally:
         state.guards -= 1
-        if state.guards == 0:
-            state.raised = False
         if guard.active:
             guard.active = False
             _end_hold()
-        if state.guards == 0 and state.depth == 0 and state.pending is not None:
+        signum = state.pending if state.depth == 0 else None
+        signum = signum or state.after_first
+        if state.guards == 0:
+            state.raised = False
+            state.after_first = None
+        if state.depth == 0:
             state.pending = None
-            if not interrupted:
-                raise KeyboardInterrupt
+        if signum is not None and not interrupted:
+            raise KeyboardInterrupt

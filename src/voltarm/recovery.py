@@ -97,8 +97,7 @@ def recover(partial: partials.Partial, parent: Path) -> Path | None:
             return None
         shutil.rmtree(path / STREAM, ignore_errors=True)
         return partials.place(partial, parent, f"{name}_{when}{suffix}")
-    except (OSError, ValueError) as exc:
-        del exc
+    except Exception:  # cannot be written now (a full disk, ...): left for a later clean-up
         partial.close()
         return None
 

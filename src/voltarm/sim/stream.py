@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from voltarm.interrupts import held
 from voltarm.sim.result import SimResult
 
 FloatArray = np.ndarray
@@ -124,11 +125,14 @@ class SegmentStream:
         if count and self.failed is None:
             self.pending.append((first_row, rows))
         if self.failed is None and time.monotonic() - self.last >= self.flush_every_s:
-            try:
-                self.flush()
-            except Exception as exc:  # the stream is a safeguard: it never stops the run
-                self.failed = f"{type(exc).__name__}: {exc}".splitlines()[0][:200]
-                self.pending.clear()
+            # Ctrl-C and SIGTERM wait for the write (zarr's I/O loop must not see them) and act
+            # right after it, here in the loop (the run is then kept as -failed)
+            with held():
+                try:
+                    self.flush()
+                except Exception as exc:  # the stream is a safeguard: it never stops the run
+                    self.failed = f"{type(exc).__name__}: {exc}".splitlines()[0][:200]
+                    self.pending.clear()
 
     def flush(self) -> None:
         """Write the rows gathered since the last write, then count them in ``progress.json``."""
@@ -161,7 +165,7 @@ def rows_on_disk(folder: Path) -> int:
     try:
         progress = json.loads((folder / STREAM / PROGRESS).read_text())
         return max(0, int(progress["rows"]))
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError, KeyError, TypeError, RecursionError, OverflowError):
         return 0
 
 
