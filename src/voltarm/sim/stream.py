@@ -2,7 +2,8 @@
 
 :class:`SegmentStream` is the ``on_segment`` callback of :func:`voltarm.sim.simulate`: after each
 segment it is handed the segment's rows of the record, and about once a second of wall time
-(:data:`FLUSH_EVERY_S`) it writes the rows gathered since the last write into one chunked zarr
+(:data:`FLUSH_EVERY_S`, or longer after a slow write: at most about 5 % of the run's time)
+it writes the rows gathered since the last write into one chunked zarr
 array per signal in a ``stream/`` folder of the run's partial folder, then notes how many rows
 are on disk in ``stream/progress.json`` (replaced atomically, after the rows). The rows of the
 last segment are not written: the whole record follows at once, with the interrupts held.
@@ -12,8 +13,8 @@ are sized for the whole run up front, so a write never rewrites metadata. A proc
 the middle of a write leaves at most that chunk's temporary file; every row counted in
 ``progress.json`` stays readable. (A single HDF5 file killed mid-flush can be left unreadable
 whole, and is locked against reopening until ``h5clear``.) Writing costs the record's bytes once,
-uncompressed (about 10 ms per 5 MB); zarr is imported only at the first write, about a second
-into a run, so a short run pays nothing.
+uncompressed (about 0.1 s for 60 000 rows of Simulation 1); zarr is imported only at the first
+write, a second or more into a run, so a short run pays nothing.
 
 :func:`read_stream` turns such a folder back into a :class:`~voltarm.sim.SimResult` of the rows
 on disk, with status ``incomplete``.
@@ -41,6 +42,8 @@ PROGRESS = "progress.json"
 INFO = "info.json"
 #: Wall time between two writes [s].
 FLUSH_EVERY_S = 1.0
+#: The next write waits at least this many times as long as the last one took.
+MAX_COST_RATIO = 20.0
 #: RK4 steps per segment of a streamed run (about 0.2 s on the SCARA): a write can happen only
 #: at a segment's end.
 SEGMENT_WORK = 40_000
@@ -109,6 +112,9 @@ class SegmentStream:
         #: Why streaming stopped (a full disk, ...), or None: the run goes on regardless.
         self.failed: str | None = None
         self.start = self.last = time.monotonic()
+        #: Wall time until the next write: at least ``flush_every_s``, and 20 times what the
+        #: last write took, so that writing costs at most about 5 % of the run.
+        self.gap = flush_every_s
 
     def __call__(
         self, first_row: int, rows: Mapping[str, FloatArray], meta: Mapping[str, Any]
@@ -124,7 +130,7 @@ class SegmentStream:
             return
         if count and self.failed is None:
             self.pending.append((first_row, rows))
-        if self.failed is None and time.monotonic() - self.last >= self.flush_every_s:
+        if self.failed is None and time.monotonic() - self.last >= self.gap:
             # Ctrl-C and SIGTERM wait for the write (zarr's I/O loop must not see them) and act
             # right after it, here in the loop (the run is then kept as -failed)
             with held():
@@ -138,6 +144,7 @@ class SegmentStream:
         """Write the rows gathered since the last write, then count them in ``progress.json``."""
         if not self.pending:
             return
+        began = time.monotonic()
         first = self.pending[0][0]
         names = list(self.pending[0][1])
         data = {n: np.concatenate([np.asarray(r[n]) for _, r in self.pending]) for n in names}
@@ -155,6 +162,7 @@ class SegmentStream:
         self.writes += 1
         self.pending.clear()
         self.last = time.monotonic()
+        self.gap = max(self.flush_every_s, MAX_COST_RATIO * (self.last - began))
         _write_json(self.root / PROGRESS,
                     {"rows": end, "wall_time_s": self.last - self.start,
                      "signals": names})  # fmt: skip
