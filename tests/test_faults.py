@@ -359,7 +359,7 @@ def test_an_interrupted_stream_keeps_committed_rows_only(tmp_path: Path) -> None
     from voltarm.sim.stream import SegmentStream, read_stream
 
     exp = Experiment.build(load_config(SCARA, ["duration=0.5"]))
-    stream = SegmentStream(tmp_path, {"name": "x"}, flush_every_s=0.0)
+    stream = SegmentStream(tmp_path, {"name": "x"}, flush_every_s=0.0, max_cost_ratio=0.0)
     whole = exp.run(on_segment=stream, segment_ticks=120)
     assert stream.writes == 4 and stream.rows_written == 480  # the last segment is not written
     kept = read_stream(tmp_path)

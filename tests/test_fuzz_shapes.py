@@ -452,9 +452,13 @@ def make_partial(out: Path, template: Path, shape: dict[str, Any], tag: str) -> 
         from voltarm.sim import SimResult
 
         result = SimResult.load(template / "results.npz")
-        stream = SegmentStream(path, {"name": "run", "stamp": "20200101-000000",
-                                      "summary": {"experiment": "run"},
-                                      "products": ["figures"]}, flush_every_s=0.0)  # fmt: skip
+        info = {
+            "name": "run",
+            "stamp": "20200101-000000",
+            "summary": {"experiment": "run"},
+            "products": ["figures"],
+        }
+        stream = SegmentStream(path, info, flush_every_s=0.0, max_cost_ratio=0.0)
         meta = {**result.meta, "ticks_planned": 10 * len(result)}
         stream(0, {k: v[:20] for k, v in result.signals.items()}, meta)
     root = path / "stream"

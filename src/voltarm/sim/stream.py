@@ -90,6 +90,7 @@ class SegmentStream:
         info: What a recovery needs besides the rows (written at once to ``stream/info.json``).
         on_last: Called when the last segment's rows arrive (the interrupts are held from there).
         flush_every_s: Wall time between writes [s].
+        max_cost_ratio: The next write waits at least this many times what the last took.
     """
 
     def __init__(
@@ -98,12 +99,14 @@ class SegmentStream:
         info: Mapping[str, Any],
         on_last: Callable[[], None] | None = None,
         flush_every_s: float = FLUSH_EVERY_S,
+        max_cost_ratio: float = MAX_COST_RATIO,
     ) -> None:
         self.root = folder / STREAM
         self.root.mkdir(exist_ok=True)
         _write_json(self.root / INFO, info)
         self.on_last = on_last
         self.flush_every_s = flush_every_s
+        self.max_cost_ratio = max_cost_ratio
         self.pending: list[tuple[int, Mapping[str, FloatArray]]] = []
         self.arrays: dict[str, Any] = {}
         self.rows_written = 0
@@ -162,7 +165,7 @@ class SegmentStream:
         self.writes += 1
         self.pending.clear()
         self.last = time.monotonic()
-        self.gap = max(self.flush_every_s, MAX_COST_RATIO * (self.last - began))
+        self.gap = max(self.flush_every_s, self.max_cost_ratio * (self.last - began))
         _write_json(self.root / PROGRESS,
                     {"rows": end, "wall_time_s": self.last - self.start,
                      "signals": names})  # fmt: skip
