@@ -189,4 +189,4 @@ def test_the_null_space_check_sees_a_posture_that_drifts_to_a_limit() -> None:
     stiff, stiff_status, stiff_report = _verdict_and_status(CONFIGS / "panda_circle.yaml",
                                                             ["duration=3"])  # fmt: skip
     assert stiff_report.figures["null_space_limit_margin"] > 0.02
-    assert stiff_status == "completed" and stiff in OK + ("at risk",)
+    assert stiff_status == "completed" and stiff in (*OK, "at risk")
