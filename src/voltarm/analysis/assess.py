@@ -231,6 +231,8 @@ class CheckInputs:
         tau_e: The motors' ``L/R`` [s].
         trajectory: The desired path (for the null-space check; None: skipped).
         posture: The null-space posture (None: q0). check_limits: Whether joint limits count.
+        null_space_motion: The ideal loop's joint motion when the build already integrated it
+            with these gains (:class:`voltarm.analysis.posture.PostureCheck`; None: here).
         integrator: ``voltarm.sim.step_size.StepChoice.describe()`` and its ``as_dict()``.
         not_modelled: What the configuration has that no part models (from the experiment).
         saturation_max: ``monitor.saturation_max``.
@@ -252,6 +254,7 @@ class CheckInputs:
     trajectory: Any = None
     posture: FloatArray | None = None
     check_limits: bool = True
+    null_space_motion: Any = None
     integrator: tuple[str, dict[str, Any]] | None = None
     not_modelled: tuple[str, ...] = ()
     saturation_max: float = 0.2
@@ -404,8 +407,10 @@ def _posture_findings(inp: CheckInputs, figures: dict[str, Any], notes: list[str
     from voltarm.analysis.posture import LIMIT_MARGIN, ideal_motion
 
     q0 = np.asarray(inp.configurations[0], dtype=float)
-    res = ideal_motion(inp.robot, inp.motors, inp.task, inp.trajectory, inp.gains, q0,
-                       inp.duration, inp.posture)  # fmt: skip
+    res = inp.null_space_motion
+    if res is None:
+        res = ideal_motion(inp.robot, inp.motors, inp.task, inp.trajectory, inp.gains, q0,
+                           inp.duration, inp.posture)  # fmt: skip
     figures["null_space_limit_margin"] = res.margin
     where = (
         f"joint {res.joint!r} comes to {res.value:.4g} at t = {res.time:.3g} s (limits "

@@ -82,7 +82,7 @@ def ideal_motion(
     q0: FloatArray,
     duration: float,
     posture: FloatArray | None = None,
-    max_steps: int = 4000,
+    max_steps: int = 1500,
 ) -> PostureCheck:
     """Integrate the ideal closed loop from rest at ``q0`` and find the closest approach of any
     joint to its limits (see the module docstring).

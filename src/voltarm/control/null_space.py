@@ -20,7 +20,7 @@ import numpy as np
 
 from voltarm.actuators import MotorBank
 from voltarm.analysis.loop_model import LoopGains
-from voltarm.analysis.posture import LIMIT_MARGIN, ideal_motion
+from voltarm.analysis.posture import LIMIT_MARGIN, PostureCheck, ideal_motion
 from voltarm.control.design import AutoGains
 from voltarm.robot import Robot, Task
 
@@ -41,7 +41,7 @@ def keep_null_space_inside(
     q0: FloatArray,
     duration: float,
     delay: int = 0,
-) -> tuple[Any, AutoGains, float]:
+) -> tuple[Any, AutoGains, PostureCheck]:
     """Stiffen the rule's null-space posture until the ideal closed loop keeps every joint at
     least ``2 LIMIT_MARGIN`` of its range from its limits (or the loop would no longer decay).
 
@@ -52,8 +52,9 @@ def keep_null_space_inside(
         delay: The sensor's delay [ticks].
 
     Returns:
-        The parameters, the choice (its rule says what was changed), and the closest approach
-        to a limit, as a share of that joint's range.
+        The parameters, the choice (its rule says what was changed), and the ideal closed
+        loop's joint motion with them (its ``margin``: the closest approach to a limit, as a
+        share of that joint's range).
     """
     from voltarm.analysis.stability import check_at
 
@@ -63,17 +64,17 @@ def keep_null_space_inside(
     )
     gains = LoopGains.of_params(params, robot.nv, task.m, delay)
     posture = None if ns.posture is None else np.asarray(ns.posture, dtype=float)
-    margin = ideal_motion(robot, motors, task, trajectory, gains, q0, duration, posture).margin
+    motion = ideal_motion(robot, motors, task, trajectory, gains, q0, duration, posture)
     steps = 0
-    while not fixed and margin < 2.0 * LIMIT_MARGIN and steps < STIFFEN_STEPS:
+    while not fixed and motion.margin < 2.0 * LIMIT_MARGIN and steps < STIFFEN_STEPS:
         trial = gains.replace(k_null=4.0 * gains.k_null, d_null=2.0 * gains.d_null)
         check = check_at(robot, motors, task, sampling_period, q0, trial)
         if max(check.rho_frozen, check.rho) >= 1.0:
             break
-        new = ideal_motion(robot, motors, task, trajectory, trial, q0, duration, posture).margin
-        if new <= margin:
+        new = ideal_motion(robot, motors, task, trajectory, trial, q0, duration, posture)
+        if new.margin <= motion.margin:
             break
-        gains, margin, steps = trial, new, steps + 1
+        gains, motion, steps = trial, new, steps + 1
     if steps:
         null = ns.model_copy(update={"gain": gains.k_null, "damping": gains.d_null})
         params = params.model_copy(update={"null_space": null})
@@ -81,6 +82,6 @@ def keep_null_space_inside(
             auto, k_null=gains.k_null, d_null=gains.d_null,
             rule=auto.rule + f"; null-space posture stiffened {4**steps:g} times (k_null "
             f"{gains.k_null:.4g}, d_null {gains.d_null:.4g}) to keep the joints "
-            f"{100 * margin:.1f} % of their range from the limits (rule 5)",
+            f"{100 * motion.margin:.1f} % of their range from the limits (rule 5)",
         )  # fmt: skip
-    return params, auto, margin
+    return params, auto, motion

@@ -1,0 +1,112 @@
+"""The check before a run, for an :class:`~voltarm.experiment.Experiment`: what it hands to
+:func:`voltarm.analysis.assess.assess` (the configurations along the path, the sensor, the
+rehearsal on the nominal model, the integrator's choice) and what the experiment has that the
+check does not model."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from voltarm.analysis.assess import CheckInputs, SensorModel, StabilityReport, assess
+from voltarm.analysis.loop_model import LoopGains
+from voltarm.analysis.rehearsal import rehearse
+from voltarm.control.fuzzy_task_space import FuzzyTaskSpaceController
+from voltarm.plants import ElectricArm
+from voltarm.sim.step_size import choose_step
+
+if TYPE_CHECKING:
+    from voltarm.experiment import Experiment
+
+FloatArray = np.ndarray
+
+
+def check(exp: Experiment) -> StabilityReport | None:
+    """The check before the run (``voltarm check``, :mod:`voltarm.analysis.assess`) for the
+    paper's controller: the linearised loop at the start and along the path with the
+    sensor's delay, a rehearsal of the first second on the nominal model, the premise the
+    estimator learns there, noise, the null space, the integrator; None for a controller
+    the check does not cover."""
+    if not isinstance(exp.controller, FuzzyTaskSpaceController):
+        return None
+    cfg = exp.loaded.config
+    T = cfg.sampling_period
+    q0 = exp.x0[: exp.robot.nq]
+    qs: list[FloatArray] = [q0]
+    times: list[float | None] = [None]
+    if exp.path_check is not None:
+        from voltarm.experiment import path_indices
+
+        for i in path_indices(exp.path_check):
+            qs.append(exp.path_check.q[i])
+            times.append(float(exp.path_check.times[i]))
+    s = cfg.uncertainty.sensor
+    gains = LoopGains.of(exp.controller, delay=s.delay_ticks)
+    nominal = ElectricArm(exp.robot, exp.motors, backend=cfg.integration.backend)
+    tau_e = np.asarray(exp.motors.L) / np.asarray(exp.motors.R)
+    nominal_step = choose_step(nominal, exp.x0, T, None, exp.robot.joint_names, tau_e)
+    rehearsal = rehearse(
+        nominal, exp.controller, exp.trajectory, exp.disturbances, exp.x0, T,
+        max(exp.substeps, nominal_step.substeps), cfg.duration, s.delay_ticks,
+        cfg.monitor.settle_time,
+    )  # fmt: skip
+    ns = exp.controller.params.null_space
+    inputs = CheckInputs(
+        robot=exp.robot, motors=exp.motors, task=exp.task, T=T, gains=gains,
+        configurations=qs, times=times, auto=exp.auto is not None,
+        sensor=SensorModel(s.noise_q, s.noise_qd, s.quantization, s.delay_ticks),
+        duration=cfg.duration, rehearsal=rehearsal,
+        rule_bits=exp.controller.estimator.rule_bits, tau_e=tau_e,
+        trajectory=exp.trajectory,
+        posture=None if ns.posture is None else np.asarray(ns.posture, dtype=float),
+        check_limits=cfg.monitor.joint_limits,
+        null_space_motion=exp.null_space_motion,
+        integrator=None if exp.step is None else (exp.step.describe(), exp.step.as_dict()),
+        not_modelled=not_modelled(exp, rehearsal.horizon),
+        saturation_max=cfg.monitor.saturation_max,
+    )  # fmt: skip
+    return assess(inputs)
+
+
+def not_modelled(exp: Experiment, horizon: float) -> tuple[str, ...]:
+    """What this experiment has that the check does not model."""
+    cfg = exp.loaded.config
+    unc = cfg.uncertainty
+    out = [
+        "the motion's Coriolis and back-EMF terms (the loop is linearised at rest at each "
+        "configuration)",
+        f"saturation and the estimator's learning after the first {horizon:g} s, beyond "
+        "their trend",
+    ]
+    plant = []
+    if unc.payload_mass > 0:
+        plant.append(f"a payload of {unc.payload_mass:g} kg")
+    if unc.link_mass_scale != 1.0:
+        plant.append(f"link masses x {unc.link_mass_scale:g}")
+    if unc.motor_scale:
+        plant.append("motor parameters " + ", ".join(
+            f"{k} x {v:g}" for k, v in unc.motor_scale.items()))  # fmt: skip
+    if np.any(np.asarray(unc.viscous_friction if not isinstance(unc.viscous_friction, dict)
+                         else list(unc.viscous_friction.values()), dtype=float)):  # fmt: skip
+        plant.append("viscous friction")
+    if np.any(np.asarray(unc.coulomb_friction if not isinstance(unc.coulomb_friction, dict)
+                         else list(unc.coulomb_friction.values()), dtype=float)):  # fmt: skip
+        plant.append("Coulomb friction")
+    if plant:
+        out.append("the plant's uncertainty (" + ", ".join(plant) + "): the check uses the "
+                   "controller's nominal model")  # fmt: skip
+    s = unc.sensor
+    if s.quantization > 0:
+        out.append("quantisation as the deterministic error it is (taken as white noise of "
+                   "Q/sqrt(12))")  # fmt: skip
+    if s.noise_q > 0 or s.noise_qd > 0:
+        out.append("noise beyond its linear steady-state effect and drift")
+    if exp.disturbances:
+        out.append(f"the disturbance voltages after the first {horizon:g} s")
+    if cfg.monitor.check_path:
+        out.append(f"joint limits and singularities between the {cfg.monitor.path_samples} "
+                   "instants of the path check")  # fmt: skip
+    else:
+        out.append("joint limits and singularities along the path (monitor.check_path: off)")
+    return tuple(out)
