@@ -162,6 +162,85 @@ def _plant_step(
 
 
 @dataclass
+class _Start:
+    """A starting configuration and what follows from it: the path (moved there when relative),
+    the path check, the resolved controller parameters and the null-space motion."""
+
+    q0: FloatArray
+    trajectory: Trajectory
+    path_check: PathCheck | None
+    params: Any
+    auto: AutoGains | None
+    motion: PostureCheck | None
+
+
+def _start_from(
+    loaded: LoadedConfig, robot: Robot, motors: MotorBank, task: Task, path: Trajectory,
+    q0: FloatArray,
+) -> _Start:  # fmt: skip
+    """Follow the path from q0 and resolve the controller there (``gains: auto`` and, for a
+    redundant arm, a posture that keeps the joints inside their limits).
+
+    Raises:
+        TrajectoryError: If the path is out of reach from q0 or too close to a singularity.
+    """
+    cfg = loaded.config
+    trajectory = starting_at(path, robot.task_position(q0)) if cfg.trajectory.relative else path
+    if task.kind == "pose" and cfg.task.orientation_rpy_deg is None:
+        task.set_orientation(robot.task_rotation(q0))
+    path_check = _follow_path(loaded, task, trajectory, q0)
+    params, auto, motion = loaded.controller, None, None
+    delay = cfg.uncertainty.sensor.delay_ticks
+    if isinstance(params, FuzzyTaskSpaceParams):
+        T = cfg.sampling_period
+        params, auto = resolve_gains(params, robot, motors, task, T, q0, _along(path_check),
+                                     _path_scale(trajectory, cfg.duration), delay)  # fmt: skip
+        if auto is not None and task.m < robot.nv:
+            params, auto, motion = keep_null_space_inside(
+                params, auto, robot, motors, task, trajectory, T, q0, cfg.duration, delay
+            )
+    return _Start(np.asarray(q0, dtype=float), trajectory, path_check, params, auto, motion)
+
+
+def _choose_start(
+    loaded: LoadedConfig, robot: Robot, motors: MotorBank, task: Task, path: Trajectory,
+    candidates: list[FloatArray], ready: bool,
+) -> _Start:  # fmt: skip
+    """The first candidate from which the whole path is reachable and (``ready``) the ideal
+    null-space motion keeps :data:`LIMIT_MARGIN` from every limit; when the path is reachable
+    but no null-space motion keeps that margin, the one that comes least close.
+
+    Raises:
+        TrajectoryError: The path is not reachable from a configuration the config gives.
+        ConfigError: No ``ready`` candidate reaches the whole path.
+    """
+    refusals: list[str] = []
+    near: list[_Start] = []
+    for q0 in candidates:
+        try:
+            start = _start_from(loaded, robot, motors, task, path, q0)
+        except TrajectoryError as exc:
+            if not ready:
+                raise
+            refusals.append(str(exc))
+            continue
+        if ready and start.motion is not None and start.motion.margin < LIMIT_MARGIN:
+            near.append(start)
+            continue
+        return start
+    if near:
+        best = max(near, key=lambda s: s.motion.margin if s.motion is not None else -np.inf)
+        if task.kind == "pose" and loaded.config.task.orientation_rpy_deg is None:
+            task.set_orientation(robot.task_rotation(best.q0))
+        return best
+    raise ConfigError(
+        f"robot.initial: none of the {len(candidates)} most dexterous configurations "
+        f"(q: ready) reaches the whole path inside the joint limits; from the best: "
+        f"{refusals[0]}; give robot.initial.q, or a smaller path"
+    )
+
+
+@dataclass
 class Experiment:
     """Everything a run needs, built from a :class:`LoadedConfig`.
 
@@ -211,46 +290,10 @@ class Experiment:
             candidates = [cls._initial_configuration(loaded, robot, task, trajectory)]
             if cfg.monitor.joint_limits:
                 _check_initial_limits(loaded, robot, candidates[0])
-        path = trajectory
-        refusals: list[str] = []
         disturbances = build_disturbances(cfg.disturbance, robot.joint_names, cfg.seed)
-        for number, q0 in enumerate(candidates):
-            trajectory = (
-                starting_at(path, robot.task_position(q0)) if cfg.trajectory.relative else path
-            )
-            if task.kind == "pose" and cfg.task.orientation_rpy_deg is None:
-                task.set_orientation(robot.task_rotation(q0))
-            try:
-                path_check = _follow_path(loaded, task, trajectory, q0)
-            except TrajectoryError as exc:
-                if not ready:
-                    raise
-                refusals.append(str(exc))
-                continue
-            params, auto, motion = loaded.controller, None, None
-            if isinstance(params, FuzzyTaskSpaceParams):
-                params, auto = resolve_gains(
-                    params, robot, motors, task, T, q0, _along(path_check),
-                    _path_scale(trajectory, cfg.duration), cfg.uncertainty.sensor.delay_ticks,
-                )  # fmt: skip
-                if auto is not None and task.m < robot.nv:
-                    params, auto, motion = keep_null_space_inside(
-                        params, auto, robot, motors, task, trajectory, T, q0, cfg.duration,
-                        cfg.uncertainty.sensor.delay_ticks,
-                    )  # fmt: skip
-                    if ready and motion.margin < LIMIT_MARGIN and number + 1 < len(candidates):
-                        refusals.append(
-                            f"its null-space motion comes to {100 * motion.margin:.1f} % of a "
-                            "joint's range from a limit"
-                        )
-                        continue
-            break
-        else:
-            raise ConfigError(
-                f"robot.initial: none of the {len(candidates)} most dexterous configurations "
-                f"(q: ready) reaches the whole path inside the joint limits; from the best: "
-                f"{refusals[0]}; give robot.initial.q, or a smaller path"
-            )
+        chosen = _choose_start(loaded, robot, motors, task, trajectory, candidates, ready)
+        trajectory, path_check = chosen.trajectory, chosen.path_check
+        params, auto, motion, q0 = chosen.params, chosen.auto, chosen.motion, chosen.q0
         controller = make_controller(cfg.controller.type, robot, motors, T, params, task)
         x0 = arm.initial_state(q0)
         step = _plant_step(arm, x0, T, requested, ticks)
