@@ -95,3 +95,21 @@ def test_the_pose_tasks_true_orientation_error_is_the_log_of_the_plants_rotation
         np.testing.assert_allclose(e[:3], result["X_d"][k] - placement.translation, atol=1e-12)
         log = pin.log3(exp.task.R_desired @ placement.rotation.T)
         np.testing.assert_allclose(e[3:], log, atol=1e-10)
+
+
+def test_a_run_stopped_at_its_first_tick_reports_no_tracking_error() -> None:
+    from voltarm.errors import SimulationError
+    from voltarm.plants import ElectricArm
+    from voltarm.uncertainty import perturbed_motors
+
+    exp = Experiment.build(load_config(SIM1, ["duration=1"]))
+    exp.arm = ElectricArm(exp.robot, perturbed_motors(exp.motors, {"L": 1e-6}))  # blows up
+    with pytest.raises(SimulationError) as info:
+        exp.run()
+    result = info.value.result
+    assert result is not None and len(result) == 1
+    metrics = summary(result)
+    assert metrics["status"] == "failed"
+    assert metrics["steps"] == 1 and metrics["ticks_planned"] == 1000
+    for key in ("tracking_rms_m", "tracking_rms_last_half_m", "tracking_max_last_half_m"):
+        assert metrics[key] is None, key  # undefined, not 0 mm

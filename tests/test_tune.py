@@ -232,3 +232,51 @@ def test_scenarios_inline_and_from_a_file(tmp_path: Path) -> None:
     assert parse_scenarios([]) == {"nominal": {}}
     with pytest.raises(ConfigError, match="is not KEY=VALUE"):
         parse_scenarios(["uncertainty.payload_mass"])
+
+
+def test_a_command_beyond_v_max_counts_as_saturation() -> None:
+    obj = Objective(saturation_weight=1.0)
+    base = {"status": "completed", "tracking_rms_last_half_m": 1e-3, "saturation_fraction": 0.0}
+    assert obj.run_value({**base, "voltage_ratio_max_after_100ms": 0.9})[0] == pytest.approx(1e-3)
+    # 431 V asked of a 40 V amplifier: 9.8 times over, whatever share of ticks clipped
+    over = obj.run_value({**base, "voltage_ratio_max_after_100ms": 431 / 40})[0]
+    assert over == pytest.approx(1e-3 * (1 + 431 / 40 - 1))
+    # a run of 0.1 s has no command after the start: nothing to count, not a failure
+    assert obj.run_value({**base, "voltage_ratio_max_after_100ms": None})[0] == pytest.approx(1e-3)
+
+
+def test_the_default_ranges_are_centred_on_auto(tmp_path: Path) -> None:
+    config = tmp_path / "auto.yaml"
+    raw = yaml.safe_load(Path(SIM1).read_text())
+    raw["robot"]["urdf"] = str(CONFIGS / raw["robot"]["urdf"])
+    raw["motors"] = str(CONFIGS / raw["motors"])
+    raw["controller"] = {"type": "fuzzy_task_space", "gains": "auto", "jacobian_scale": 0.8}
+    config.write_text(yaml.safe_dump(raw))
+    specs = {s.key: s for s in default_params(load_config(config))}
+    from voltarm.experiment import Experiment
+
+    chosen = Experiment.build(load_config(config)).auto
+    assert chosen is not None
+    for key, value in (("kp", chosen.kp), ("kd", chosen.kd), ("alpha", chosen.alpha)):
+        spec = specs[f"controller.{key}"]
+        assert spec.log and spec.low == pytest.approx(value / 10) and spec.contains(value)
+        assert spec.high == pytest.approx(min(value * 10, 2.0) if key == "alpha" else value * 10)
+    assert specs["controller.alpha"].zero
+
+
+def test_when_no_trial_completes_no_tuned_yaml_is_written(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # every kd of this range drives the SCARA's loop into the amplifier's limits: diverged
+    code = main(["tune", SIM1, "--trials", "3", "--workers", "1", "--out", str(tmp_path), *SHORT,
+                 "--set", "duration=1", "--set", "controller.kd=4000",
+                 "--param", "controller.kd=3000:6000:log"])  # fmt: skip
+    err = capsys.readouterr().err
+    folder = tmp_path / "scara_sim1"
+    rows = _trials(folder)
+    assert code == 3 and len(rows) == 3
+    assert all(r["status"] != "completed" for r in rows)
+    assert not (folder / "tuned.yaml").exists()
+    status = rows[0]["status"]
+    assert f"no trial of 3 completed (3 {status}" in err or "no trial of 3 completed" in err
+    assert "no tuned.yaml written" in err
