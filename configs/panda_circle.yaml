@@ -18,7 +18,7 @@ controller:
   premise: joint                # 3 task coordinates, 7 motors: projections Jh^+ e, ...
   inverse: dls
   damping: 0.01                 # [m/rad]
-  membership: {e: 0.1, ed: 0.5, edd: 5.0}
+  # membership: the paper's sets widened by gains: auto (rules 7 and 8 of docs/gains.md)
 trajectory:
   type: circle
   relative: true

@@ -19,7 +19,7 @@ controller:
   jacobian_scale: 0.8
   premise: task                 # (e_i, ed_i, edd_i): x, y, z [m], then rx, ry, rz [rad]
   inverse: exact
-  membership: {e: 0.1, ed: 0.5, edd: 5.0}
+  # membership: the paper's sets widened by gains: auto (rules 7 and 8 of docs/gains.md)
 trajectory:
   type: circle
   relative: true

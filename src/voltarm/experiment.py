@@ -27,7 +27,7 @@ from voltarm.disturbances import Disturbance
 from voltarm.errors import ConfigError, InverseKinematicsError, TimingError, TrajectoryError
 from voltarm.plants import LIMIT_TOLERANCE, ElectricArm
 from voltarm.robot import Robot, Task
-from voltarm.robot.reach import PathCheck, check_path, ready_configurations
+from voltarm.robot.reach import PathCheck, check_path, path_indices, ready_configurations
 from voltarm.sim import SimResult, compute_substeps, compute_ticks, simulate
 from voltarm.sim.loop import SEGMENT_TICKS, ProgressFn, SegmentFn, TickFn, record_row_bytes
 from voltarm.sim.step_size import StepChoice, choose_step
@@ -69,20 +69,6 @@ def _follow_path(
     times = np.linspace(0.0, loaded.config.duration, mon.path_samples + 1)
     points, _, _ = trajectory.evaluate(times)
     return check_path(task, times, points, q0, mon.singular_value_min)
-
-
-def path_indices(check: PathCheck, count: int = 16) -> list[int]:
-    """Up to ``count`` instants evenly along the checked path (not the first), without the ones
-    whose configuration repeats an earlier one (a closed path comes back to its start)."""
-    n = len(check.times)
-    if n < 2:
-        return []
-    picked: list[int] = []
-    for i in sorted({round(i) for i in np.linspace(0, n - 1, count + 1)[1:]}):
-        seen = [check.q[0], *(check.q[j] for j in picked)]
-        if all(np.max(np.abs(check.q[i] - q)) > 1e-6 for q in seen):
-            picked.append(i)
-    return picked
 
 
 def _path_scale(trajectory: Trajectory, duration: float) -> tuple[float, float, float]:

@@ -1,11 +1,15 @@
 """The check before a run, for an :class:`~voltarm.experiment.Experiment`: what it hands to
 :func:`voltarm.analysis.assess.assess` (the configurations along the path, the sensor, the
 rehearsal on the nominal model, the integrator's choice) and what the experiment has that the
-check does not model."""
+check does not model.
+
+Each function takes the experiment (an :class:`~voltarm.experiment.Experiment`) and only reads
+it.
+"""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 
@@ -14,15 +18,13 @@ from voltarm.analysis.loop_model import LoopGains
 from voltarm.analysis.rehearsal import rehearse
 from voltarm.control.fuzzy_task_space import FuzzyTaskSpaceController
 from voltarm.plants import ElectricArm
+from voltarm.robot.reach import path_indices
 from voltarm.sim.step_size import choose_step
-
-if TYPE_CHECKING:
-    from voltarm.experiment import Experiment
 
 FloatArray = np.ndarray
 
 
-def check(exp: Experiment) -> StabilityReport | None:
+def check(exp: Any) -> StabilityReport | None:
     """The check before the run (``voltarm check``, :mod:`voltarm.analysis.assess`) for the
     paper's controller: the linearised loop at the start and along the path with the
     sensor's delay, a rehearsal of the first second on the nominal model, the premise the
@@ -36,8 +38,6 @@ def check(exp: Experiment) -> StabilityReport | None:
     qs: list[FloatArray] = [q0]
     times: list[float | None] = [None]
     if exp.path_check is not None:
-        from voltarm.experiment import path_indices
-
         for i in path_indices(exp.path_check):
             qs.append(exp.path_check.q[i])
             times.append(float(exp.path_check.times[i]))
@@ -69,15 +69,15 @@ def check(exp: Experiment) -> StabilityReport | None:
     return assess(inputs)
 
 
-def not_modelled(exp: Experiment, horizon: float) -> tuple[str, ...]:
+def not_modelled(exp: Any, horizon: float) -> tuple[str, ...]:
     """What this experiment has that the check does not model."""
     cfg = exp.loaded.config
     unc = cfg.uncertainty
     out = [
         "the motion's Coriolis and back-EMF terms (the loop is linearised at rest at each "
         "configuration)",
-        f"saturation and the estimator's learning after the first {horizon:g} s, beyond "
-        "their trend",
+        f"saturation and the estimator's learning after the first {horizon:g} s (beyond the "
+        "drift a noisy sensor drives)",
     ]
     plant = []
     if unc.payload_mass > 0:

@@ -8,8 +8,8 @@ The parts, each a model of something a run has:
   start's saturation and wind-up, and the consequents the estimator learns
   (:mod:`voltarm.analysis.rehearsal`);
 - **the learned premise**: the loop linearised again with the feedback those consequents give
-  through the membership functions, its margin, and its drift (from the rehearsal's trend and,
-  with a noisy sensor, from the noise) over the run (:mod:`voltarm.analysis.premise`);
+  through the membership functions, its margin, and, with a noisy sensor, its drift over the
+  run (:mod:`voltarm.analysis.premise`);
 - **noise**: the voltage jitter the sensor's noise and quantisation cause in the loop;
 - **the null space** of a redundant arm: the ideal closed loop's joint motion against the limits
   (:mod:`voltarm.analysis.posture`);
@@ -354,39 +354,36 @@ def _premise_part(
             f"{scale:.3g} (the loop grows if it grows {scale:.3g} times; {PREMISE_MARGIN:g} is "
             f"wanted); {widen}"
         )))  # fmt: skip
-    # drift: the rehearsal's trend, and the noise's
-    ticks_half = max(1, reh.ticks - 1 - (reh.ticks - 1) // 2)
-    mid = reh.consequents_mid if reh.consequents_mid is not None else reh.consequents_end
-    G_mid, _ = sensitivity(c, w, inp.rule_bits, mid)
-    rate = (G_end - G_mid) / ticks_half
-    if inp.sensor.noisy:
-        noisy = noise_effects(model, inp.sensor.q_std, inp.sensor.noise_qd)
-        if noisy is not None:
-            rate = rate + noisy.drift
-            jitter = noisy.voltage_std
-            figures["noise_voltage_std_v"] = jitter
-            share = 3.0 * jitter / reh.v_max
-            k = int(np.argmax(share))
-            notes.append(
-                f"noise: the sensor's noise makes the voltage jitter by {jitter[k]:.3g} V (one "
-                f"standard deviation) on joint {inp.robot.joint_names[k]!r}, and the learned "
-                f"feedback drift by up to {np.max(np.abs(noisy.drift)) / T:.3g} per second"
-            )
-            if share[k] > JITTER_MAX:
-                out.append(Finding("at risk", "noise", (
-                    f"the sensor's noise makes the voltage of joint "
-                    f"{inp.robot.joint_names[k]!r} jitter by {jitter[k]:.3g} V (one standard "
-                    f"deviation; three are {100 * share[k]:.0f} % of its v_max)"
-                )))  # fmt: skip
-    figures["premise_drift_per_s"] = float(np.max(np.abs(rate)) / T)
-    when = time_to_growth(model, rate, reh.horizon, inp.duration)
+    # drift under measurement noise (the rehearsal's own change of G is learning of a
+    # time-varying uncertainty as much as drift, and is not extrapolated)
+    if not inp.sensor.noisy:
+        return out
+    noisy = noise_effects(model, inp.sensor.q_std, inp.sensor.noise_qd)
+    if noisy is None:
+        return out
+    jitter = noisy.voltage_std
+    figures["noise_voltage_std_v"] = jitter
+    share = 3.0 * jitter / reh.v_max
+    k = int(np.argmax(share))
+    notes.append(
+        f"noise: the sensor's noise makes the voltage jitter by {jitter[k]:.3g} V (one "
+        f"standard deviation) on joint {inp.robot.joint_names[k]!r}, and the learned "
+        f"feedback drift by up to {np.max(np.abs(noisy.drift)) / T:.3g} per second"
+    )
+    if share[k] > JITTER_MAX:
+        out.append(Finding("at risk", "noise", (
+            f"the sensor's noise makes the voltage of joint "
+            f"{inp.robot.joint_names[k]!r} jitter by {jitter[k]:.3g} V (one standard "
+            f"deviation; three are {100 * share[k]:.0f} % of its v_max)"
+        )))  # fmt: skip
+    figures["premise_drift_per_s"] = float(np.max(np.abs(noisy.drift)) / T)
+    when = time_to_growth(model, noisy.drift, reh.horizon, inp.duration)
     figures["premise_growth_time_s"] = when
     if when is not None:
-        cause = "the sensor's noise" if inp.sensor.noisy else "the rehearsal's trend"
         out.append(Finding("at risk", "drift", (
-            f"the estimator's learned premise feedback drifts ({cause}; the parameter drift of "
-            f"adaptive control) and, at its rate, makes the loop grow at t = {when:.3g} s of "
-            f"the {inp.duration:g} s run; {widen}"
+            f"the sensor's noise makes the estimator's learned premise feedback drift (the "
+            f"parameter drift of adaptive control) and, at its rate, makes the loop grow at "
+            f"t = {when:.3g} s of the {inp.duration:g} s run; {widen}"
         )))  # fmt: skip
     return out
 

@@ -131,3 +131,17 @@ def _first_joint_height(robot: Robot) -> float:
     data = model.createData()
     pin.forwardKinematics(model, data, robot.neutral())
     return float(data.oMi[1].translation[2]) if model.njoints > 1 else 0.0
+
+
+def path_indices(check: PathCheck, count: int = 16) -> list[int]:
+    """Up to ``count`` instants evenly along the checked path (not the first), without the ones
+    whose configuration repeats an earlier one (a closed path comes back to its start)."""
+    n = len(check.times)
+    if n < 2:
+        return []
+    picked: list[int] = []
+    for i in sorted({round(i) for i in np.linspace(0, n - 1, count + 1)[1:]}):
+        seen = [check.q[0], *(check.q[j] for j in picked)]
+        if all(np.max(np.abs(check.q[i] - q)) > 1e-6 for q in seen):
+            picked.append(i)
+    return picked
