@@ -84,8 +84,11 @@ def _rk4_periods(x: np.ndarray, u: np.ndarray, h: float, sub: int, tree: Any, ci
 
 def _tick_loop() -> Any:
     """A compiled loop of controller ticks alone (built on first use: ``--shipped`` needs no
-    :mod:`voltarm.kernels.laws`, so the script also measures older checkouts)."""
-    from voltarm.kernels.laws import controller_tick
+    :mod:`voltarm.kernels.dispatch`, so the script also measures older checkouts)."""
+    try:
+        from voltarm.kernels.dispatch import controller_tick
+    except ImportError:  # before issue 19 the dispatch was in kernels/laws.py
+        from voltarm.kernels.laws import controller_tick  # type: ignore[import-not-found,no-redef]
 
     @njit
     def ticks(x: np.ndarray, path: Any, kernel: Any, count: int) -> None:

@@ -1,9 +1,10 @@
 """Numpy evaluations of each controller's law as its module docstring writes it, for the tests
-only: the controllers themselves run the one compiled implementation of each law
-(:mod:`voltarm.kernels.laws`, :mod:`voltarm.kernels.fuzzy`). Each reference subclasses its
-controller for the parameters and the telemetry, measures the task with Pinocchio
+only: the controllers themselves run the one compiled implementation of each law (in each
+controller's module of :mod:`voltarm.control`). Each reference subclasses its controller for the
+parameters and the telemetry, measures the task with Pinocchio
 (:class:`voltarm.control.common.TaskErrors`, :meth:`voltarm.robot.Task.kinematics`) and evaluates
-the equations with numpy and LAPACK."""
+the equations with numpy and LAPACK; the paper's estimator (:func:`fuzzy_weights` and the update
+in :class:`FuzzyReference`) is written out here from :mod:`voltarm.control.fuzzy`'s docstring."""
 
 from __future__ import annotations
 
@@ -117,62 +118,81 @@ class ComputedVoltageReference(_Baseline, ComputedVoltageController):
         return np.array(m.R) * current + np.array(m.L) * di + m.Kb / m.r * qd
 
 
+def fuzzy_weights(u: FloatArray, centers: FloatArray, widths: FloatArray) -> FloatArray:
+    """The normalised rule strengths ``w_i^l = z_i^l / sum_l z_i^l`` of n fuzzy systems with
+    three inputs each, ``u`` (n, 3): two Gaussian sets per input, ``mu_N(u) = exp(-((u + c) /
+    sigma)^2)``, ``mu_P(u) = exp(-((u - c) / sigma)^2)`` (eq. 21); rule l takes P for input j
+    when bit ``2 - j`` of l is 1; ``z_i^l`` the product over the inputs (eq. 24), normalised
+    from its logarithm less the largest (far from every center every ``z`` underflows)."""
+    takes_p = ((np.arange(8)[:, None] >> np.arange(2, -1, -1)[None, :]) & 1).astype(bool)
+    log_n = -(((u + centers) / widths) ** 2)
+    log_p = -(((u - centers) / widths) ** 2)
+    log_z = np.where(takes_p[None, :, :], log_p[:, None, :], log_n[:, None, :]).sum(axis=2)
+    z = np.exp(log_z - log_z.max(axis=1, keepdims=True))
+    return np.asarray(z / z.sum(axis=1, keepdims=True))
+
+
 class FuzzyReference(FuzzyTaskSpaceController):
     """Eqs. 16, 23, 24, 29 with the damped least-squares inverse, the voltage scale and the
-    null-space term, with numpy and the estimator's own numpy methods; with ``anti_windup`` a
-    motor commanded at or beyond its limit does not adapt in the direction that drives it
-    further, and every consequent is then kept within ``±v_max``."""
+    null-space term, with numpy: the estimator's weights (:func:`fuzzy_weights`), its
+    center-average output ``f_i = sum_l ybar_i^l w_i^l`` (eq. 23) and the gradient step
+    ``ybar_i^l += alpha w_i^l s_i`` (eq. 29), whose own consequents it keeps; with
+    ``anti_windup`` a motor commanded at or beyond its limit does not adapt in the direction
+    that drives it further, and every consequent is then kept within ``±v_max``."""
+
+    def reset(self) -> None:
+        super().reset()
+        p = self.params
+        self._ybar = np.full((self.n, 8), float(p.initial_consequents))
+        self._v_before: FloatArray | None = None
+        posture = p.null_space.posture
+        self._q_posture = None if posture is None else np.array(posture, dtype=float)
 
     def step(self, t: float, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
              a_d: FloatArray) -> FloatArray:  # fmt: skip
         p = self.params
-        st = self._state
         m, n = self.m, self.n
+        k_null, d_null = p.null_space.gain, p.null_space.damping
         X, R, J = self.task.kinematics(q)
         V = J @ qd
-        if st.flags[0] > 0.5:  # first tick: A_0 = 0, and the posture defaults to q
-            A = np.zeros(m)
-            st.flags[0] = 0.0
-            if st.flags[1] > 0.5 and (self._k_null > 0.0 or self._d_null > 0.0):
-                st.q_null[:] = q
-                st.flags[1] = 0.0
-        else:
-            A = (V - st.v_prev) / self.T
-        st.v_prev[:] = V
+        A = np.zeros(m) if self._v_before is None else (V - self._v_before) / self.T  # A_0 = 0
+        self._v_before = V
+        if self._q_posture is None and (k_null > 0.0 or d_null > 0.0):
+            self._q_posture = np.array(q)  # the posture defaults to q at the first tick
         e, ed, edd = self.task.errors(X, R, V, A, x_d, v_d, a_d)
         a_des = a_d[self.task.rows] if self.task.kind == "position" else np.r_[a_d, 0, 0, 0]
         pd = p.kd * ed + p.kp * e
+        joint_premise = p.premise == "joint"
         cols = [a_des + pd, edd + pd]
-        if self._joint_premise:
+        if joint_premise:
             cols += [e, ed, edd]
         rhs = np.stack(cols, axis=1)
         Jh = p.jacobian_scale * J
-        if self.inverse == "exact":
-            sol = np.linalg.solve(Jh, rhs)
-        else:
-            sol = damped_solve(Jh, rhs, p.damping)
-        premise = sol[:, 2:5] if self._joint_premise else np.stack([e, ed, edd], axis=1)
-        w = self.estimator.weights(premise)
-        f = self.estimator.output(w)
+        exact = p.inverse == "exact"
+        sol = np.linalg.solve(Jh, rhs) if exact else damped_solve(Jh, rhs, p.damping)
+        premise = sol[:, 2:5] if joint_premise else np.stack([e, ed, edd], axis=1)
+        mb = p.membership
+        centers = np.array([mb.e.center, mb.ed.center, mb.edd.center])
+        widths = np.array([mb.e.width, mb.ed.width, mb.edd.width])
+        w = fuzzy_weights(premise, centers, widths)
+        f = np.sum(self._ybar * w, axis=1)
         scale = self.voltage_scale
         v = scale @ sol[:, 0] + f
-        if self._k_null > 0.0 or self._d_null > 0.0:
+        if k_null > 0.0 or d_null > 0.0:
             projector = np.eye(n) - damped_solve(Jh, Jh, p.damping)
-            posture = self._k_null * (st.q_null - q) - self._d_null * qd
+            posture = k_null * (self._q_posture - q) - d_null * qd
             v = v + scale @ (projector @ posture)
         s = scale @ sol[:, 1]
         tel = self.telemetry
-        tel["ybar"][:] = self.estimator.ybar
-        if p.anti_windup_on:  # conditional integration into saturation, then the projection
+        tel["ybar"][:] = self._ybar
+        step = p.alpha * s[:, None] * w
+        if p.anti_windup:  # conditional integration into saturation, then the projection
             v_max = np.asarray(self.motors.v_max, dtype=float)
             winding = ((v >= v_max) & (s > 0)) | ((v <= -v_max) & (s < 0))
-            before = self.estimator.ybar.copy()
-            self.estimator.update(w, s)
-            self.estimator.ybar[winding] = before[winding]
-            np.clip(self.estimator.ybar, -v_max[:, None], v_max[:, None],
-                    out=self.estimator.ybar)  # fmt: skip
+            step[winding] = 0.0
+            self._ybar = np.clip(self._ybar + step, -v_max[:, None], v_max[:, None])
         else:
-            self.estimator.update(w, s)
+            self._ybar = self._ybar + step
         tel["X"][:] = X
         tel["e"][:] = e
         tel["ed"][:] = ed

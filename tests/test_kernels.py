@@ -11,8 +11,8 @@ import pytest
 from conftest import SCARA_URDF
 from voltarm import Robot
 from voltarm.errors import BackendError
-from voltarm.kernels.fuzzy import smallest_singular_value
 from voltarm.kernels.rigid_body import KinematicTree, aba, frame_kinematics
+from voltarm.kernels.task import smallest_singular_value
 
 ROBOTS = {
     "scara": lambda: Robot.from_urdf(SCARA_URDF, "tool0", {"joint4": 0.0}),

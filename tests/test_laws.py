@@ -1,4 +1,4 @@
-"""Every control law written once (:mod:`voltarm.kernels.laws`, :mod:`voltarm.kernels.fuzzy`)
+"""Every control law written once (in its controller's module of :mod:`voltarm.control`)
 against a numpy evaluation of its documented equations (``tests/reference_laws.py``): the
 baselines and the paper's controller on position and pose tasks, with and without an imperfect
 sensor, four ways (the numpy reference in the Python loop, the compiled law on Pinocchio's

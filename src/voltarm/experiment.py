@@ -19,10 +19,8 @@ from voltarm.builders import (
     build_trajectory,
 )
 from voltarm.config import LoadedConfig
-from voltarm.control import Controller, make_controller
-from voltarm.control.design import AutoGains, resolve_gains
-from voltarm.control.fuzzy_task_space import FuzzyTaskSpaceParams
-from voltarm.control.null_space import keep_null_space_inside
+from voltarm.control import Controller, ControllerSetting, make_controller
+from voltarm.control.design import AutoGains
 from voltarm.disturbances import Disturbance
 from voltarm.errors import ConfigError, InverseKinematicsError, TimingError, TrajectoryError
 from voltarm.plants import LIMIT_TOLERANCE, ElectricArm
@@ -175,16 +173,13 @@ def _start_from(
     if task.kind == "pose" and cfg.task.orientation_rpy_deg is None:
         task.set_orientation(robot.task_rotation(q0))
     path_check = _follow_path(loaded, task, trajectory, q0)
-    params, auto, motion = loaded.controller, None, None
-    delay = cfg.uncertainty.sensor.delay_ticks
-    if isinstance(params, FuzzyTaskSpaceParams):
-        T = cfg.sampling_period
-        params, auto = resolve_gains(params, robot, motors, task, T, q0, _along(path_check),
-                                     _path_scale(trajectory, cfg.duration), delay)  # fmt: skip
-        if auto is not None and task.m < robot.nv:
-            params, auto, motion = keep_null_space_inside(
-                params, auto, robot, motors, task, trajectory, T, q0, cfg.duration, delay
-            )
+    setting = ControllerSetting(
+        robot, motors, task, cfg.sampling_period, q0, _along(path_check),
+        _path_scale(trajectory, cfg.duration), cfg.uncertainty.sensor.delay_ticks, trajectory,
+        cfg.duration,
+    )  # fmt: skip
+    resolved = loaded.controller.resolve(setting)
+    params, auto, motion = resolved.params, resolved.auto, resolved.null_space_motion
     return _Start(np.asarray(q0, dtype=float), trajectory, path_check, params, auto, motion)
 
 

@@ -1,16 +1,21 @@
 """Where numba caches voltarm's compiled kernels, and what happens when it cannot.
 
-voltarm's kernels (the modules of :mod:`voltarm.kernels`) are cached in one folder per version
-of their sources (:func:`voltarm.kernels.cache_dir`): ``<user cache>/voltarm/numba/<digest>``,
-or ``$NUMBA_CACHE_DIR/voltarm-<digest>`` when ``NUMBA_CACHE_DIR`` is set, so that a kernel
-compiled from other sources is never loaded. :func:`install` makes numba's dispatchers of those
-modules (and only those) use this folder through a cache of voltarm's:
+voltarm's compiled code (the modules of :mod:`voltarm.kernels` and the controllers' laws in
+:mod:`voltarm.control`) is cached in one folder per version of its sources
+(:func:`voltarm.kernels.cache_dir`): ``<user cache>/voltarm/numba/<digest>``, or
+``$NUMBA_CACHE_DIR/voltarm-<digest>`` when ``NUMBA_CACHE_DIR`` is set, so that a kernel compiled
+from other sources is never loaded. :func:`install` makes numba's dispatchers of those modules
+(and only those) use this folder through a cache of voltarm's:
 
 - a cache file that cannot be read back (garbage, truncated, from another build) is set aside
   as ``<file>.damaged`` with a one-line warning, and the kernel compiled again;
 - a cache folder that cannot be written (read-only, a file in the way, a full disk) means the
   kernels are compiled in memory for this process, with a one-line notice: numba never falls
-  back to writing beside the sources (``voltarm/kernels/__pycache__``).
+  back to writing beside the sources (``voltarm/kernels/__pycache__``);
+- a kernel compiled for types that are not voltarm's own (a controller defined in a script, a
+  notebook or a test, whose kernel tuples another process cannot import) is compiled for this
+  process only: written into the shared index, its types would make the index unreadable
+  everywhere else.
 
 This relies on numba's caching classes (``numba.core.caching``), stable from numba 0.59 to 0.68.
 """
@@ -115,6 +120,8 @@ class _KernelCache(caching.FunctionCache):
             return None
 
     def save_overload(self, sig: Any, data: Any) -> None:
+        if not _importable_anywhere(sig):
+            return
         try:
             super().save_overload(sig, data)
         except OSError as exc:
@@ -132,26 +139,48 @@ class _KernelCache(caching.FunctionCache):
         return moved
 
 
-def _is_kernel(py_func: Callable[..., Any], folder: str) -> bool:
+def _classes(numba_type: Any) -> Any:
+    """The Python classes a numba type names (a named tuple's, and its members' in turn)."""
+    cls = getattr(numba_type, "instance_class", None)
+    if isinstance(cls, type):
+        yield cls
+    members = getattr(numba_type, "types", ())
+    if isinstance(members, tuple):
+        for member in members:
+            yield from _classes(member)
+
+
+def _importable_anywhere(sig: Any) -> bool:
+    """Whether every class a signature's types name is a builtin or voltarm's own, so that any
+    process can read the index the signature is written into."""
+    args = getattr(sig, "args", sig)
+    return all(
+        cls.__module__ == "builtins" or cls.__module__.startswith("voltarm.")
+        for arg in (args if isinstance(args, tuple) else (args,))
+        for cls in _classes(arg)
+    )
+
+
+def _is_kernel(py_func: Callable[..., Any], folders: tuple[str, ...]) -> bool:
     try:
         source = os.path.realpath(inspect.getfile(py_func))
     except TypeError:
         return False
-    return os.path.dirname(source) == folder
+    return os.path.dirname(source) in folders
 
 
-def install(root: str, kernels_folder: str) -> None:
-    """Make numba cache the functions defined in ``kernels_folder`` in ``root`` (see the module
-    docstring). Idempotent; the root may change between calls (tests)."""
+def install(root: str, *compiled_folders: str) -> None:
+    """Make numba cache the functions defined in ``compiled_folders`` in ``root`` (see the
+    module docstring). Idempotent; the root may change between calls (tests)."""
     if _STATE["root"] != root:
         _STATE.update(root=root, usable=None, why="")
     if getattr(Dispatcher.enable_caching, "_voltarm", False):
         return
     original = Dispatcher.enable_caching
-    folder = os.path.realpath(kernels_folder)
+    folders = tuple(os.path.realpath(folder) for folder in compiled_folders)
 
     def enable_caching(self: Any) -> None:
-        if not _is_kernel(self.py_func, folder):
+        if not _is_kernel(self.py_func, folders):
             original(self)
             return
         if not usable():

@@ -36,6 +36,7 @@ import numpy as np
 import scipy.linalg
 
 from voltarm.actuators import MotorBank
+from voltarm.errors import ParameterError
 from voltarm.robot import Robot, damped_solve
 
 FloatArray = np.ndarray
@@ -95,12 +96,20 @@ class LoopGains:
     @classmethod
     def of_params(cls, params: Any, n: int, m: int, delay: int = 0) -> LoopGains:
         """The gains of resolved :class:`~voltarm.control.fuzzy_task_space.FuzzyTaskSpaceParams`
-        (numbers for ``voltage_scale``; ``inverse`` and ``premise`` resolved as the controller
-        does) for n joints and m task coordinates."""
-        inverse = params.inverse
-        if inverse == "auto":
-            inverse = "exact" if m == n and params.damping == 0.0 else "dls"
-        premise = params.premise if params.premise != "auto" else ("task" if m == n else "joint")
+        (numbers for ``voltage_scale``; ``inverse`` and ``premise`` as
+        :meth:`~voltarm.control.fuzzy_task_space.FuzzyTaskSpaceParams.resolved_for` chose them)
+        for n joints and m task coordinates.
+
+        Raises:
+            ParameterError: If ``premise`` or ``inverse`` is still ``auto``.
+        """
+        if params.inverse == "auto" or params.premise == "auto":
+            raise ParameterError(
+                f"LoopGains.of_params: premise {params.premise!r}, inverse {params.inverse!r}; "
+                f"resolve them first for {n} joints and {m} task coordinates "
+                "(FuzzyTaskSpaceParams.resolved_for)"
+            )
+        inverse, premise = params.inverse, params.premise
         scale = np.asarray(params.voltage_scale, dtype=float)
         if scale.ndim < 2:
             scale = np.diag(np.broadcast_to(scale, (n,)))

@@ -6,13 +6,16 @@ the motor bank saturates them at ``±v_max`` (the ``sat`` of eq. 16). What a con
 have recorded it publishes in :attr:`Controller.telemetry`, arrays it overwrites at every tick.
 
 A new controller is one new file in ``voltarm.control`` whose class is decorated with
-:func:`register`, together with a pydantic model of its parameters.
+:func:`register`, together with a pydantic model of its parameters, and its import in
+``voltarm/control/__init__.py`` (``docs/controller.md`` shows one written out). A parameter model
+resolves what it leaves to the run (``auto`` values, gains from the model) once, in
+:meth:`ControllerParams.resolve`, for the run's :class:`ControllerSetting`.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, TypeVar
 
@@ -29,9 +32,59 @@ from voltarm.validation import StrictModel
 FloatArray = np.ndarray
 
 
+@dataclass(frozen=True)
+class ControllerSetting:
+    """What a controller's parameters are resolved against (:meth:`ControllerParams.resolve`).
+
+    Attributes:
+        robot, motors: The controller's nominal model.
+        task: The tracked task coordinates.
+        sampling_period: T [s].
+        q0: The initial configuration.
+        configurations: Configurations along the path (the path check's).
+        path_scale: The desired path's bounding-box diagonal [m], largest speed [m/s] and
+            largest acceleration [m/s^2] over the run.
+        delay: The sensor's delay [ticks].
+        trajectory: The desired path. duration: The run's length [s].
+    """
+
+    robot: Robot
+    motors: MotorBank
+    task: Task
+    sampling_period: float
+    q0: FloatArray
+    configurations: Sequence[FloatArray] = ()
+    path_scale: tuple[float, float, float] | None = None
+    delay: int = 0
+    trajectory: Any = None
+    duration: float = 0.0
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """Parameters with nothing left to the run, and what the resolution chose.
+
+    Attributes:
+        params: The resolved parameters (the controller and everything after read these).
+        auto: With ``gains: auto``, the gains chosen and why
+            (:class:`voltarm.control.design.AutoGains`), else None.
+        null_space_motion: For a redundant arm under ``gains: auto``, the ideal closed loop's
+            joint motion with the chosen posture (:class:`voltarm.analysis.posture.PostureCheck`).
+    """
+
+    params: ControllerParams
+    auto: Any = None
+    null_space_motion: Any = None
+
+
 class ControllerParams(StrictModel):
     """Base of every controller's parameter model: frozen, unknown keys refused, numbers
     finite and never booleans."""
+
+    def resolve(self, setting: ControllerSetting) -> Resolved:
+        """The parameters for the run in ``setting``, every ``auto`` resolved (once: the
+        experiment calls this before it builds the controller). The default: as given."""
+        return Resolved(self)
 
 
 class Controller(ABC):
@@ -51,6 +104,11 @@ class Controller(ABC):
         self.motors = motors
         self.T = float(sampling_period)
         self.telemetry: dict[str, FloatArray] = {}
+
+    @property
+    def sampling_period(self) -> float:
+        """T [s]: the controller runs at the ticks ``t = k T``."""
+        return self.T
 
     @abstractmethod
     def reset(self) -> None:

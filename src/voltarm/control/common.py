@@ -1,25 +1,100 @@
-"""Pieces the baseline controllers share: the compiled tick and its record (the law of each
-baseline is written once, in :mod:`voltarm.kernels.laws`, and both loops call it), the task for
-the kernels, and, for joints the kernels do not know, the task errors with the
-backward-difference acceleration, the (damped) inverse of the task Jacobian and the standard
-telemetry of the numpy path."""
+"""What every task-space controller shares: the task, the inverse of its Jacobian
+(:func:`choose_inverse`, the one rule of ``inverse: auto``), the compiled task measurement into a
+record (:func:`measure_into`), the standard telemetry ``X, e, ed, edd, sigma_min``, and
+:class:`TaskController`, whose Python ``step`` and compiled tick run the controller's one
+compiled law; for joints the kernels do not know it measures the task with Pinocchio instead
+(:class:`TaskErrors`) and hands the measurement to the same law."""
 
 from __future__ import annotations
 
 from abc import abstractmethod
-from typing import Any
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
+from numba import njit
 
 from voltarm.actuators import MotorBank
 from voltarm.control.base import Controller, ControllerParams
-from voltarm.kernels.laws import TaskLaw, TaskLog, TaskState, tick_once
+from voltarm.errors import ConfigError
+from voltarm.kernels.dispatch import tick_once
 from voltarm.kernels.loop import ControllerKernel
 from voltarm.kernels.models import kernel_tree, task_kernel
 from voltarm.kernels.rigid_body import Tree
+from voltarm.kernels.task import TaskLaw, measure_task, smallest_singular_value
 from voltarm.robot import Robot, Task
 
 FloatArray = np.ndarray
+
+
+def choose_inverse(inverse: str, m: int, n: int, damping: float) -> Literal["exact", "dls"]:
+    """The inverse of the task Jacobian a law uses: ``auto`` is the exact inverse for a square
+    Jacobian without damping, else the damped least squares (``dls``).
+
+    Args:
+        inverse: ``"auto"``, ``"exact"`` or ``"dls"``.
+        m, n: Task coordinates and joints.
+        damping: lambda of the damped least squares [m/rad].
+
+    Raises:
+        ConfigError: For ``exact`` with a Jacobian that is not square.
+    """
+    if inverse == "auto":
+        return "exact" if m == n and damping == 0.0 else "dls"
+    if inverse == "exact" and m != n:
+        raise ConfigError(
+            f"controller.inverse: 'exact' needs a square Jacobian ({m} task, {n} joints); "
+            "use inverse: dls (or auto)"
+        )
+    if inverse not in ("exact", "dls"):
+        raise ConfigError(f"controller.inverse: {inverse!r}; valid: auto, exact, dls")
+    return "exact" if inverse == "exact" else "dls"
+
+
+class TaskState(NamedTuple):
+    """The task measurement's memory: ``flags[0]`` 1.0 while the first tick is pending, the
+    previous task velocity ``v_prev`` (m,)."""
+
+    flags: np.ndarray
+    v_prev: np.ndarray
+
+
+class TaskLog(NamedTuple):
+    """A baseline's record (N rows): ``v_cmd`` (N, n), ``X`` (N, 3), ``e, ed, edd`` (N, m),
+    ``sigma_min`` (N,), and the law's own signal ``extra`` (N, n): ``s`` of the sliding mode,
+    ``q_d`` of the joint PID (unused, (N, 0), by task PD)."""
+
+    v_cmd: np.ndarray
+    X: np.ndarray
+    e: np.ndarray
+    ed: np.ndarray
+    edd: np.ndarray
+    sigma_min: np.ndarray
+    extra: np.ndarray
+
+
+@njit(cache=True, error_model="numpy")
+def measure_into(
+    k: int, x: np.ndarray, X_d: np.ndarray, V_d: np.ndarray, A_d: np.ndarray, tree: Tree,
+    law: TaskLaw, st: TaskState, log: Any,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip  # pragma: no cover - compiled
+    """The shared start of a task-space tick: the task measurement
+    (:func:`voltarm.kernels.task.measure_task`) into row k of the record's ``X, e, ed, edd,
+    sigma_min`` (any record with those fields).
+
+    Returns ``(J, A, X)``: the task Jacobian (m, n), the measured task acceleration (m,) and
+    the tool position."""
+    n = tree.parent.shape[0]
+    m = log.e.shape[1]
+    J = np.empty((m, n))
+    A = np.empty(m)
+    first = st.flags[0] > 0.5
+    pf = measure_task(k, x, X_d, V_d, A_d, tree, law.task, st.v_prev, first, J, log.e[k],
+                      log.ed[k], log.edd[k], A)  # fmt: skip
+    st.flags[0] = 0.0
+    for a in range(3):
+        log.X[k, a] = pf[a]
+    log.sigma_min[k] = smallest_singular_value(J)
+    return J, A, pf
 
 
 class TaskErrors:
@@ -48,16 +123,18 @@ class TaskErrors:
 
 
 class TaskController(Controller):
-    """Base of the task-space baselines: the task, the standard telemetry, and the law's
-    compiled tick (:mod:`voltarm.kernels.laws`).
+    """Base of the task-space controllers: the task, the record and its telemetry, and the
+    law's compiled tick (registered with :func:`voltarm.kernels.dispatch.register_tick`).
 
-    A subclass implements :meth:`_kernel` (the law's parameters and state for the kernels),
-    names its own signal in :attr:`extra` (one value per joint) and implements
-    :meth:`_measured_law`, which runs the same compiled law on a measurement made with
-    Pinocchio (for joints the kernels do not know, or ``compiled=False``).
+    A subclass implements :meth:`_kernel` (the law's parameters and state for the kernels). A
+    baseline names its own signal in :attr:`extra` (one value per joint); a controller with
+    other signals gives their shapes (:meth:`_record_shapes`) and its record's tuple
+    (:meth:`_log`). For joints the kernels do not know (or ``compiled=False``), a subclass
+    implements :meth:`_measured_law`, which runs the same compiled law on a measurement made
+    with Pinocchio; without it the controller needs the compiled kinematics.
     """
 
-    #: The telemetry name of the law's own signal (the record's ``extra``), or None.
+    #: The telemetry name of a baseline's own signal (the record's ``extra``), or None.
     extra: str | None = None
 
     def __init__(
@@ -73,19 +150,27 @@ class TaskController(Controller):
         self._task_kernel = task_kernel(self.task, sampling_period)
         self._task_state = TaskState(np.ones(1), np.zeros(m))
         self._kernel_params, self._kernel_state = self._kernel()
-        self._tree: Tree | None = None
-        if compiled and self._has_tick():
-            self._tree = kernel_tree(robot)
-        self._log1 = self._new_log(1)
+        #: The kinematics of the compiled tick (None: measured with Pinocchio, for joints the
+        #: kernels do not know, or ``compiled=False``).
+        self._tree: Tree | None = kernel_tree(robot) if compiled and self._has_tick() else None
+        if self._tree is None and type(self)._measured_law is TaskController._measured_law:
+            raise ConfigError(
+                f"controller.type {self.name}: the law runs on the compiled kinematics only, "
+                f"which do not cover this arm's joints ({', '.join(robot.joint_names)})"
+            )
+        rows = {name: np.zeros((1, *shape)) for name, shape in self._record_shapes().items()}
+        self._log1 = self._log(rows)
         self.telemetry = {
-            name: arr.reshape(arr.shape[1:]) for name, arr in self._named(self._log1).items()
+            name: arr.reshape(arr.shape[1:]) for name, arr in rows.items() if name != "v_cmd"
         }
         self._x1 = np.zeros(2 * n)
         self._path1 = np.zeros((3, 1, 3))
+        self.reset()
 
     @property
     def compiled(self) -> bool:
-        """Whether the whole tick (kinematics too) runs in the compiled kernel."""
+        """Whether the whole tick (kinematics too) runs in the compiled kernel; else the
+        kinematics come from Pinocchio and the law is the same compiled code."""
         return self._tree is not None
 
     def _has_tick(self) -> bool:
@@ -96,35 +181,40 @@ class TaskController(Controller):
     def _kernel(self) -> tuple[Any, Any]:
         """The compiled law's ``(params, state)``."""
 
-    @abstractmethod
     def _measured_law(
-        self, x: FloatArray, J: FloatArray, A: FloatArray, x_d: FloatArray, v_d: FloatArray
-    ) -> None:
+        self, x: FloatArray, J: FloatArray, A: FloatArray, x_d: FloatArray, v_d: FloatArray,
+        a_d: FloatArray,
+    ) -> None:  # fmt: skip
         """The compiled law on a Pinocchio measurement (errors in row 0 of the one-row
-        record), writing ``v_cmd`` (and the law's signal) into row 0."""
+        record), writing ``v_cmd`` (and the law's signals) into row 0. None by default: the
+        controller then needs the compiled kinematics."""
+        raise NotImplementedError
+
+    def _record_shapes(self) -> dict[str, tuple[int, ...]]:
+        """The shape of one tick of each array of the record, ``v_cmd`` first, by its name."""
+        n, m = self.n, self.m
+        shapes: dict[str, tuple[int, ...]] = {
+            "v_cmd": (n,), "X": (3,), "e": (m,), "ed": (m,), "edd": (m,), "sigma_min": (),
+        }  # fmt: skip
+        if self.extra:
+            shapes[self.extra] = (n,)
+        return shapes
+
+    def _log(self, arrays: dict[str, FloatArray]) -> Any:
+        """The kernel's record from the record's arrays (N rows each), by name."""
+        N = arrays["v_cmd"].shape[0]
+        extra = arrays[self.extra] if self.extra else np.zeros((N, 0))
+        return TaskLog(arrays["v_cmd"], arrays["X"], arrays["e"], arrays["ed"], arrays["edd"],
+                       arrays["sigma_min"], extra)  # fmt: skip
 
     def _law(self) -> TaskLaw:
-        """The task and inverse of the compiled law (``jacobian_scale``, ``damping`` of the
-        parameters, the exact inverse for a square Jacobian without damping)."""
+        """The task and inverse of the compiled law (``jacobian_scale``, ``damping`` and
+        ``inverse`` of the parameters, :func:`choose_inverse`)."""
         p: Any = self.params
         damping = float(p.damping)
+        inverse = choose_inverse(getattr(p, "inverse", "auto"), self.m, self.n, damping)
         return TaskLaw(self._task_kernel, float(getattr(p, "jacobian_scale", 1.0)),
-                       self.m == self.n and damping == 0.0, damping)  # fmt: skip
-
-    def _new_log(self, ticks: int) -> TaskLog:
-        n, m = self.n, self.m
-        return TaskLog(
-            np.zeros((ticks, n)), np.zeros((ticks, 3)), np.zeros((ticks, m)),
-            np.zeros((ticks, m)), np.zeros((ticks, m)), np.zeros(ticks),
-            np.zeros((ticks, n if self.extra else 0)),
-        )  # fmt: skip
-
-    def _named(self, log: TaskLog) -> dict[str, np.ndarray]:
-        """The record's arrays under their telemetry names (without ``v_cmd``)."""
-        out = {name: getattr(log, name) for name in ("X", "e", "ed", "edd", "sigma_min")}
-        if self.extra:
-            out[self.extra] = log.extra
-        return out
+                       inverse == "exact", damping)  # fmt: skip
 
     def reset(self) -> None:
         """Forget the previous task velocity."""
@@ -137,12 +227,13 @@ class TaskController(Controller):
         """The compiled tick, writing into the run's record (``v_cmd`` and the telemetry)."""
         if self._tree is None:
             return None
-        N = record["v_cmd"].shape[0]
-        extra = record[self.extra] if self.extra else np.zeros((N, 0))
-        log = TaskLog(record["v_cmd"], record["X"], record["e"], record["ed"], record["edd"],
-                      record["sigma_min"], extra)  # fmt: skip
-        return ControllerKernel(self._tree, self._kernel_params, self._kernel_state, log,
-                                None)  # fmt: skip
+        return ControllerKernel(self._tree, self._kernel_params, self._kernel_state,
+                                self._log(record), None)  # fmt: skip
+
+    def _python_tick(self, x: FloatArray, path: FloatArray) -> None:
+        """The compiled tick at row 0 of the one-row record."""
+        fn: Any = tick_once
+        fn(x, path, self._tree, self._kernel_params, self._kernel_state, self._log1)
 
     def step(
         self, t: float, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
@@ -159,11 +250,10 @@ class TaskController(Controller):
             path[0, 0] = x_d
             path[1, 0] = v_d
             path[2, 0] = a_d
-            fn: Any = tick_once
-            fn(x, path, self._tree, self._kernel_params, self._kernel_state, log)
+            self._python_tick(x, path)
             return log.v_cmd[0].copy()
         X, J, e, ed, edd, A = self.errors(q, qd, x_d, v_d, a_d)
         log.X[0], log.e[0], log.ed[0], log.edd[0] = X, e, ed, edd
         log.sigma_min[0] = np.linalg.svd(J, compute_uv=False)[-1]
-        self._measured_law(x, np.ascontiguousarray(J), A, x_d, v_d)
+        self._measured_law(x, np.ascontiguousarray(J), A, x_d, v_d, a_d)
         return log.v_cmd[0].copy()

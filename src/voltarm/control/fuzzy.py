@@ -1,4 +1,6 @@
-"""The adaptive fuzzy estimator of the paper (section 4, eqs. 21-29).
+"""The adaptive fuzzy estimator of the paper (section 4, eqs. 21-29): its sets, its rules and
+consequents, and its compiled inference and update (numba), which the paper's law
+(:mod:`voltarm.control.fuzzy_task_space`) calls.
 
 One fuzzy system per motor i. Each has k inputs ``u_i = (u_i1, ..., u_ik)`` (k = 3 in the paper:
 ``e_i, ed_i, edd_i``) with two Gaussian sets per input (eq. 21 and Fig. 1),
@@ -11,9 +13,10 @@ inference (eq. 24), singleton consequents ``ybar_i^l`` and center-average defuzz
     z_i^l = prod_j mu_{A_j^l}(u_ij),      f_i = sum_l ybar_i^l z_i^l / sum_l z_i^l.
 
 The normalised strengths ``w_i^l = z_i^l / sum_l z_i^l`` are computed in the log domain (a
-softmax of ``log z``): far from every center all ``z`` underflow to 0 and the plain quotient is
-0/0. The gradient update of eq. 29 is ``ybar_i^l += alpha * w_i^l * s_i``, where ``s_i`` stands
-for ``(Jh^-1 (edd + kd ed + kp e))_i``, the paper's substitute for the unknown estimation error.
+softmax of ``log z``, :func:`normalised_weights`): far from every center all ``z`` underflow to 0
+and the plain quotient is 0/0. The gradient update of eq. 29 (:func:`adapt`) is
+``ybar_i^l += alpha * w_i^l * s_i``, where ``s_i`` stands for ``(Jh^-1 (edd + kd ed + kp e))_i``,
+the paper's substitute for the unknown estimation error.
 
 Rule ``l`` (0 <= l < 2^k) takes set P for input j when bit ``k - 1 - j`` of l is 1, else N: rule 0
 is (N, N, N), rule 2^k - 1 is (P, P, P).
@@ -22,16 +25,54 @@ is (N, N, N), rule 2^k - 1 is (P, P, P).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+from numba import njit
+from pydantic import PositiveFloat, model_validator
 
 from voltarm.errors import ParameterError
+from voltarm.validation import StrictModel
 
 FloatArray = np.ndarray
 
 
+class MembershipSet(StrictModel):
+    """The two Gaussian sets of one input: N at ``-center``, P at ``+center``, width ``width``.
+
+    A bare number ``c`` means ``center = width = c``.
+    """
+
+    center: PositiveFloat
+    width: PositiveFloat
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_number(cls, data: Any) -> Any:
+        if isinstance(data, int | float) and not isinstance(data, bool):
+            return {"center": data, "width": data}
+        return data
+
+
+class Memberships(StrictModel):
+    """Membership sets of the three inputs (defaults of docs/controller.md, task-space units)."""
+
+    e: MembershipSet = MembershipSet(center=0.1, width=0.1)  # [m]
+    ed: MembershipSet = MembershipSet(center=0.5, width=0.5)  # [m/s]
+    edd: MembershipSet = MembershipSet(center=5.0, width=5.0)  # [m/s^2]
+
+
+def rule_table(k: int) -> FloatArray:
+    """``bits[l, j] = 1`` when rule l uses set P for input j, (2^k, k)."""
+    rules = np.arange(2**k)[:, None]
+    shifts = np.arange(k - 1, -1, -1)[None, :]
+    return ((rules >> shifts) & 1).astype(float)
+
+
 class AdaptiveFuzzyEstimator:
-    """A bank of n adaptive fuzzy systems with k inputs each, vectorised over motors and rules.
+    """A bank of n adaptive fuzzy systems with k inputs each: their sets, rule table and
+    consequents (the inference and the update are compiled: :func:`normalised_weights`,
+    :func:`centre_average`, :func:`adapt`).
 
     Args:
         n_outputs: Number of fuzzy systems (motors), n.
@@ -68,63 +109,86 @@ class AdaptiveFuzzyEstimator:
         self.centers = c
         self.widths = sigma
         self.alpha = float(alpha)
-        # bits[l, j] = 1 when rule l uses set P for input j.
-        rules = np.arange(self.n_rules)[:, None]
-        shifts = np.arange(self.k - 1, -1, -1)[None, :]
-        self.rule_bits = ((rules >> shifts) & 1).astype(float)
-        self._bits_t = np.ascontiguousarray(self.rule_bits.T)  # (k, rules)
+        self.rule_bits = rule_table(self.k)
         ybar0 = np.broadcast_to(
             np.asarray(initial_consequents, dtype=float), (self.n, self.n_rules)
         )
         self._ybar0 = ybar0.copy()
         self.ybar = self._ybar0.copy()
-        self._inv_sigma = 1.0 / sigma
 
     def reset(self) -> None:
         """Restore the initial consequents."""
         self.ybar[:] = self._ybar0
 
-    # --- inference ----------------------------------------------------------------------------
 
-    def log_memberships(self, u: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """``(log mu_N(u), log mu_P(u))``, each (n, k)."""
-        log_n = -(((u + self.centers) * self._inv_sigma) ** 2)
-        log_p = -(((u - self.centers) * self._inv_sigma) ** 2)
-        return log_n, log_p
+@njit(cache=True, error_model="numpy")
+def normalised_weights(
+    u: np.ndarray, centers: np.ndarray, inv_sigma: np.ndarray, bits: np.ndarray, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """``w^l = z^l / sum_l z^l`` of one fuzzy system with the three inputs ``u`` (eqs. 21, 24),
+    from ``log z^l`` less its largest value, into ``out`` (rules,).
 
-    def log_firing(self, u: FloatArray) -> FloatArray:
-        """``log z_i^l`` (eq. 24 in the log domain), (n, 2^k).
+    Args:
+        centers, inv_sigma: ``c_j`` and ``1 / sigma_j`` of the three inputs.
+        bits: The rule table transposed, (3, rules) (:func:`rule_table`).
+    """
+    base = 0.0
+    d0 = d1 = d2 = 0.0
+    for j in range(3):
+        ln = -(((u[j] + centers[j]) * inv_sigma[j]) ** 2)
+        lp = -(((u[j] - centers[j]) * inv_sigma[j]) ** 2)
+        base += ln
+        if j == 0:
+            d0 = lp - ln
+        elif j == 1:
+            d1 = lp - ln
+        else:
+            d2 = lp - ln
+    n_rules = bits.shape[1]
+    top = -np.inf
+    for rule in range(n_rules):
+        val = base + d0 * bits[0, rule] + d1 * bits[1, rule] + d2 * bits[2, rule]
+        out[rule] = val
+        top = max(top, val)
+    total = 0.0
+    for rule in range(n_rules):
+        out[rule] = np.exp(out[rule] - top)
+        total += out[rule]
+    for rule in range(n_rules):
+        out[rule] /= total
 
-        Args:
-            u: Inputs, (n, k).
-        """
-        log_n, log_p = self.log_memberships(u)
-        return log_n.sum(axis=1, keepdims=True) + (log_p - log_n) @ self._bits_t
 
-    def firing_strengths(self, u: FloatArray) -> FloatArray:
-        """``z_i^l`` (eq. 24), (n, 2^k). May underflow to 0 far from the centers."""
-        return np.exp(self.log_firing(u))
+@njit(cache=True, error_model="numpy")
+def centre_average(ybar: np.ndarray, w: np.ndarray) -> float:  # pragma: no cover - compiled
+    """``f = sum_l ybar^l w^l`` (eq. 23) of one fuzzy system."""
+    f = 0.0
+    for rule in range(w.shape[0]):
+        f += ybar[rule] * w[rule]
+    return f
 
-    def weights(self, u: FloatArray) -> FloatArray:
-        """Normalised strengths ``z / sum z`` from the log domain, (n, 2^k); rows sum to 1."""
-        lz = self.log_firing(u)
-        lz -= lz.max(axis=1, keepdims=True)
-        w = np.exp(lz)
-        w /= w.sum(axis=1, keepdims=True)
-        return w
 
-    def output(self, w: FloatArray) -> FloatArray:
-        """Center-average defuzzification (eq. 23) from normalised strengths, (n,)."""
-        return np.einsum("il,il->i", self.ybar, w)
+@njit(cache=True, error_model="numpy")
+def adapt(
+    ybar: np.ndarray, w: np.ndarray, s: np.ndarray, v: np.ndarray, alpha: float,
+    v_limit: np.ndarray, anti_windup: bool,
+) -> None:  # fmt: skip  # pragma: no cover - compiled
+    """Eq. 29 for every system i: ``ybar_i^l += alpha w_i^l s_i``, in place.
 
-    # --- adaptation ---------------------------------------------------------------------------
+    With ``anti_windup``, a system whose commanded voltage ``v_i`` is at or beyond its limit
+    and whose ``s_i`` would drive it further does not adapt (conditional integration), and every
+    consequent is kept within ``±v_limit_i`` (a projection).
 
-    def update(self, w: FloatArray, s: FloatArray) -> None:
-        """Gradient step of eq. 29: ``ybar_i^l += alpha * w_i^l * s_i``.
-
-        Args:
-            w: Normalised strengths at this tick, (n, 2^k) (from :meth:`weights`).
-            s: ``Jh^-1 (edd + kd ed + kp e)``, (n,).
-        """
-        if self.alpha != 0.0:
-            self.ybar += (self.alpha * s)[:, None] * w
+    Args:
+        ybar: The consequents, (n, rules). w: The tick's normalised strengths, (n, rules).
+        s: The adaptation signal, (n,). v: The tick's commanded voltage, (n,).
+    """
+    for i in range(w.shape[0]):
+        si = s[i]
+        if anti_windup:
+            vi = v[i]
+            if (vi >= v_limit[i] and si > 0.0) or (vi <= -v_limit[i] and si < 0.0):
+                si = 0.0  # conditional integration: no step into saturation
+        for rule in range(w.shape[1]):
+            ybar[i, rule] += alpha * si * w[i, rule]
+            if anti_windup:  # projection: a consequent beyond the amplifier is wind-up
+                ybar[i, rule] = min(max(ybar[i, rule], -v_limit[i]), v_limit[i])

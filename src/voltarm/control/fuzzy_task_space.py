@@ -6,71 +6,59 @@ At tick k, from the measured ``q, qd`` and the desired ``X_d, V_d, A_d`` at ``t 
     X_k = fk(q),   V_k = J(q) qd,   A_k = (V_k - V_{k-1}) / T   (A_0 = 0)
     e = X_d - X_k,   ed = V_d - V_k,   edd = A_d - A_k
     Jh = jacobian_scale * J(q)                                     (kinematic uncertainty)
-    s = Jh^-1 (edd + kd ed + kp e)
-    v = Jh^-1 (A_d + kd ed + kp e) + f(e, ed, edd)                 (eq. 16)
+    s = Sigma Jh^-1 (edd + kd ed + kp e)
+    v = Sigma Jh^-1 (A_d + kd ed + kp e) + f(e, ed, edd)           (eq. 16)
     ybar_i^l += alpha * w_i^l * s_i                                (eq. 29)
 
-``f`` is :class:`~voltarm.control.fuzzy.AdaptiveFuzzyEstimator`, one system per motor, whose
-premise is either the task-space components ``(e_i, ed_i, edd_i)`` (needs as many task coordinates
-as joints) or their joint-space projections ``Jh^-1 e``, ``Jh^-1 ed``, ``Jh^-1 edd``. The
-saturation of eq. 16 at ``±v_max`` is the amplifier's (:meth:`MotorBank.saturate`).
+``f`` is the estimator of :mod:`voltarm.control.fuzzy`, one system per motor, whose premise is
+either the task-space components ``(e_i, ed_i, edd_i)`` (needs as many task coordinates as
+joints) or their joint-space projections ``Jh^-1 e``, ``Jh^-1 ed``, ``Jh^-1 edd``. ``Sigma`` is
+the voltage scale (the identity in the paper's law; :mod:`voltarm.control.design`). The
+saturation of eq. 16 at ``±v_max`` is the amplifier's, in the plant: the controller returns the
+unsaturated ``v_cmd``.
 
 The task (:class:`~voltarm.robot.Task`) may have fewer or more coordinates m than the n joints:
 ``Jh^-1`` is then the damped least-squares inverse ``Jh^+`` (exact inverse for a square Jh by
 default), and a redundant arm may add a null-space posture term
-``(I - Jh^+ Jh) k_null (q_posture - q)`` [V] to the voltage.
+``Sigma (I - Jh^+ Jh) (k_null (q_posture - q) - d_null qd)`` [V] to the voltage.
 
-The law's one implementation is :func:`voltarm.kernels.fuzzy.fuzzy_law`, given the measured task
-errors and Jacobian; the compiled tick :func:`~voltarm.kernels.fuzzy.fuzzy_tick` measures them
-with :func:`voltarm.kernels.task.measure_task` (position and pose tasks), and for joints the
-kernels do not know :meth:`FuzzyTaskSpaceController.step` measures them with Pinocchio and calls
-the same law.
+The law's one implementation is :func:`fuzzy_law`, given the measured task errors and Jacobian;
+the compiled tick :func:`fuzzy_tick` measures them with
+:func:`voltarm.control.common.measure_into` (position and pose tasks), and for joints the kernels
+do not know :meth:`FuzzyTaskSpaceController.step` measures them with Pinocchio and calls the same
+law. ``premise``, ``inverse``, ``anti_windup`` and ``gains: auto`` are resolved once, by
+:meth:`FuzzyTaskSpaceParams.resolve` (the rule of ``gains: auto`` is :mod:`voltarm.control.design`).
 """
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 import numpy as np
-from pydantic import Field, PositiveFloat, model_validator
+from numba import njit
+from pydantic import Field, PositiveFloat
 
 from voltarm.actuators import MotorBank
-from voltarm.control.base import Controller, ControllerParams, register
-from voltarm.control.common import kernel_tree, task_kernel
-from voltarm.control.fuzzy import AdaptiveFuzzyEstimator
+from voltarm.control.base import ControllerParams, Resolved, register
+from voltarm.control.common import TaskController, TaskState, choose_inverse, measure_into
+from voltarm.control.fuzzy import (
+    AdaptiveFuzzyEstimator,
+    Memberships,
+    adapt,
+    centre_average,
+    normalised_weights,
+)
 from voltarm.errors import ConfigError
-from voltarm.kernels.fuzzy import FuzzyLog, FuzzyParams, FuzzyState, fuzzy_law_step, fuzzy_step
-from voltarm.kernels.loop import ControllerKernel
+from voltarm.kernels.dispatch import register_tick
 from voltarm.kernels.rigid_body import Tree
+from voltarm.kernels.task import TaskLaw, damped_apply, inverse_apply
 from voltarm.robot import Robot, Task
 from voltarm.validation import StrictModel
 
+if TYPE_CHECKING:
+    from voltarm.control.base import ControllerSetting
+
 FloatArray = np.ndarray
-
-
-class MembershipSet(StrictModel):
-    """The two Gaussian sets of one input: N at ``-center``, P at ``+center``, width ``width``.
-
-    A bare number ``c`` means ``center = width = c``.
-    """
-
-    center: PositiveFloat
-    width: PositiveFloat
-
-    @model_validator(mode="before")
-    @classmethod
-    def _from_number(cls, data: Any) -> Any:
-        if isinstance(data, int | float) and not isinstance(data, bool):
-            return {"center": data, "width": data}
-        return data
-
-
-class Memberships(StrictModel):
-    """Membership sets of the three inputs (defaults of docs/controller.md, task-space units)."""
-
-    e: MembershipSet = MembershipSet(center=0.1, width=0.1)  # [m]
-    ed: MembershipSet = MembershipSet(center=0.5, width=0.5)  # [m/s]
-    edd: MembershipSet = MembershipSet(center=5.0, width=5.0)  # [m/s^2]
 
 
 class NullSpace(StrictModel):
@@ -125,13 +113,6 @@ class FuzzyTaskSpaceParams(ControllerParams):
             command more than 27 V of their 40 V, so their records are the same either way).
     """
 
-    @property
-    def anti_windup_on(self) -> bool:
-        """``anti_windup`` resolved: ``auto`` is on with ``gains: auto``."""
-        if isinstance(self.anti_windup, bool):
-            return self.anti_windup
-        return self.gains == "auto"
-
     gains: Literal["manual", "auto"] = "manual"
     anti_windup: bool | Literal["auto"] = "auto"
     voltage_scale: PositiveFloat | list[PositiveFloat] | list[list[float]] | Literal["model"] = 1.0
@@ -146,10 +127,237 @@ class FuzzyTaskSpaceParams(ControllerParams):
     membership: Memberships = Memberships()
     initial_consequents: float = 0.0
 
+    def resolved_for(self, n: int, m: int) -> FuzzyTaskSpaceParams:
+        """These parameters with ``premise``, ``inverse`` and ``anti_windup`` chosen for n
+        joints and an m-coordinate task: ``premise: auto`` is task for a square task, else
+        joint; ``inverse: auto`` is :func:`~voltarm.control.common.choose_inverse`'s;
+        ``anti_windup: auto`` is on with ``gains: auto``. Resolved parameters come back as
+        they are.
+
+        Raises:
+            ConfigError: For ``premise: task`` or ``inverse: exact`` with a task that is not
+                square.
+        """
+        premise = self.premise
+        if premise == "auto":
+            premise = "task" if m == n else "joint"
+        if premise == "task" and m != n:
+            raise ConfigError(
+                f"controller.premise: 'task' needs as many task coordinates as joints "
+                f"({m} task, {n} joints); use premise: joint (or auto)"
+            )
+        inverse = choose_inverse(self.inverse, m, n, float(self.damping))
+        auto_on = self.gains == "auto"
+        anti_windup = self.anti_windup if isinstance(self.anti_windup, bool) else auto_on
+        if (premise, inverse, anti_windup) == (self.premise, self.inverse, self.anti_windup):
+            return self
+        update = {"premise": premise, "inverse": inverse, "anti_windup": anti_windup}
+        return self.model_copy(update=update)
+
+    def resolve(self, setting: ControllerSetting) -> Resolved:
+        """Every ``auto`` resolved once for the run: :meth:`resolved_for`, then the rule of
+        :mod:`voltarm.control.design` (``gains: auto``, ``voltage_scale: model`` at the
+        initial configuration, the premise sets and, for a redundant arm, a null-space posture
+        that keeps the joints inside their limits)."""
+        from voltarm.control.design import keep_null_space_inside, resolve_gains
+
+        params = self.resolved_for(setting.robot.nv, setting.task.m)
+        params, auto = resolve_gains(params, setting)
+        motion = None
+        if auto is not None and setting.task.m < setting.robot.nv:
+            params, auto, motion = keep_null_space_inside(params, auto, setting)
+        return Resolved(params, auto, motion)
+
+
+class FuzzyTaskSpaceKernelParams(NamedTuple):
+    """What :func:`fuzzy_tick` and :func:`fuzzy_law` take, constant over a run.
+
+    Attributes:
+        law: The task and the inverse of ``Jh = scale J``.
+        kp: Position gain [1/s^2]. kd: Velocity gain [1/s].
+        joint_premise: The fuzzy premise is ``Jh^-1 (e, ed, edd)`` (else ``(e, ed, edd)``).
+        centers: Membership centers of the three inputs, (3,). inv_sigma: Their inverse
+            widths, (3,). bits: Rule table, 1 where rule l uses the P set of input j, (3, rules).
+        alpha: Adaptation gain of eq. 29.
+        k_null: Null-space posture gain (0: off). d_null: Null-space damping gain.
+        vscale: The voltage scale ``Sigma`` [V s^2/rad] (the identity in the paper's law), (n, n).
+        v_limit: The amplifier's limits [V], (n,), for ``anti_windup``.
+        anti_windup: Whether the estimator stops adapting into saturation.
+    """
+
+    law: TaskLaw
+    kp: float
+    kd: float
+    joint_premise: bool
+    centers: np.ndarray
+    inv_sigma: np.ndarray
+    bits: np.ndarray
+    alpha: float
+    k_null: float
+    d_null: float
+    vscale: np.ndarray
+    v_limit: np.ndarray
+    anti_windup: bool
+
+
+class FuzzyTaskSpaceState(NamedTuple):
+    """What the controller carries from tick to tick (updated in place).
+
+    Attributes:
+        task: The task measurement's memory.
+        posture_pending: ``[1.0]`` while the null-space posture is still to take from q.
+        ybar: The consequents ``ybar_i^l`` [V], (n, rules).
+        q_null: The null-space posture, (n,) [rad].
+    """
+
+    task: TaskState
+    posture_pending: np.ndarray
+    ybar: np.ndarray
+    q_null: np.ndarray
+
+
+class FuzzyTaskSpaceLog(NamedTuple):
+    """The per-tick record; the tick writes row k of each array.
+
+    Attributes:
+        v_cmd: Commanded voltage [V], (N, n). X: Task position [m], (N, 3).
+        e, ed, edd: Task errors, (N, m). s: Sliding variable, (N, n).
+        f: Estimator output [V], (N, n). ybar: Consequents used at the tick [V], (N, n, rules).
+        sigma_min: Smallest singular value of the task Jacobian, (N,).
+    """
+
+    v_cmd: np.ndarray
+    X: np.ndarray
+    e: np.ndarray
+    ed: np.ndarray
+    edd: np.ndarray
+    s: np.ndarray
+    f: np.ndarray
+    ybar: np.ndarray
+    sigma_min: np.ndarray
+
+
+@njit(cache=True, error_model="numpy")
+def fuzzy_law(
+    k: int, x: np.ndarray, J: np.ndarray, A_d: np.ndarray, prm: FuzzyTaskSpaceKernelParams,
+    st: FuzzyTaskSpaceState, log: FuzzyTaskSpaceLog,
+) -> None:  # fmt: skip  # pragma: no cover - compiled
+    """The paper's law given tick k's measurement: the task errors in row k of ``log.e, ed,
+    edd``, the task Jacobian J (m, n, unscaled) at the measured ``x = [q, qd, ...]``, and the
+    desired acceleration ``A_d`` (row k). Writes ``v_cmd, s, f, ybar`` of row k and updates the
+    consequents (eq. 29, :func:`voltarm.control.fuzzy.adapt`); the first call takes the
+    null-space posture from q when it is pending."""
+    n = J.shape[1]
+    m = J.shape[0]
+    n_rhs = 5 if prm.joint_premise else 2
+    rows = prm.law.task.rows
+    m_lin = rows.shape[0]
+    Jh = np.empty((m, n))
+    rhs = np.empty((m, n_rhs))
+    kp, kd = prm.kp, prm.kd
+    for i in range(m):
+        for c in range(n):
+            Jh[i, c] = prm.law.scale * J[i, c]
+        e, ed, edd = log.e[k, i], log.ed[k, i], log.edd[k, i]
+        pd = kd * ed + kp * e
+        a_des = A_d[k, rows[i]] if i < m_lin else 0.0
+        rhs[i, 0] = a_des + pd
+        rhs[i, 1] = edd + pd
+        if prm.joint_premise:
+            rhs[i, 2] = e
+            rhs[i, 3] = ed
+            rhs[i, 4] = edd
+    if (prm.k_null > 0.0 or prm.d_null > 0.0) and st.posture_pending[0] > 0.5:
+        for i in range(n):  # a loop: a slice copy compiles numba's shape error
+            st.q_null[i] = x[i]
+        st.posture_pending[0] = 0.0
+    sol = inverse_apply(Jh, rhs, prm.law.exact, prm.law.damping)
+    weights = np.empty((n, prm.bits.shape[1]))
+    u = np.empty(3)
+    for i in range(n):
+        if prm.joint_premise:
+            u[0], u[1], u[2] = sol[i, 2], sol[i, 3], sol[i, 4]
+        else:
+            u[0], u[1], u[2] = log.e[k, i], log.ed[k, i], log.edd[k, i]
+        normalised_weights(u, prm.centers, prm.inv_sigma, prm.bits, weights[i])
+        f = centre_average(st.ybar[i], weights[i])
+        for rule in range(weights.shape[1]):
+            log.ybar[k, i, rule] = st.ybar[i, rule]
+        s = 0.0
+        u0 = 0.0
+        for c in range(n):
+            s += prm.vscale[i, c] * sol[c, 1]
+            u0 += prm.vscale[i, c] * sol[c, 0]
+        log.v_cmd[k, i] = u0 + f
+        log.s[k, i] = s
+        log.f[k, i] = f
+    if prm.k_null > 0.0 or prm.d_null > 0.0:
+        _add_null_space_term(k, x, Jh, prm, st, log)
+    if prm.alpha != 0.0:
+        adapt(st.ybar, weights, log.s[k], log.v_cmd[k], prm.alpha, prm.v_limit, prm.anti_windup)
+
+
+@njit(cache=True, error_model="numpy")
+def _add_null_space_term(
+    k: int, x: np.ndarray, Jh: np.ndarray, prm: FuzzyTaskSpaceKernelParams,
+    st: FuzzyTaskSpaceState, log: FuzzyTaskSpaceLog,
+) -> None:  # fmt: skip  # pragma: no cover - compiled
+    """``v_cmd[k] += Sigma (I - Jh^+ Jh) (k_null (q_null - q) - d_null qd)``."""
+    n = Jh.shape[1]
+    P = damped_apply(Jh, Jh, prm.law.damping)
+    posture = np.empty(n)
+    for i in range(n):
+        acc = 0.0
+        for c in range(n):
+            nk = (1.0 if i == c else 0.0) - P[i, c]
+            acc += nk * prm.k_null * (st.q_null[c] - x[c]) - nk * prm.d_null * x[n + c]
+        posture[i] = acc
+    for i in range(n):
+        acc = 0.0
+        for c in range(n):
+            acc += prm.vscale[i, c] * posture[c]
+        log.v_cmd[k, i] += acc
+
+
+@njit(cache=True, error_model="numpy")
+def fuzzy_tick(
+    k: int, x: np.ndarray, X_d: np.ndarray, V_d: np.ndarray, A_d: np.ndarray, tree: Tree,
+    prm: FuzzyTaskSpaceKernelParams, st: FuzzyTaskSpaceState, log: FuzzyTaskSpaceLog,
+) -> None:  # fmt: skip  # pragma: no cover - compiled
+    """Tick k: the task measurement into row k of ``log``, then :func:`fuzzy_law` (eq. 16 with
+    the estimator, then the update of eq. 29)."""
+    J, _, _ = measure_into(k, x, X_d, V_d, A_d, tree, prm.law, st.task, log)
+    fuzzy_law(k, x, J, A_d, prm, st, log)
+
+
+register_tick(FuzzyTaskSpaceKernelParams, fuzzy_tick)
+
+
+@njit(cache=True, error_model="numpy")
+def fuzzy_step(
+    x: np.ndarray, path: np.ndarray, tree: tuple, prm: tuple, st: tuple, log: tuple
+) -> None:  # pragma: no cover - compiled
+    """:func:`fuzzy_tick` at row 0, for a call from Python: the named tuples come as
+    plain tuples (cheaper to pass) and ``path`` stacks ``X_d, V_d, A_d`` as (3, 1, 3)."""
+    fuzzy_tick(0, x, path[0], path[1], path[2], Tree(*tree), FuzzyTaskSpaceKernelParams(*prm),
+               FuzzyTaskSpaceState(*st), FuzzyTaskSpaceLog(*log))  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def fuzzy_law_step(
+    x: np.ndarray, J: np.ndarray, path: np.ndarray, prm: tuple, st: tuple, log: tuple
+) -> None:  # pragma: no cover - compiled
+    """:func:`fuzzy_law` at row 0, for a call from Python with a measurement from elsewhere
+    (Pinocchio, for joints the kernels do not know); the named tuples as plain tuples."""
+    fuzzy_law(0, x, J, path[2], FuzzyTaskSpaceKernelParams(*prm), FuzzyTaskSpaceState(*st),
+              FuzzyTaskSpaceLog(*log))  # fmt: skip
+
 
 @register("fuzzy_task_space", FuzzyTaskSpaceParams)
-class FuzzyTaskSpaceController(Controller):
+class FuzzyTaskSpaceController(TaskController):
     """Model-free task-space voltage control with an adaptive fuzzy estimator (eqs. 16, 29)."""
+
+    params: FuzzyTaskSpaceParams
 
     def __init__(
         self,
@@ -160,33 +368,10 @@ class FuzzyTaskSpaceController(Controller):
         task: Task | None = None,
         compiled: bool = True,
     ) -> None:
-        super().__init__(robot, motors, sampling_period)
-        self.params = params
-        self.task = task if task is not None else Task(robot)
+        task = task if task is not None else Task(robot)
         n = robot.nv
-        m = self.task.m
-        self.n, self.m = n, m
-        premise = params.premise
-        if premise == "auto":
-            premise = "task" if m == n else "joint"
-        if premise == "task" and m != n:
-            raise ConfigError(
-                f"controller.premise: 'task' needs as many task coordinates as joints "
-                f"({m} task, {n} joints); use premise: joint (or auto)"
-            )
-        inverse = params.inverse
-        if inverse == "auto":
-            inverse = "exact" if m == n and params.damping == 0.0 else "dls"
-        if inverse == "exact" and m != n:
-            raise ConfigError(
-                f"controller.inverse: 'exact' needs a square Jacobian ({m} task, {n} joints); "
-                "use inverse: dls (or auto)"
-            )
-        self.premise = premise
-        self.inverse = inverse
+        params = params.resolved_for(n, task.m)
         ns = params.null_space
-        self._k_null = float(ns.gain)
-        self._d_null = float(ns.damping)
         if ns.posture is not None and len(ns.posture) != n:
             raise ConfigError(
                 f"controller.null_space.posture: {len(ns.posture)} values for {n} joints"
@@ -201,132 +386,79 @@ class FuzzyTaskSpaceController(Controller):
             alpha=params.alpha,
             initial_consequents=params.initial_consequents,
         )
-        self._joint_premise = premise == "joint"
-        # One tick's record; the telemetry is a view of its row 0 (the voltage is the output).
-        self._log1 = self._new_log(1)
-        self.telemetry = {
-            name: arr.reshape(arr.shape[1:])
-            for name, arr in self._log1._asdict().items()
-            if name != "v_cmd"
-        }
-        self._x1 = np.zeros(2 * n)  # the tick's inputs from step()
-        self._path1 = np.zeros((3, 1, 3))
-        self._params = self._kernel_params()
-        #: The kinematics of the compiled tick (None: measured with Pinocchio, for joints the
-        #: kernels do not know, or ``compiled=False``).
-        self._tree: Tree | None = kernel_tree(robot) if compiled else None
-        self.reset()
+        super().__init__(robot, motors, sampling_period, params, task, compiled)
+        parts = (self._kernel_params, self._kernel_state, self._log1)
+        self._law_tuples = tuple(map(tuple, parts))
+        if self._tree is not None:
+            self._tuples = tuple(map(tuple, (self._tree, *parts)))
 
-    def _new_log(self, ticks: int) -> FuzzyLog:
-        n, m = self.n, self.m
-        return FuzzyLog(
-            np.zeros((ticks, n)), np.zeros((ticks, 3)), np.zeros((ticks, m)),
-            np.zeros((ticks, m)), np.zeros((ticks, m)), np.zeros((ticks, n)),
-            np.zeros((ticks, n)), np.zeros((ticks, *self.estimator.ybar.shape)), np.zeros(ticks),
-        )  # fmt: skip
+    @property
+    def premise(self) -> str:
+        """The fuzzy inputs: ``task`` or ``joint`` (resolved)."""
+        return self.params.premise
 
-    def _kernel_params(self) -> FuzzyParams:
-        """Parameters of :func:`voltarm.kernels.fuzzy.fuzzy_tick` and
-        :func:`~voltarm.kernels.fuzzy.fuzzy_law`."""
-        p = self.params
-        est = self.estimator
-        return FuzzyParams(
-            task=task_kernel(self.task, self.T),
-            kp=float(p.kp),
-            kd=float(p.kd),
-            scale=float(p.jacobian_scale),
-            exact=self.inverse == "exact",
-            damping=float(p.damping),
-            joint_premise=self._joint_premise,
-            centers=np.array(est.centers, dtype=float),
-            inv_sigma=1.0 / np.asarray(est.widths, dtype=float),
-            bits=np.ascontiguousarray(est.rule_bits.T, dtype=float),
-            alpha=float(est.alpha),
-            k_null=self._k_null,
-            d_null=self._d_null,
-            vscale=self.voltage_scale.copy(),
-            v_limit=np.array(self.motors.v_max, dtype=float),
-            anti_windup=bool(p.anti_windup_on),
-        )
+    @property
+    def inverse(self) -> str:
+        """The inverse of Jh: ``exact`` or ``dls`` (resolved)."""
+        return self.params.inverse
 
     def _resolve_scale(self, value: Any, robot: Robot, motors: MotorBank) -> FloatArray:
         """The voltage scale ``Sigma`` as an n x n matrix [V s^2/rad or V s^2/m] (``"model"``
         at the posture, else at the neutral configuration; an experiment resolves it at the
         initial configuration before)."""
-        from voltarm.control.design import voltage_scale_matrix
+        from voltarm.control.design.voltage_scale import voltage_scale_matrix
 
         q_ref = self._posture if self._posture is not None else robot.neutral()
         return voltage_scale_matrix(value, robot, motors, q_ref)
 
-    @property
-    def compiled(self) -> bool:
-        """Whether the whole tick (kinematics too) runs in the compiled kernel; else the
-        kinematics come from Pinocchio and the law is the same compiled
-        :func:`~voltarm.kernels.fuzzy.fuzzy_law`."""
-        return self._tree is not None
+    def _kernel(self) -> tuple[FuzzyTaskSpaceKernelParams, FuzzyTaskSpaceState]:
+        """Parameters and state of :func:`fuzzy_tick` and :func:`fuzzy_law`."""
+        p, est, n = self.params, self.estimator, self.n
+        prm = FuzzyTaskSpaceKernelParams(
+            law=self._law(),
+            kp=float(p.kp),
+            kd=float(p.kd),
+            joint_premise=p.premise == "joint",
+            centers=np.array(est.centers, dtype=float),
+            inv_sigma=1.0 / np.asarray(est.widths, dtype=float),
+            bits=np.ascontiguousarray(est.rule_bits.T, dtype=float),
+            alpha=float(est.alpha),
+            k_null=float(p.null_space.gain),
+            d_null=float(p.null_space.damping),
+            vscale=self.voltage_scale.copy(),
+            v_limit=np.array(self.motors.v_max, dtype=float),
+            anti_windup=bool(p.anti_windup),
+        )
+        state = FuzzyTaskSpaceState(self._task_state, np.ones(1), est.ybar, np.zeros(n))
+        return prm, state
+
+    def _record_shapes(self) -> dict[str, tuple[int, ...]]:
+        n, m = self.n, self.m
+        return {
+            "v_cmd": (n,), "X": (3,), "e": (m,), "ed": (m,), "edd": (m,), "s": (n,), "f": (n,),
+            "ybar": (n, self.estimator.n_rules), "sigma_min": (),
+        }  # fmt: skip
+
+    def _log(self, arrays: dict[str, FloatArray]) -> FuzzyTaskSpaceLog:
+        return FuzzyTaskSpaceLog(**{name: arrays[name] for name in FuzzyTaskSpaceLog._fields})
 
     def reset(self) -> None:
-        """Zero the previous task velocity and restore ``ybar(0)``."""
+        """Zero the previous task velocity, restore ``ybar(0)`` and the posture."""
+        super().reset()
         self.estimator.reset()
-        self._state = FuzzyState(
-            flags=np.array([1.0, 1.0 if self._posture is None else 0.0]),
-            v_prev=np.zeros(self.m),
-            ybar=self.estimator.ybar,
-            q_null=np.zeros(self.n) if self._posture is None else self._posture.copy(),
-        )
-        self._params.task.R_desired[:] = self.task.R_desired
-        parts = (self._params, self._state, self._log1)
-        self._law_tuples = tuple(map(tuple, parts))
-        if self._tree is not None:
-            self._tuples = tuple(map(tuple, (self._tree, *parts)))
+        st = self._kernel_state
+        st.posture_pending[0] = 1.0 if self._posture is None else 0.0
+        st.q_null[:] = 0.0 if self._posture is None else self._posture
 
-    def compiled_tick(self, record: dict[str, FloatArray]) -> ControllerKernel | None:
-        """The compiled tick, writing into the run's record (``v_cmd`` and the telemetry)."""
-        if self._tree is None:
-            return None
-        log = FuzzyLog(**{name: record[name] for name in FuzzyLog._fields})
-        return ControllerKernel(self._tree, self._params, self._state, log, None)
-
-    def step(
-        self,
-        t: float,
-        q: FloatArray,
-        qd: FloatArray,
-        x_d: FloatArray,
-        v_d: FloatArray,
-        a_d: FloatArray,
-    ) -> FloatArray:
-        """Eq. 16 with the estimator, then the update of eq. 29 (see the module docstring):
-        the compiled tick, or Pinocchio's kinematics and the compiled law."""
-        if self._tree is not None:
-            return self._compiled_step(q, qd, x_d, v_d, a_d)
-        st, log, n = self._state, self._log1, self.n
-        X, R, J = self.task.kinematics(q)
-        V = J @ qd
-        first = bool(st.flags[0] > 0.5)
-        A = np.zeros(self.m) if first else (V - st.v_prev) / self.T
-        st.v_prev[:] = V
-        e, ed, edd = self.task.errors(X, R, V, A, x_d, v_d, a_d)
-        log.X[0], log.e[0], log.ed[0], log.edd[0] = X, e, ed, edd
-        log.sigma_min[0] = np.linalg.svd(J, compute_uv=False)[-1]
-        x, path = self._x1, self._path1
-        x[:n] = q
-        x[n:] = qd
-        path[2, 0] = a_d
-        law: Any = fuzzy_law_step
-        law(x, np.ascontiguousarray(J), path, first, *self._law_tuples)
-        return log.v_cmd[0].copy()
-
-    def _compiled_step(
-        self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray, a_d: FloatArray
-    ) -> FloatArray:
-        n = self.n
-        x, path = self._x1, self._path1
-        x[:n] = q
-        x[n:] = qd
-        path[0, 0] = x_d
-        path[1, 0] = v_d
-        path[2, 0] = a_d
+    def _python_tick(self, x: FloatArray, path: FloatArray) -> None:
         step: Any = fuzzy_step
         step(x, path, *self._tuples)
-        return self._log1.v_cmd[0].copy()
+
+    def _measured_law(
+        self, x: FloatArray, J: FloatArray, A: FloatArray, x_d: FloatArray, v_d: FloatArray,
+        a_d: FloatArray,
+    ) -> None:  # fmt: skip
+        path = self._path1
+        path[2, 0] = a_d
+        law: Any = fuzzy_law_step
+        law(x, J, path, *self._law_tuples)

@@ -1,4 +1,5 @@
-"""Compiled kernels of the hot paths (numba).
+"""Compiled kernels of the hot paths (numba), and the cache of all of voltarm's compiled code
+(these modules and the controllers' laws in :mod:`voltarm.control`).
 
 Numba caches the compiled kernels on disk (``cache=True``). By default it writes the cache into
 ``__pycache__`` beside the sources, which fails in a read-only install and mixes build products
@@ -15,25 +16,36 @@ from __future__ import annotations
 import os
 
 
+def compiled_folders() -> tuple[str, ...]:
+    """The folders whose modules hold voltarm's compiled code: ``voltarm/kernels`` and
+    ``voltarm/control`` (each controller's law lives in its module)."""
+    folder = os.path.dirname(os.path.abspath(__file__))
+    return folder, os.path.join(os.path.dirname(folder), "control")
+
+
 def _sources_digest() -> str:
-    """A hash of the kernels' source files.
+    """A hash of the source files of voltarm's compiled code (:func:`compiled_folders`).
 
     Numba invalidates a cached kernel when its own file changes, not when a kernel it calls
     (in another file) does: ``closed_loop`` in ``loop.py`` would keep the code of an edited
-    ``rigid_body.py``. A cache folder per version of the kernels' sources avoids that; the
-    status codes the kernels compile in (``voltarm/status.py``) count as a source too.
+    ``rigid_body.py`` or of a controller's law. A cache folder per version of those sources
+    avoids that; the status codes the kernels compile in (``voltarm/status.py``) count as a
+    source too.
     """
     import hashlib
 
     digest = hashlib.sha256()
-    folder = os.path.dirname(os.path.abspath(__file__))
     files = [
-        os.path.join(folder, name) for name in sorted(os.listdir(folder)) if name.endswith(".py")
+        os.path.join(folder, name)
+        for folder in compiled_folders()
+        for name in sorted(os.listdir(folder))
+        if name.endswith(".py")
     ]
-    files.append(os.path.join(os.path.dirname(folder), "status.py"))
+    package = os.path.dirname(compiled_folders()[0])
+    files.append(os.path.join(package, "status.py"))
     for path in files:
         with open(path, "rb") as fh:
-            digest.update(os.path.basename(path).encode() + b"\0" + fh.read())
+            digest.update(os.path.relpath(path, package).encode() + b"\0" + fh.read())
     return digest.hexdigest()[:16]
 
 
@@ -58,7 +70,7 @@ def cache_dir() -> str:
 def _install() -> None:
     from voltarm.numba_cache import install
 
-    install(cache_dir(), os.path.dirname(os.path.abspath(__file__)))
+    install(cache_dir(), *compiled_folders())
 
 
 _install()

@@ -15,7 +15,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
-from voltarm.kernels.laws import controller_tick
+from voltarm.kernels.dispatch import controller_tick
 from voltarm.kernels.rigid_body import (
     Drive,
     Tree,
@@ -39,7 +39,7 @@ SINGULAR = 4
 class ControllerKernel(NamedTuple):
     """A compiled controller: its kinematic model, parameters, state, record and sensor.
 
-    The type of ``params`` picks the law (:func:`voltarm.kernels.laws.controller_tick`); the
+    The type of ``params`` picks the law (:func:`voltarm.kernels.dispatch.controller_tick`); the
     record has at least ``v_cmd`` (N, n) and ``sigma_min`` (N,). ``sensor`` None: the ideal
     sensor (the loop is then compiled without the sensor's code).
     """

@@ -1,7 +1,15 @@
-"""The task measurement every compiled task-space law shares (numba): tool kinematics, the task
-Jacobian, the measured task velocity and acceleration, and the task errors of
-:mod:`voltarm.robot.task` (position tasks on any subset of x, y, z; pose tasks with the
-orientation error ``log3(R_d R^T)``, computed as Pinocchio's ``log3``)."""
+"""What every compiled task-space law shares (numba): the task and its measurement, and the
+linear algebra of the laws.
+
+- :func:`measure_task`: tool kinematics, the task Jacobian, the measured task velocity and
+  acceleration, and the task errors of :mod:`voltarm.robot.task` (position tasks on any subset
+  of x, y, z; pose tasks with the orientation error ``log3(R_d R^T)``, computed as Pinocchio's
+  :func:`log3`); :func:`task_signals` over a whole record.
+- :class:`TaskLaw`: the task and how a law inverts its Jacobian ``Jh = scale J``:
+  :func:`inverse_apply` (the exact inverse by :func:`solve`, or the damped least squares
+  :func:`damped_apply`, ``Jh^+ = Jh^T (Jh Jh^T + lambda^2 I)^-1``, or ``(Jh^T Jh + lambda^2
+  I)^-1 Jh^T`` for a tall Jh), and :func:`smallest_singular_value` for the singularity monitor.
+"""
 
 from __future__ import annotations
 
@@ -37,6 +45,22 @@ class TaskKernel(NamedTuple):
     frame_pos: np.ndarray
     R_desired: np.ndarray
     T: float
+
+
+class TaskLaw(NamedTuple):
+    """The task of a task-space law and the inverse of its Jacobian.
+
+    Attributes:
+        task: The task (:class:`TaskKernel`).
+        scale: ``jacobian_scale`` (the law inverts ``Jh = scale J``).
+        exact: Exact inverse of a square Jh (else damped least squares).
+        damping: lambda of the damped least-squares inverse.
+    """
+
+    task: TaskKernel
+    scale: float
+    exact: bool
+    damping: float
 
 
 @njit(cache=True, error_model="numpy")
@@ -176,3 +200,158 @@ def task_signals(
                           ed[j], edd[j], A)  # fmt: skip
         for a in range(3):
             X[j, a] = pf[a]
+
+
+@njit(cache=True, error_model="numpy")
+def solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """``A^-1 B`` by Gaussian elimination with partial pivoting (small square A)."""
+    n = A.shape[0]
+    M = A.copy()
+    X = B.copy()
+    k_cols = X.shape[1]
+    for col in range(n):
+        piv = col
+        best = abs(M[col, col])
+        for r in range(col + 1, n):
+            if abs(M[r, col]) > best:
+                best = abs(M[r, col])
+                piv = r
+        if piv != col:
+            for c in range(n):
+                M[col, c], M[piv, c] = M[piv, c], M[col, c]
+            for c in range(k_cols):
+                X[col, c], X[piv, c] = X[piv, c], X[col, c]
+        d = M[col, col]
+        for r in range(col + 1, n):
+            f = M[r, col] / d
+            if f != 0.0:
+                for c in range(col, n):
+                    M[r, c] -= f * M[col, c]
+                for c in range(k_cols):
+                    X[r, c] -= f * X[col, c]
+    for col in range(n - 1, -1, -1):
+        d = M[col, col]
+        for c in range(k_cols):
+            acc = X[col, c]
+            for k in range(col + 1, n):
+                acc -= M[col, k] * X[k, c]
+            X[col, c] = acc / d
+    return X
+
+
+@njit(cache=True, error_model="numpy")
+def gram(A: np.ndarray, rows: bool, damping2: float) -> np.ndarray:  # pragma: no cover
+    """``A A^T + damping2 I`` (rows) or ``A^T A + damping2 I``, with plain loops."""
+    m, n = A.shape
+    k = m if rows else n
+    G = np.empty((k, k))
+    for i in range(k):
+        for j in range(i, k):
+            acc = 0.0
+            if rows:
+                for c in range(n):
+                    acc += A[i, c] * A[j, c]
+            else:
+                for r in range(m):
+                    acc += A[r, i] * A[r, j]
+            G[i, j] = acc
+            G[j, i] = acc
+        G[i, i] += damping2
+    return G
+
+
+@njit(cache=True, error_model="numpy")
+def transpose_apply(A: np.ndarray, B: np.ndarray) -> np.ndarray:  # pragma: no cover
+    """``A^T B`` with plain loops."""
+    m, n = A.shape
+    k = B.shape[1]
+    C = np.zeros((n, k))
+    for r in range(m):
+        for i in range(n):
+            a = A[r, i]
+            for j in range(k):
+                C[i, j] += a * B[r, j]
+    return C
+
+
+@njit(cache=True, error_model="numpy")
+def inverse_apply(
+    Jh: np.ndarray, rhs: np.ndarray, exact: bool, damping: float
+) -> np.ndarray:  # pragma: no cover - compiled
+    """``Jh^-1 rhs`` (exact) or the damped least-squares ``Jh^+ rhs``."""
+    if exact:
+        return solve(Jh, rhs)
+    return damped_apply(Jh, rhs, damping)
+
+
+# A kernel called from another kernel with a constant argument (``True``, ``0``) is compiled
+# once per constant (numba types it as a literal): the calls below pass variables, not
+# constants, so that each kernel is compiled once (it saves about a second of the first run).
+@njit(cache=True, error_model="numpy")
+def damped_apply(
+    Jh: np.ndarray, rhs: np.ndarray, damping: float
+) -> np.ndarray:  # pragma: no cover - compiled
+    """The damped least-squares ``Jh^+ rhs``."""
+    m, n = Jh.shape
+    lam2 = damping * damping
+    rows = m <= n  # a variable, not a literal: one compilation of gram
+    if rows:
+        return transpose_apply(Jh, solve(gram(Jh, rows, lam2), rhs))
+    return solve(gram(Jh, rows, lam2), transpose_apply(Jh, rhs))
+
+
+@njit(cache=True, error_model="numpy")
+def smallest_singular_value(J: np.ndarray) -> float:  # pragma: no cover - compiled
+    """The smallest of the ``min(m, n)`` singular values of J, by one-sided Jacobi.
+
+    The rows (or, for a tall J, the columns) are rotated in pairs until they are orthogonal
+    (Hestenes); the singular values are then their norms, to full relative accuracy. For the
+    small Jacobians here this costs a fraction of LAPACK's SVD called from compiled code.
+    """
+    m, n = J.shape
+    k, length = (m, n) if m <= n else (n, m)
+    A = np.empty((k, length))
+    for i in range(k):
+        for c in range(length):
+            A[i, c] = J[i, c] if m <= n else J[c, i]
+    for _ in range(60):
+        rotated = False
+        for p in range(k - 1):
+            for q in range(p + 1, k):
+                alpha = 0.0
+                beta = 0.0
+                gamma = 0.0
+                for c in range(length):
+                    alpha += A[p, c] * A[p, c]
+                    beta += A[q, c] * A[q, c]
+                    gamma += A[p, c] * A[q, c]
+                if gamma == 0.0 or abs(gamma) <= 1e-15 * np.sqrt(alpha * beta):
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)
+                t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
+                cs = 1.0 / np.sqrt(1.0 + t * t)
+                sn = cs * t
+                for c in range(length):
+                    ap = A[p, c]
+                    A[p, c] = cs * ap - sn * A[q, c]
+                    A[q, c] = sn * ap + cs * A[q, c]
+        if not rotated:
+            break
+    smallest = np.inf
+    for i in range(k):
+        norm2 = 0.0
+        for c in range(length):
+            norm2 += A[i, c] * A[i, c]
+        smallest = min(smallest, norm2)
+    return np.sqrt(smallest)
+
+
+@njit(cache=True, error_model="numpy")
+def scaled(J: np.ndarray, scale: float) -> np.ndarray:  # pragma: no cover - compiled
+    """``scale J``, a new array."""
+    Jh = np.empty_like(J)
+    for i in range(J.shape[0]):
+        for c in range(J.shape[1]):
+            Jh[i, c] = scale * J[i, c]
+    return Jh

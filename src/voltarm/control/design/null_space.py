@@ -18,11 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from voltarm.actuators import MotorBank
 from voltarm.analysis.loop_model import LoopGains
 from voltarm.analysis.posture import LIMIT_MARGIN, PostureCheck, ideal_motion
-from voltarm.control.design import AutoGains
-from voltarm.robot import Robot, Task
+from voltarm.control.base import ControllerSetting
+from voltarm.control.design.bandwidth import AutoGains
 
 FloatArray = np.ndarray
 
@@ -31,25 +30,14 @@ STIFFEN_STEPS = 3
 
 
 def keep_null_space_inside(
-    params: Any,
-    auto: AutoGains,
-    robot: Robot,
-    motors: MotorBank,
-    task: Task,
-    trajectory: Any,
-    sampling_period: float,
-    q0: FloatArray,
-    duration: float,
-    delay: int = 0,
+    params: Any, auto: AutoGains, setting: ControllerSetting
 ) -> tuple[Any, AutoGains, PostureCheck]:
     """Stiffen the rule's null-space posture until the ideal closed loop keeps every joint at
     least ``2 LIMIT_MARGIN`` of its range from its limits (or the loop would no longer decay).
 
     Args:
         params: The resolved parameters (``gains: auto``). auto: What the rule chose.
-        robot, motors, task, trajectory: The nominal model and the path.
-        sampling_period: T [s]. q0: The initial configuration. duration: [s].
-        delay: The sensor's delay [ticks].
+        setting: The run (the nominal model, the path, its duration, the sensor's delay).
 
     Returns:
         The parameters, the choice (its rule says what was changed), and the ideal closed
@@ -58,17 +46,19 @@ def keep_null_space_inside(
     """
     from voltarm.analysis.stability import check_at
 
+    robot, motors, task, q0 = setting.robot, setting.motors, setting.task, setting.q0
+    trajectory, duration, T = setting.trajectory, setting.duration, setting.sampling_period
     ns = params.null_space
     fixed = "null_space" in params.model_fields_set and bool(
         ns.model_fields_set & {"gain", "damping"}
     )
-    gains = LoopGains.of_params(params, robot.nv, task.m, delay)
+    gains = LoopGains.of_params(params, robot.nv, task.m, setting.delay)
     posture = None if ns.posture is None else np.asarray(ns.posture, dtype=float)
     motion = ideal_motion(robot, motors, task, trajectory, gains, q0, duration, posture)
     steps = 0
     while not fixed and motion.margin < 2.0 * LIMIT_MARGIN and steps < STIFFEN_STEPS:
         trial = gains.replace(k_null=4.0 * gains.k_null, d_null=2.0 * gains.d_null)
-        check = check_at(robot, motors, task, sampling_period, q0, trial)
+        check = check_at(robot, motors, task, T, q0, trial)
         if max(check.rho_frozen, check.rho) >= 1.0:
             break
         new = ideal_motion(robot, motors, task, trajectory, trial, q0, duration, posture)
