@@ -457,6 +457,26 @@ def test_explicit_gains_are_kept_by_auto() -> None:
     np.testing.assert_allclose(sigma, model_voltage_scale(exp.robot, exp.motors, q0))
 
 
+def test_auto_stiffens_the_null_space_near_a_limit_and_keeps_a_posture_the_config_sets() -> None:
+    # the Panda's last joint started 0.2 rad from its limit, a 3-tick sensor delay (rule 5)
+    near = ["robot.initial.q=[0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 2.7]",
+            "uncertainty.sensor.delay_ticks=3", "duration=2"]  # fmt: skip
+    exp = Experiment.build(load_config(CONFIGS / "panda_circle.yaml", near))
+    assert exp.auto is not None and exp.null_space_motion is not None
+    start = (exp.auto.kd / 5.0) ** 2  # the rule's posture before it is stiffened
+    steps = round(math.log(exp.auto.k_null / start, 4))
+    assert steps >= 1 and exp.auto.k_null == pytest.approx(start * 4**steps)
+    assert exp.auto.d_null == pytest.approx(2.0 * exp.auto.kd / 5.0 * 2**steps)
+    assert f"stiffened {4**steps} times" in exp.auto.rule
+    assert exp.controller_params.null_space.gain == exp.auto.k_null
+    # the same posture set by the config is kept, and comes closer to the limit
+    null = f"controller.null_space={{gain: {start!r}, damping: {2.0 * exp.auto.kd / 5.0!r}}}"
+    kept = Experiment.build(load_config(CONFIGS / "panda_circle.yaml", [*near, null]))
+    assert kept.auto is not None and kept.null_space_motion is not None
+    assert "stiffened" not in kept.auto.rule and kept.auto.k_null == pytest.approx(start)
+    assert kept.null_space_motion.margin < exp.null_space_motion.margin
+
+
 def test_ready_is_dexterous_inside_the_limits_and_the_path_is_reachable(
     arm_files: dict[str, Path],
 ) -> None:

@@ -161,11 +161,14 @@ class FuzzyTaskSpaceParams(ControllerParams):
         that keeps the joints inside their limits)."""
         from voltarm.control.design import keep_null_space_inside, resolve_gains
 
+        set_null = "null_space" in self.model_fields_set and bool(
+            self.null_space.model_fields_set & {"gain", "damping"}
+        )
         params = self.resolved_for(setting.robot.nv, setting.task.m)
         params, auto = resolve_gains(params, setting)
         motion = None
         if auto is not None and setting.task.m < setting.robot.nv:
-            params, auto, motion = keep_null_space_inside(params, auto, setting)
+            params, auto, motion = keep_null_space_inside(params, auto, setting, set_null)
         return Resolved(params, auto, motion)
 
 

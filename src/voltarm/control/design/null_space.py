@@ -30,7 +30,7 @@ STIFFEN_STEPS = 3
 
 
 def keep_null_space_inside(
-    params: Any, auto: AutoGains, setting: ControllerSetting
+    params: Any, auto: AutoGains, setting: ControllerSetting, fixed: bool = False
 ) -> tuple[Any, AutoGains, PostureCheck]:
     """Stiffen the rule's null-space posture until the ideal closed loop keeps every joint at
     least ``2 LIMIT_MARGIN`` of its range from its limits (or the loop would no longer decay).
@@ -38,6 +38,7 @@ def keep_null_space_inside(
     Args:
         params: The resolved parameters (``gains: auto``). auto: What the rule chose.
         setting: The run (the nominal model, the path, its duration, the sensor's delay).
+        fixed: The configuration sets the null-space gain or damping: they are kept.
 
     Returns:
         The parameters, the choice (its rule says what was changed), and the ideal closed
@@ -49,9 +50,6 @@ def keep_null_space_inside(
     robot, motors, task, q0 = setting.robot, setting.motors, setting.task, setting.q0
     trajectory, duration, T = setting.trajectory, setting.duration, setting.sampling_period
     ns = params.null_space
-    fixed = "null_space" in params.model_fields_set and bool(
-        ns.model_fields_set & {"gain", "damping"}
-    )
     gains = LoopGains.of_params(params, robot.nv, task.m, setting.delay)
     posture = None if ns.posture is None else np.asarray(ns.posture, dtype=float)
     motion = ideal_motion(robot, motors, task, trajectory, gains, q0, duration, posture)
