@@ -2,7 +2,7 @@
 
 A controller runs at the ticks ``t = k T`` (the loop owns time and calls :meth:`Controller.step`
 once per tick, starting at ``t = 0``). It returns the commanded motor voltages; the amplifier of
-the motor bank saturates them at ``±v_max`` (the ``sat`` of eq. 16). What a controller wants to
+the plant saturates them at ``±v_max`` (the ``sat`` of eq. 16). What a controller wants to
 have recorded it publishes in :attr:`Controller.telemetry`, arrays it overwrites at every tick.
 
 A new controller is one new file in ``voltarm.control`` whose class is decorated with
