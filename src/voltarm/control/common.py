@@ -72,7 +72,9 @@ class TaskLog(NamedTuple):
     extra: np.ndarray
 
 
-@njit(cache=True, error_model="numpy")
+# Inlined into each tick (numba IR) rather than compiled once per record type: each record
+# type (the baselines', the paper's controller's) would compile it apart, about 1 s each.
+@njit(cache=True, error_model="numpy", inline="always")
 def measure_into(
     k: int, x: np.ndarray, X_d: np.ndarray, V_d: np.ndarray, A_d: np.ndarray, tree: Tree,
     law: TaskLaw, st: TaskState, log: Any,

@@ -295,31 +295,22 @@ def fuzzy_law(
         log.s[k, i] = s
         log.f[k, i] = f
     if prm.k_null > 0.0 or prm.d_null > 0.0:
-        _add_null_space_term(k, x, Jh, prm, st, log)
+        # the null-space term, Sigma (I - Jh^+ Jh) (k_null (q_null - q) - d_null qd)
+        P = damped_apply(Jh, Jh, prm.law.damping)
+        posture = np.empty(n)
+        for i in range(n):
+            acc = 0.0
+            for c in range(n):
+                nk = (1.0 if i == c else 0.0) - P[i, c]
+                acc += nk * prm.k_null * (st.q_null[c] - x[c]) - nk * prm.d_null * x[n + c]
+            posture[i] = acc
+        for i in range(n):
+            acc = 0.0
+            for c in range(n):
+                acc += prm.vscale[i, c] * posture[c]
+            log.v_cmd[k, i] += acc
     if prm.alpha != 0.0:
         adapt(st.ybar, weights, log.s[k], log.v_cmd[k], prm.alpha, prm.v_limit, prm.anti_windup)
-
-
-@njit(cache=True, error_model="numpy")
-def _add_null_space_term(
-    k: int, x: np.ndarray, Jh: np.ndarray, prm: FuzzyTaskSpaceKernelParams,
-    st: FuzzyTaskSpaceState, log: FuzzyTaskSpaceLog,
-) -> None:  # fmt: skip  # pragma: no cover - compiled
-    """``v_cmd[k] += Sigma (I - Jh^+ Jh) (k_null (q_null - q) - d_null qd)``."""
-    n = Jh.shape[1]
-    P = damped_apply(Jh, Jh, prm.law.damping)
-    posture = np.empty(n)
-    for i in range(n):
-        acc = 0.0
-        for c in range(n):
-            nk = (1.0 if i == c else 0.0) - P[i, c]
-            acc += nk * prm.k_null * (st.q_null[c] - x[c]) - nk * prm.d_null * x[n + c]
-        posture[i] = acc
-    for i in range(n):
-        acc = 0.0
-        for c in range(n):
-            acc += prm.vscale[i, c] * posture[c]
-        log.v_cmd[k, i] += acc
 
 
 @njit(cache=True, error_model="numpy")
