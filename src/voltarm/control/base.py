@@ -105,11 +105,6 @@ class Controller(ABC):
         self.T = float(sampling_period)
         self.telemetry: dict[str, FloatArray] = {}
 
-    @property
-    def sampling_period(self) -> float:
-        """T [s]: the controller runs at the ticks ``t = k T``."""
-        return self.T
-
     @abstractmethod
     def reset(self) -> None:
         """Forget all internal state (estimates, previous measurements) before a run."""
