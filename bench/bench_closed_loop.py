@@ -46,7 +46,8 @@ from numba import njit
 from mujoco_plant import MujocoArm
 from voltarm.config import load_config
 from voltarm.experiment import Experiment
-from voltarm.kernels.rigid_body import rk4_into, workspace
+from voltarm.kernels.plant import rk4_into
+from voltarm.kernels.rigid_body import workspace
 from voltarm.sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -173,7 +173,9 @@ def test_a_simulated_motion_equals_the_revolute_copy_and_raw_pinocchio(
         x_c, status = arm_c.advance(x_c, v, np.zeros(2), T, sub)
         assert status == 0  # no limits to leave
         x_r = arm_r.integrate(x_r, v, np.zeros(2), T, sub)
-        x_raw = _raw_rk4(model, data, motors, x_raw, motors.saturate(v), T / sub, sub)
+        x_raw = _raw_rk4(
+            model, data, motors, x_raw, np.clip(v, -motors.v_max, motors.v_max), T / sub, sub
+        )
     np.testing.assert_allclose(x_c, x_r, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(x_c, x_raw, rtol=1e-9, atol=1e-9)
     assert np.all(np.abs(x_c[2:4]) > 0.1)  # it moved

@@ -12,7 +12,8 @@ from conftest import SCARA_URDF
 from voltarm import Robot
 from voltarm.errors import BackendError
 from voltarm.kernels.fuzzy import smallest_singular_value
-from voltarm.kernels.rigid_body import KinematicTree, aba, frame_kinematics
+from voltarm.kernels.rigid_body import aba, frame_kinematics
+from voltarm.kernels.tree import KinematicTree
 
 ROBOTS = {
     "scara": lambda: Robot.from_urdf(SCARA_URDF, "tool0", {"joint4": 0.0}),

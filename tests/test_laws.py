@@ -20,8 +20,8 @@ from reference_laws import REFERENCES
 from voltarm.config import load_config
 from voltarm.experiment import Experiment
 from voltarm.kernels.dynamics import bias_acceleration, rnea
-from voltarm.kernels.rigid_body import KinematicTree
 from voltarm.kernels.task import log3
+from voltarm.kernels.tree import KinematicTree
 from voltarm.sim import SimResult, simulate
 from voltarm.study import CompareSpec, _read_spec
 from voltarm.uncertainty import Sensor

@@ -21,7 +21,7 @@ SRC = ROOT / "src"
 COMPILE = (
     "import numpy as np\n"
     "from voltarm.kernels import cache_dir\n"
-    "from voltarm.kernels.rigid_body import amplifier_into\n"
+    "from voltarm.kernels.amplifier import amplifier_into\n"
     "out = np.zeros(2)\n"
     "assert amplifier_into(np.array([1.0, 9.0]), np.array([5.0, 5.0]), out)\n"
     "assert list(out) == [1.0, 5.0]\n"

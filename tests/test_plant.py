@@ -110,7 +110,7 @@ def test_step_saturates_commanded_voltage(scara_arm: ElectricArm) -> None:
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(b, c)
     np.testing.assert_array_equal(
-        scara_arm.motors.saturate(np.array([100.0, -300.0, 3.0])), [40.0, -40.0, 3.0]
+        scara_arm.amplifier(np.array([100.0, -300.0, 3.0])), [40.0, -40.0, 3.0]
     )
 
 

@@ -3,6 +3,7 @@ the backend choice said and refused, one status enum, one electric model."""
 
 from __future__ import annotations
 
+import ast
 import sys
 import warnings
 from pathlib import Path
@@ -17,7 +18,6 @@ from voltarm.config import load_config
 from voltarm.control.task_pd import TaskPDController, TaskPDParams
 from voltarm.errors import BackendError, BackendFallbackWarning, JointLimitError, VoltarmError
 from voltarm.experiment import Experiment
-from voltarm.kernels import loop as compiled_loop
 from voltarm.plants import (
     LIMIT_TOLERANCE,
     CompiledArm,
@@ -35,9 +35,18 @@ def _short_sim1(*overrides: str) -> Experiment:
     return Experiment.build(load_config(CONFIGS / "scara_sim1.yaml", ["duration=0.3", *overrides]))
 
 
-def test_the_status_enum_is_the_compiled_loops_codes() -> None:
-    for status in Status:
-        assert getattr(compiled_loop, status.name) == status.value
+def test_the_kernels_take_their_status_codes_from_the_status_enum() -> None:
+    # a kernel compiles its codes in as plain integers: each must be ``int(Status.NAME)``, never
+    # a literal of its own that could drift from the enumeration the loops translate
+    names = {status.name for status in Status}
+    for path in sorted((ROOT / "src" / "voltarm" / "kernels").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, ast.Assign):
+                continue
+            for target in node.targets:
+                if isinstance(target, ast.Name) and target.id.strip("_") in names:
+                    value = ast.unparse(node.value)
+                    assert value == f"int(Status.{target.id.strip('_')})", (path.name, value)
 
 
 def test_both_plants_implement_the_protocol(scara: Robot, scara_motors: MotorBank) -> None:

@@ -39,7 +39,7 @@ def test_numba_cache_goes_to_the_user_cache_folder_not_the_source_tree(tmp_path:
     code = (
         "import numpy as np\n"
         "from voltarm.kernels import cache_dir\n"
-        "from voltarm.kernels.rigid_body import amplifier_into\n"
+        "from voltarm.kernels.amplifier import amplifier_into\n"
         "out = np.zeros(2)\n"
         "assert amplifier_into(np.array([1.0, 9.0]), np.array([5.0, 5.0]), out)\n"
         "assert list(out) == [1.0, 5.0]\n"

@@ -6,7 +6,7 @@ Per joint i (all diagonal in the paper's matrix form):
     r thm_d = qd                               gear (eq. 3)
     R I + L dI/dt + Kb r^-1 qd + phi = v       armature circuit (eqs. 4, 8)
 
-The amplifier saturates the commanded voltage at ``±v_max``.
+The amplifier saturates the commanded voltage at ``±v_max`` (:mod:`voltarm.kernels.amplifier`).
 """
 
 from __future__ import annotations
@@ -266,10 +266,6 @@ class MotorBank:
     def reflected_inertia(self) -> FloatArray:
         """Rotor inertia seen at the joint, ``J / r^2`` [kg m^2 or kg]."""
         return self.J / self.r**2
-
-    def saturate(self, v: FloatArray) -> FloatArray:
-        """The amplifier: commanded voltage -> applied voltage, clipped to ``±v_max`` [V]."""
-        return np.minimum(np.maximum(v, -self.v_max), self.v_max)
 
     def table(self) -> str:
         """A plain-text table of the parameters, one row per joint."""

@@ -1,7 +1,7 @@
 """Inverse dynamics for the compiled laws (numba): the recursive Newton-Euler algorithm
 ``tau = (D(q) + diag(armature)) qdd + C(q, qd) qd + G(q)`` and the task point's bias
 acceleration ``Jdot(q, qd) qd`` (the classical acceleration at qdd = 0, world frame), on the
-kernels' rigid-body model (:class:`voltarm.kernels.rigid_body.Tree`, spatial vectors
+kernels' rigid-body model (:class:`voltarm.kernels.tree.Tree`, spatial vectors
 ``[angular, linear]`` in the joint frames, as the articulated-body algorithm there)."""
 
 from __future__ import annotations
@@ -9,13 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from voltarm.kernels.rigid_body import (
-    REVOLUTE,
-    Tree,
-    _force_to_parent_add,
-    _motion_to_child,
-    _placement_into,
-)
+from voltarm.kernels.spatial import force_to_parent_add, motion_to_child, placement_into
+from voltarm.kernels.tree import REVOLUTE, Tree
 
 
 @njit(cache=True, error_model="numpy")
@@ -34,10 +29,10 @@ def _forward(
         for k in range(3):
             a[n, 3 + k] = -tree.gravity[k]
     for i in range(n):
-        _placement_into(i, q[i], tree, R, p)
+        placement_into(i, q[i], tree, R, p)
         j = parent[i] if parent[i] >= 0 else n
-        _motion_to_child(R, p, i, v, j, v, i)
-        _motion_to_child(R, p, i, a, j, a, i)
+        motion_to_child(R, p, i, v, j, v, i)
+        motion_to_child(R, p, i, a, j, a, i)
         off = 0 if jtype[i] == REVOLUTE else 3
         s0, s1, s2 = axis[i, 0] * qd[i], axis[i, 1] * qd[i], axis[i, 2] * qd[i]
         w0, w1, w2, l0, l1, l2 = v[i, 0], v[i, 1], v[i, 2], v[i, 3], v[i, 4], v[i, 5]
@@ -90,7 +85,7 @@ def rnea(
             tau[i] += tree.axis[i, k] * f[i, off + k]
         j = tree.parent[i]
         if j >= 0:
-            _force_to_parent_add(R, p, i, f[i], f, j)
+            force_to_parent_add(R, p, i, f[i], f, j)
     return tau
 
 

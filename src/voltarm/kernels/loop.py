@@ -15,25 +15,19 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
+from voltarm.kernels.amplifier import amplifier_into
 from voltarm.kernels.laws import controller_tick
-from voltarm.kernels.rigid_body import (
-    Drive,
-    Tree,
-    Workspace,
-    advance_period_into,
-    amplifier_into,
-)
+from voltarm.kernels.plant import Drive, advance_period_into
+from voltarm.kernels.rigid_body import Workspace
 from voltarm.kernels.sensor import SensorKernel, measured
+from voltarm.kernels.tree import Tree
+from voltarm.status import Status
 
-OK = 0
-#: The plant state became non-finite.
-NON_FINITE_STATE = 1
-#: A joint left its position limits.
-JOINT_LIMIT = 2
-#: The controller's voltage became non-finite.
-NON_FINITE_VOLTAGE = 3
-#: The smallest singular value of the task Jacobian fell below the monitor's limit.
-SINGULAR = 4
+# The status codes the loop returns (voltarm.status), as plain integers: numba freezes them at
+# compile time.
+_OK = int(Status.OK)
+_NON_FINITE_VOLTAGE = int(Status.NON_FINITE_VOLTAGE)
+_SINGULAR = int(Status.SINGULAR)
 
 
 class ControllerKernel(NamedTuple):
@@ -106,8 +100,9 @@ def closed_loop(
     """Ticks ``k0 .. k1 - 1``; x is advanced in place.
 
     Returns:
-        ``(k, status)``: the tick reached (``k1`` when all went well) and :data:`OK` or the
-        code of the problem at tick k. After a plant problem x is the offending state.
+        ``(k, status)``: the tick reached (``k1`` when all went well) and a
+        :class:`voltarm.status.Status` code: ``OK``, or the problem at tick k. After a plant
+        problem x is the offending state.
     """
     n = plant.v_max.shape[0]
     log = ctrl.log
@@ -121,16 +116,16 @@ def closed_loop(
                         ctrl.state, log)  # fmt: skip
         applied = record.v[k]
         if not amplifier_into(log.v_cmd[k], plant.v_max, applied):
-            return k, NON_FINITE_VOLTAGE
+            return k, _NON_FINITE_VOLTAGE
         if log.sigma_min[k] < plant.sigma_limit:
-            return k, SINGULAR
+            return k, _SINGULAR
         status = advance_period_into(
             x, applied, path.phi[k], plant.lower, plant.upper, plant.h, plant.substeps,
             plant.tree, plant.circuit, ws,
         )  # fmt: skip
-        if status != OK:
+        if status != _OK:
             return k, status
-    return k1, OK
+    return k1, _OK
 
 
 def with_sensor(kernel: ControllerKernel | None, sensor: Any) -> ControllerKernel | None:

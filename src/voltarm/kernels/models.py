@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 
 from voltarm.errors import BackendError
-from voltarm.kernels.rigid_body import KinematicTree, Tree
 from voltarm.kernels.task import TaskKernel
+from voltarm.kernels.tree import KinematicTree, Tree
 
 
 def task_kernel(task: Any, sampling_period: float) -> TaskKernel:

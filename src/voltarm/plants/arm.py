@@ -23,7 +23,7 @@ from voltarm.errors import (
     NonFiniteStateError,
     StateError,
 )
-from voltarm.kernels.rigid_body import KinematicTree
+from voltarm.kernels.tree import KinematicTree
 from voltarm.plants.electric import ElectricModel
 from voltarm.plants.protocol import PlantDescription
 from voltarm.robot import Robot

@@ -14,14 +14,8 @@ import numpy as np
 import pinocchio as pin
 
 from voltarm.actuators import MotorBank
-from voltarm.kernels.rigid_body import (
-    Drive,
-    KinematicTree,
-    Tree,
-    advance_period,
-    electric_derivative,
-    rk4,
-)
+from voltarm.kernels.plant import Drive, advance_period, electric_derivative, rk4
+from voltarm.kernels.tree import KinematicTree, Tree
 from voltarm.plants.arm import ElectricArm
 from voltarm.robot import Robot
 

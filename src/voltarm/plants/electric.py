@@ -20,11 +20,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from voltarm.actuators import MotorBank
-from voltarm.kernels.rigid_body import FRICTION_EPS, LIMIT_TOLERANCE, Drive
+from voltarm.kernels.amplifier import amplify
+from voltarm.kernels.plant import FRICTION_EPS, LIMIT_TOLERANCE, Drive
 from voltarm.robot import Robot
 
 FloatArray = np.ndarray
@@ -110,8 +112,14 @@ class ElectricModel:
     # --- the model's pieces, in numpy (the compiled kernels compute the same) -----------------
 
     def amplifier(self, v: FloatArray) -> FloatArray:
-        """Commanded voltage -> applied voltage, clipped to ``±v_max`` [V]."""
-        return np.minimum(np.maximum(v, -self.v_max), self.v_max)
+        """Commanded voltage -> applied voltage, clipped to ``±v_max`` [V]: the compiled
+        amplifier itself (:func:`voltarm.kernels.amplifier.amplify`), as every loop applies it."""
+        return amplify(np.ascontiguousarray(v, dtype=float), self._v_max_kernel)
+
+    @cached_property
+    def _v_max_kernel(self) -> FloatArray:
+        # a writable copy: numba compiles a read-only array as another type
+        return np.array(self.v_max, dtype=float)
 
     def friction(self, qd: FloatArray) -> FloatArray:
         """Joint friction torque ``viscous qd + coulomb tanh(qd / eps)`` [N m or N]."""

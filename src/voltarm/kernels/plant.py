@@ -1,0 +1,187 @@
+"""The compiled plant: the electric arm's derivative, RK4 and one sampling period (numba).
+
+The electrically driven arm of ``docs/model.md``: the drive's torque on the joints, one
+articulated-body algorithm (:func:`voltarm.kernels.rigid_body.aba_into`, the rotors as
+armature) for ``qdd`` and the armature circuits' ``dI/dt``; classic RK4 with the circuit input
+held; and the sampling period of the compiled plant and the compiled loop: the amplifier
+(:mod:`voltarm.kernels.amplifier`), RK4, the state's checks. The drive's coefficients travel as
+a :class:`Drive` (built by :meth:`voltarm.plants.ElectricModel.drive`).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from voltarm.kernels.amplifier import amplifier_into
+from voltarm.kernels.jit import no_alloc
+from voltarm.kernels.rigid_body import Workspace, aba_into, workspace
+from voltarm.kernels.tree import Tree
+from voltarm.status import Status
+
+#: Velocity scale of the smooth Coulomb friction ``F_c tanh(qd / eps)`` [rad/s or m/s]. The one
+#: definition (compiled into the kernels; :class:`voltarm.plants.ElectricModel` re-exports it).
+FRICTION_EPS = 1e-3
+#: A joint is outside its limits when it passes them by more than this [rad or m]. The one
+#: definition, like :data:`FRICTION_EPS`.
+LIMIT_TOLERANCE = 1e-9
+
+# The status codes the kernels return, as plain integers (numba freezes them at compile time).
+_OK = int(Status.OK)
+_NON_FINITE_STATE = int(Status.NON_FINITE_STATE)
+_JOINT_LIMIT = int(Status.JOINT_LIMIT)
+
+
+class Drive(NamedTuple):
+    """Per-joint coefficients of the drive: motor circuit, rotor damping and joint friction, as
+    the kernels take them (built by :meth:`voltarm.plants.ElectricModel.drive`; docs/model.md).
+
+    Attributes:
+        km_r: ``Km / r`` [N m/A]. b_r2: ``B / r^2`` [N m s/rad]. kb_r: ``Kb / r`` [V s/rad].
+        res: ``R`` [ohm]. inv_l: ``1 / L`` [1/H]. fv: viscous friction [N m s/rad].
+        fc: Coulomb friction [N m], smoothed with :data:`FRICTION_EPS`.
+    """
+
+    km_r: np.ndarray
+    b_r2: np.ndarray
+    kb_r: np.ndarray
+    res: np.ndarray
+    inv_l: np.ndarray
+    fv: np.ndarray
+    fc: np.ndarray
+
+
+@no_alloc
+def electric_derivative_into(
+    x: np.ndarray, u: np.ndarray, tree: Tree, drive: Drive, ws: Workspace, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """``out = xdot`` of the electric arm for the circuit input ``u = v - phi`` (docs/model.md).
+    The friction is ``fv qd + fc tanh(qd / FRICTION_EPS)``, as
+    :meth:`voltarm.plants.ElectricModel.friction`."""
+    n = u.shape[0]
+    tau = ws.tau
+    for k in range(n):
+        w = x[n + k]
+        current = x[2 * n + k]
+        friction = drive.fv[k] * w
+        if drive.fc[k] != 0.0:
+            friction += drive.fc[k] * np.tanh(w / FRICTION_EPS)
+        tau[k] = drive.km_r[k] * current - drive.b_r2[k] * w - friction
+        out[k] = w
+        out[2 * n + k] = (u[k] - drive.res[k] * current - drive.kb_r[k] * w) * drive.inv_l[k]
+    aba_into(x, tau, tree, ws, out)
+
+
+@njit(cache=True, error_model="numpy")
+def electric_derivative(
+    x: np.ndarray, u: np.ndarray, tree: tuple, drive: tuple
+) -> np.ndarray:  # pragma: no cover - compiled
+    """``xdot`` of the electric arm for the circuit input ``u = v - phi`` (docs/model.md).
+
+    The entry points called from Python (this one, :func:`rk4`, :func:`advance_period`) take
+    the :class:`Tree` and the :class:`Drive` as plain tuples:
+    numba types a named tuple argument in Python, at about 0.4 us per field and call.
+    """
+    out = np.empty(x.shape[0])
+    electric_derivative_into(x, u, Tree(*tree), Drive(*drive), workspace(u.shape[0]), out)
+    return out
+
+
+@no_alloc
+def rk4_into(
+    y: np.ndarray,
+    u: np.ndarray,
+    h: float,
+    substeps: int,
+    tree: Tree,
+    drive: Drive,
+    ws: Workspace,
+) -> None:  # pragma: no cover - compiled
+    """Advance y in place by ``substeps`` classic RK4 steps of length h, u held."""
+    m = y.shape[0]
+    stage = ws.stage
+    k1, k2, k3, k4 = ws.k[0], ws.k[1], ws.k[2], ws.k[3]
+    half = 0.5 * h
+    sixth = h / 6.0
+    for _ in range(substeps):
+        electric_derivative_into(y, u, tree, drive, ws, k1)
+        for i in range(m):
+            stage[i] = y[i] + half * k1[i]
+        electric_derivative_into(stage, u, tree, drive, ws, k2)
+        for i in range(m):
+            stage[i] = y[i] + half * k2[i]
+        electric_derivative_into(stage, u, tree, drive, ws, k3)
+        for i in range(m):
+            stage[i] = y[i] + h * k3[i]
+        electric_derivative_into(stage, u, tree, drive, ws, k4)
+        for i in range(m):
+            y[i] += sixth * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+
+
+@njit(cache=True, error_model="numpy")
+def rk4(
+    x: np.ndarray, u: np.ndarray, h: float, substeps: int, tree: tuple, drive: tuple
+) -> np.ndarray:  # pragma: no cover - compiled
+    """``substeps`` classic RK4 steps of length h from x with the circuit input u held."""
+    y = x.copy()
+    rk4_into(y, u, h, substeps, Tree(*tree), Drive(*drive), workspace(u.shape[0]))
+    return y
+
+
+@no_alloc
+def advance_period_into(
+    y: np.ndarray,
+    v: np.ndarray,
+    phi: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    h: float,
+    substeps: int,
+    tree: Tree,
+    drive: Drive,
+    ws: Workspace,
+) -> int:  # pragma: no cover - compiled
+    """One sampling period, in place: the circuit sees the applied voltage ``v`` (after
+    :func:`amplifier_into`) minus ``phi``, RK4 advances y; then y is checked.
+
+    Returns:
+        A :class:`voltarm.status.Status` code: ``OK``, ``NON_FINITE_STATE``, or ``JOINT_LIMIT``
+        (a joint outside ``[lower, upper]`` by more than :data:`LIMIT_TOLERANCE`).
+    """
+    n = v.shape[0]
+    u = ws.u_in
+    for k in range(n):
+        u[k] = v[k] - phi[k]
+    rk4_into(y, u, h, substeps, tree, drive, ws)
+    for k in range(y.shape[0]):
+        if not np.isfinite(y[k]):
+            return _NON_FINITE_STATE
+    for k in range(n):
+        if y[k] < lower[k] - LIMIT_TOLERANCE or y[k] > upper[k] + LIMIT_TOLERANCE:
+            return _JOINT_LIMIT
+    return _OK
+
+
+@njit(cache=True, error_model="numpy")
+def advance_period(
+    x: np.ndarray,
+    v: np.ndarray,
+    phi: np.ndarray,
+    v_max: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    h: float,
+    substeps: int,
+    tree: tuple,
+    drive: tuple,
+) -> tuple[np.ndarray, int]:  # pragma: no cover - compiled
+    """The amplifier, then :func:`advance_period_into` on a copy of x: the new state and the
+    status (the compiled plant's :meth:`~voltarm.plants.CompiledArm.advance`)."""
+    applied = np.empty(v.shape[0])
+    amplifier_into(v, v_max, applied)
+    y = x.copy()
+    status = advance_period_into(y, applied, phi, lower, upper, h, substeps, Tree(*tree),
+                         Drive(*drive), workspace(v.shape[0]))  # fmt: skip
+    return y, status
