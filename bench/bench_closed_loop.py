@@ -3,7 +3,7 @@
 For the SCARA of Simulation 1 (12 s at T = 1 ms, RK4 with 4 substeps) and the 7-joint Panda
 (configs/panda_circle.yaml), prints:
 
-- the plant alone: microseconds per control period (``arm.step`` from Python, and the RK4
+- the plant alone: microseconds per control period (``arm.integrate`` from Python, and the RK4
   kernel inside compiled code) and per ``arm.derivative``; MuJoCo's ``mj_step`` x substeps from
   Python and inside its C loop (``nstep``);
 - the controller alone: microseconds per tick, from Python and inside compiled code;
@@ -197,8 +197,8 @@ def bench(config: str, repeat: int) -> None:
     mj_c_us = _mujoco_c_period(mj, x, v, sub)
     rows = [
         ("plant   arm.derivative (from Python)", _us(lambda: arm.derivative(x, v, phi), 5000)),
-        ("plant   arm.step, 1 period (from Python)",
-         _us(lambda: arm.step(x, v, phi, T, sub), 2000)),
+        ("plant   arm.integrate, 1 period (from Python)",
+         _us(lambda: arm.integrate(x, v, phi, T, sub), 2000)),
         ("plant   RK4 period inside compiled code", rk4_us),
         (f"plant   MuJoCo mj_step x {sub} (from Python)",
          _us(lambda: mj.advance(x, v, phi, T, sub, False), 2000)),

@@ -29,7 +29,7 @@ from voltarm.config import load_config
 from voltarm.control.design import model_voltage_scale
 from voltarm.errors import SimulationError
 from voltarm.experiment import Experiment
-from voltarm.plant import ElectricArm
+from voltarm.plants import ElectricArm
 from voltarm.robot.reach import _first_joint_height
 
 SIM1 = str(CONFIGS / "scara_sim1.yaml")

@@ -25,6 +25,7 @@ from voltarm.plants import (
     ElectricModel,
     PinocchioArm,
     Plant,
+    electric_arm,
 )
 from voltarm.sim import SimResult, simulate
 from voltarm.status import Status
@@ -94,6 +95,25 @@ def test_auto_reports_the_fallback_in_one_line(tmp_path: Path) -> None:
     result = simulate(arm, ctrl, line_path, duration=0.02, sampling_period=1e-3, x0=x)
     assert result.meta["plant_backend"] == "pinocchio"
     assert result.meta["plant_backend_reason"] == line
+
+
+def test_the_factory_chooses_and_the_base_class_calls_it(tmp_path: Path) -> None:
+    robot = _helical_robot(tmp_path)
+    motors = MotorBank.for_effort_limits(robot.joint_names, [10.0, 10.0])
+    assert set(ElectricArm.ARM_CLASSES) == {"compiled", "pinocchio"}
+    assert ElectricArm.ARM_CLASSES["compiled"] is CompiledArm
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        by_factory = electric_arm(robot, motors)
+        by_class = ElectricArm(robot, motors)
+    # both spellings choose the same backend and say so once each, at the caller's line
+    assert type(by_factory) is type(by_class) is PinocchioArm
+    assert by_factory.backend_reason == by_class.backend_reason != ""
+    assert [Path(w.filename).name for w in caught] == [Path(__file__).name] * 2
+    assert caught[0].lineno + 1 == caught[1].lineno
+    # a backend's own class takes no other backend's name
+    with pytest.raises(BackendError, match="PinocchioArm is the 'pinocchio' backend"):
+        PinocchioArm(robot, motors, backend="compiled")
 
 
 def test_compiled_refuses_naming_the_joint(tmp_path: Path) -> None:

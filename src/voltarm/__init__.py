@@ -16,7 +16,7 @@ from voltarm.errors import VoltarmError
 
 if TYPE_CHECKING:
     from voltarm.actuators import MotorBank
-    from voltarm.plant import ElectricArm
+    from voltarm.plants import ElectricArm
     from voltarm.robot import Robot
 
 __version__ = "0.1.0"
@@ -25,7 +25,7 @@ __all__ = ["ElectricArm", "MotorBank", "Robot", "VoltarmError", "__version__"]
 
 _LAZY = {
     "MotorBank": "voltarm.actuators",
-    "ElectricArm": "voltarm.plant",
+    "ElectricArm": "voltarm.plants",
     "Robot": "voltarm.robot",
 }
 

@@ -26,7 +26,7 @@ from voltarm.config.schema import (
 )
 from voltarm.disturbances import Disturbance, Noise, PulseTrain, Sine, Step
 from voltarm.errors import BackendError, ConfigError, TaskError, TrajectoryError
-from voltarm.plants import ElectricArm
+from voltarm.plants import ElectricArm, electric_arm
 from voltarm.robot import Robot, Task
 from voltarm.trajectories import Circle, Line, PointToPoint, Trajectory, Waypoints
 from voltarm.uncertainty import Sensor, joint_values, perturbed_motors, perturbed_rigid_body
@@ -81,8 +81,8 @@ def build_plant(
     viscous = joint_values(unc.viscous_friction, robot.joint_names, "viscous_friction")
     coulomb = joint_values(unc.coulomb_friction, robot.joint_names, "coulomb_friction")
     try:
-        arm = ElectricArm(robot, plant_motors, backend=loaded.config.integration.backend,
-                          rigid_body=rigid, viscous=viscous, coulomb=coulomb)  # fmt: skip
+        arm = electric_arm(robot, plant_motors, backend=loaded.config.integration.backend,
+                           rigid_body=rigid, viscous=viscous, coulomb=coulomb)  # fmt: skip
     except BackendError as exc:
         raise BackendError(f"integration.backend: {exc}", joint=exc.joint) from exc
     s = unc.sensor

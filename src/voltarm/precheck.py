@@ -17,7 +17,7 @@ from voltarm.analysis.assess import CheckInputs, SensorModel, StabilityReport, a
 from voltarm.analysis.loop_model import LoopGains
 from voltarm.analysis.rehearsal import rehearse
 from voltarm.control.fuzzy_task_space import FuzzyTaskSpaceController
-from voltarm.plants import ElectricArm
+from voltarm.plants import electric_arm
 from voltarm.robot.reach import path_indices
 from voltarm.sim.step_size import choose_step
 
@@ -43,7 +43,7 @@ def check(exp: Any) -> StabilityReport | None:
             times.append(float(exp.path_check.times[i]))
     s = cfg.uncertainty.sensor
     gains = LoopGains.of(exp.controller, delay=s.delay_ticks)
-    nominal = ElectricArm(exp.robot, exp.motors, backend=cfg.integration.backend)
+    nominal = electric_arm(exp.robot, exp.motors, backend=cfg.integration.backend)
     tau_e = np.asarray(exp.motors.L) / np.asarray(exp.motors.R)
     nominal_step = choose_step(nominal, exp.x0, T, None, exp.robot.joint_names, tau_e)
     rehearsal = rehearse(

@@ -2,7 +2,7 @@
 
 The controller is always built from the nominal robot and motor table; these functions make the
 *plant* differ from them: a payload at the tool, scaled link masses, scaled motor parameters,
-joint friction (:class:`~voltarm.plant.ElectricArm` arguments), and an imperfect sensor between
+joint friction (:func:`~voltarm.plants.electric_arm` arguments), and an imperfect sensor between
 the plant and the controller (:class:`Sensor`: noise, encoder quantisation, a delay of whole
 ticks).
 """

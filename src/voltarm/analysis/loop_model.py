@@ -136,9 +136,9 @@ def linearise_plant(
     Returns:
         ``A`` (3n x 3n), ``B`` (3n x n), ``Ad``, ``Bd`` for the state ``[q, qd, I]`` and input v.
     """
-    from voltarm.plants import ElectricArm
+    from voltarm.plants import electric_arm
 
-    arm = ElectricArm(robot, motors, backend="pinocchio")
+    arm = electric_arm(robot, motors, backend="pinocchio")
     n = robot.nv
     current, v0 = equilibrium(robot, motors, q)
     x0 = np.concatenate([q, np.zeros(n), current])

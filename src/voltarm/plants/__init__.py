@@ -4,11 +4,14 @@
   compiled loop needs), :class:`PlantDescription` (what the record says);
 - :mod:`.electric`: :class:`ElectricModel`, the one description of the motors, amplifier,
   friction and limits;
-- :mod:`.arm`: :class:`ElectricArm`, the shared part, and :func:`choose_backend`;
+- :mod:`.backend`: :func:`choose_backend`, the compiled kernels or Pinocchio;
+- :mod:`.arm`: :class:`ElectricArm`, the shared part, and :func:`electric_arm`, the factory
+  (``ElectricArm(...)`` calls it);
 - :mod:`.pinocchio`: :class:`PinocchioArm`, the reference; :mod:`.compiled`: :class:`CompiledArm`.
 """
 
-from voltarm.plants.arm import BACKENDS, ElectricArm, choose_backend
+from voltarm.plants.arm import ElectricArm, electric_arm
+from voltarm.plants.backend import BACKENDS, choose_backend
 from voltarm.plants.compiled import CompiledArm
 from voltarm.plants.electric import FRICTION_EPS, LIMIT_TOLERANCE, ElectricModel
 from voltarm.plants.pinocchio import PinocchioArm
@@ -26,4 +29,5 @@ __all__ = [
     "Plant",
     "PlantDescription",
     "choose_backend",
+    "electric_arm",
 ]

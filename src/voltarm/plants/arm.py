@@ -1,16 +1,21 @@
-"""What the two electric-arm plants share: construction, state layout, checks, energy.
+"""The electrically driven arm: what its two backends share, and the factory that picks one.
 
 :class:`ElectricArm` is the electrically driven arm of ``docs/model.md`` (a Pinocchio rigid body
-plus an :class:`~voltarm.plants.electric.ElectricModel`); :class:`~voltarm.plants.PinocchioArm`
-and :class:`~voltarm.plants.CompiledArm` implement its derivative and its sampling period, the
-first with ``pinocchio.aba`` from Python, the second in the numba kernels. ``ElectricArm(robot,
-motors, backend=...)`` gives the one its ``backend`` names (:func:`choose_backend`).
+plus an :class:`~voltarm.plants.electric.ElectricModel`): construction, state layout, checks,
+energy. :class:`~voltarm.plants.PinocchioArm` and :class:`~voltarm.plants.CompiledArm` implement
+its derivative and its sampling period, the first with ``pinocchio.aba`` from Python, the second
+in the numba kernels; each names its backend where it is defined (``class CompiledArm(
+ElectricArm, backend="compiled")``), which enters it in :data:`ARM_CLASSES`.
+
+:func:`electric_arm` is the factory: it takes the backend :func:`~voltarm.plants.backend.
+choose_backend` names and builds that class. ``ElectricArm(robot, motors, ...)`` is the same
+call (the base class, called, calls the factory), so this module imports neither backend.
 """
 
 from __future__ import annotations
 
 import warnings
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -23,63 +28,39 @@ from voltarm.errors import (
     NonFiniteStateError,
     StateError,
 )
-from voltarm.kernels.tree import KinematicTree
+from voltarm.plants.backend import choose_backend
 from voltarm.plants.electric import ElectricModel
 from voltarm.plants.protocol import PlantDescription
 from voltarm.robot import Robot
 
 FloatArray = np.ndarray
 
-#: The values of ``backend`` (and of the configuration's ``integration.backend``).
-BACKENDS = ("auto", "compiled", "pinocchio")
+
+class _BuiltByTheFactory(type):
+    """The metaclass of :class:`ElectricArm`: calling the base class itself calls
+    :func:`electric_arm`; calling a backend's class builds that class."""
+
+    def __call__(cls, *args: Any, **kwargs: Any) -> Any:
+        if cls is ElectricArm:
+            return _build(3, *args, **kwargs)
+        return super().__call__(*args, **kwargs)
 
 
-def choose_backend(model: pin.Model, backend: str = "auto") -> tuple[str, str]:
-    """The plant backend for a rigid-body model, and why.
-
-    Args:
-        model: The plant's Pinocchio model.
-        backend: ``"auto"`` (the compiled kernels when they cover every joint, else Pinocchio),
-            ``"compiled"`` or ``"pinocchio"``.
-
-    Returns:
-        ``(backend, reason)``: ``"compiled"`` or ``"pinocchio"``, and a one-line reason when
-        ``auto`` took Pinocchio (empty otherwise).
-
-    Raises:
-        BackendError: On an unknown backend, or with ``"compiled"`` when the kernels do not
-            cover a joint (``.joint`` names it).
-    """
-    if backend not in BACKENDS:
-        raise BackendError(f"unknown plant backend {backend!r}; valid: {', '.join(BACKENDS)}")
-    if backend == "pinocchio":
-        return "pinocchio", ""
-    try:
-        KinematicTree.from_pinocchio(model)
-    except BackendError as exc:
-        if backend == "compiled":
-            raise BackendError(
-                f"the compiled plant cannot simulate this arm: {exc}; use the Pinocchio "
-                "backend (or auto, which falls back to it)",
-                joint=exc.joint,
-            ) from exc
-        return "pinocchio", f"Pinocchio backend instead of the compiled one: {exc}"
-    return "compiled", ""
-
-
-class ElectricArm:
+class ElectricArm(metaclass=_BuiltByTheFactory):
     """A rigid arm whose every active joint is driven by a geared PMDC motor (a :class:`Plant`).
 
-    ``ElectricArm(robot, motors, backend=...)`` returns a :class:`~voltarm.plants.CompiledArm`
-    or a :class:`~voltarm.plants.PinocchioArm` (both give the same result to rounding); with
-    ``backend="auto"`` (the default) and a joint the compiled kernels do not cover, it says so
-    in one line (a :class:`~voltarm.errors.BackendFallbackWarning`, a ``RuntimeWarning``) and
-    takes Pinocchio's.
+    ``ElectricArm(robot, motors, backend=...)`` is :func:`electric_arm`: it returns a
+    :class:`~voltarm.plants.CompiledArm` or a :class:`~voltarm.plants.PinocchioArm` (both give
+    the same result to rounding); with ``backend="auto"`` (the default) and a joint the compiled
+    kernels do not cover, it says so in one line (a :class:`~voltarm.errors.BackendFallbackWarning`,
+    a ``RuntimeWarning``) and takes Pinocchio's. A backend's class may be built directly too
+    (``CompiledArm(robot, motors)``), without the choice.
 
     Args:
         robot: The rigid-body model.
         motors: One motor per active joint of ``robot``.
-        backend: ``"auto"``, ``"compiled"`` or ``"pinocchio"`` (:func:`choose_backend`).
+        backend: ``"auto"``, ``"compiled"`` or ``"pinocchio"`` (:func:`choose_backend`); a
+            backend's class accepts only its own name (or None, ``"auto"``).
         rigid_body: The plant's own rigid-body model (default ``robot.model``); a perturbed copy
             (payload, mass errors) makes the plant differ from the controller's model.
         viscous: Viscous joint friction [N m s/rad or N s/m], scalar or per joint.
@@ -102,22 +83,16 @@ class ElectricArm:
     backend: str = ""
     backend_reason: str = ""
 
-    def __new__(cls, *args: Any, **kwargs: Any) -> ElectricArm:
-        if cls is not ElectricArm:  # a backend's class (also when unpickling)
-            return super().__new__(cls)
-        robot = kwargs.get("robot", args[0] if args else None)
-        rigid_body = kwargs.get("rigid_body", args[3] if len(args) > 3 else None)
-        backend = kwargs.get("backend", args[2] if len(args) > 2 else "auto")
-        model = rigid_body if rigid_body is not None else robot.model  # type: ignore[union-attr]
-        chosen, reason = choose_backend(model, backend)
-        from voltarm.plants.compiled import CompiledArm
-        from voltarm.plants.pinocchio import PinocchioArm
+    #: The class of each backend, entered by its definition (:meth:`__init_subclass__`).
+    ARM_CLASSES: ClassVar[dict[str, type[ElectricArm]]] = {}
 
-        arm = super().__new__(CompiledArm if chosen == "compiled" else PinocchioArm)
-        if reason:
-            arm.backend_reason = reason
-            warnings.warn(reason, BackendFallbackWarning, stacklevel=2)
-        return arm
+    def __init_subclass__(cls, backend: str = "", **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if backend:
+            if backend in ElectricArm.ARM_CLASSES:
+                raise ValueError(f"the plant backend {backend!r} is defined twice")
+            cls.backend = backend
+            ElectricArm.ARM_CLASSES[backend] = cls
 
     def __init__(
         self,
@@ -277,9 +252,6 @@ class ElectricArm:
             raise NonFiniteStateError(f"the plant state became non-finite at {where}")
         return x
 
-    #: The former name of :meth:`integrate` (README, bench).
-    step = integrate
-
     def advance(
         self,
         x: FloatArray,
@@ -317,3 +289,43 @@ class ElectricArm:
             "damping": float(np.sum(e.b_r2 * qd**2) + np.sum(self.friction(qd) * qd)),
             "disturbance": float(np.sum(phi * current)),
         }
+
+
+def _build(
+    stacklevel: int,
+    robot: Robot,
+    motors: MotorBank,
+    backend: str = "auto",
+    rigid_body: pin.Model | None = None,
+    viscous: float | FloatArray = 0.0,
+    coulomb: float | FloatArray = 0.0,
+) -> ElectricArm:
+    chosen, reason = choose_backend(robot.model if rigid_body is None else rigid_body, backend)
+    if chosen not in ElectricArm.ARM_CLASSES:  # pragma: no cover - voltarm.plants defines both
+        raise BackendError(f"no plant class for the {chosen!r} backend is defined")
+    arm = ElectricArm.ARM_CLASSES[chosen](robot, motors, None, rigid_body, viscous, coulomb)
+    if reason:
+        arm.backend_reason = reason
+        warnings.warn(reason, BackendFallbackWarning, stacklevel=stacklevel)
+    return arm
+
+
+def electric_arm(
+    robot: Robot,
+    motors: MotorBank,
+    backend: str = "auto",
+    rigid_body: pin.Model | None = None,
+    viscous: float | FloatArray = 0.0,
+    coulomb: float | FloatArray = 0.0,
+) -> ElectricArm:
+    """The electric arm of ``robot`` driven by ``motors``, on the backend that
+    :func:`~voltarm.plants.backend.choose_backend` names for it (the arguments are
+    :class:`ElectricArm`'s).
+
+    Raises:
+        BackendError: On an unknown backend, or ``"compiled"`` with a joint the kernels do not
+            cover (``.joint`` names it).
+        MotorParameterError: If the motor count does not match the active joints.
+        UnsupportedJointError: If an active joint moves only massless links.
+    """
+    return _build(3, robot, motors, backend, rigid_body, viscous, coulomb)

@@ -22,7 +22,7 @@ from voltarm.robot import Robot
 FloatArray = np.ndarray
 
 
-class CompiledArm(ElectricArm):
+class CompiledArm(ElectricArm, backend="compiled"):
     """The electric arm in compiled kernels (revolute and prismatic joints, aligned or not).
 
     Attributes:
@@ -32,8 +32,6 @@ class CompiledArm(ElectricArm):
     Raises:
         BackendError: If the kernels do not cover a joint (naming it).
     """
-
-    backend = "compiled"
 
     def __init__(
         self,

@@ -15,10 +15,8 @@ from voltarm.status import Status
 FloatArray = np.ndarray
 
 
-class PinocchioArm(ElectricArm):
+class PinocchioArm(ElectricArm, backend="pinocchio"):
     """The electric arm with Pinocchio's articulated-body algorithm, RK4 in numpy."""
-
-    backend = "pinocchio"
 
     def derivative(self, x: FloatArray, v: FloatArray, phi: FloatArray) -> FloatArray:
         """State derivative ``xdot = [qd, qdd, dI/dt]`` (:meth:`ElectricArm.derivative`)."""
