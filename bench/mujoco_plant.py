@@ -102,6 +102,7 @@ class MujocoArm:
         # continuous model of docs/model.md uses the present current, as voltarm does.
         self.model.actuator_actearly[:] = 0
         self.data = mujoco.MjData(self.model)
+        self.sampling_period = float(sampling_period)  # its step is fixed: a FixedStepPlant
         self.substeps = substeps
         assert self.model.nu == self.n and self.model.na == self.n, "one current state per motor"
 

@@ -18,7 +18,13 @@ from conftest import CONFIGS
 from reference_laws import FuzzyReference
 from voltarm.config import load_config
 from voltarm.control import FuzzyTaskSpaceController
-from voltarm.errors import JointLimitError, NonFiniteStateError, SimulationError, SingularityError
+from voltarm.errors import (
+    JointLimitError,
+    NonFiniteStateError,
+    NonFiniteVoltageError,
+    SimulationError,
+    SingularityError,
+)
 from voltarm.experiment import Experiment
 from voltarm.sim import SimResult, simulate
 from voltarm.trajectories import Line
@@ -122,7 +128,7 @@ def test_a_diverging_estimator_stops_both_loops_with_a_non_finite_voltage() -> N
     loaded = load_config(CONFIGS / "scara_sim1.yaml", ["duration=1.0"])
     params = loaded.controller.model_copy(update={"alpha": 1e306})
     exp = Experiment.build(dataclasses.replace(loaded, controller=params))
-    partial = _same_failure(_runs(exp), NonFiniteStateError)
+    partial = _same_failure(_runs(exp), NonFiniteVoltageError)  # a NonFiniteStateError too
     assert "voltage became non-finite" in partial.meta["error"]
     assert not np.isfinite(partial["v_cmd"][-1]).all()
     assert np.isfinite(partial["v_cmd"][:-1]).all() and np.isfinite(partial.final_state).all()

@@ -158,11 +158,10 @@ def test_mutated_inputs_keep_the_contract(
     capsys: pytest.CaptureFixture[str],
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    import voltarm.experiment
-    import voltarm.sim.loop
+    import voltarm.sim.timing
 
-    monkeypatch.setattr(voltarm.sim.loop, "MAX_TICKS", 20_000)
-    monkeypatch.setattr(voltarm.experiment, "MAX_PLANT_STEPS", 2_000_000)
+    monkeypatch.setattr(voltarm.sim.timing, "MAX_TICKS", 20_000)
+    monkeypatch.setattr(voltarm.sim.timing, "MAX_PLANT_STEPS", 2_000_000)
     root, out, inputs = workspace["root"], workspace["out"], workspace["in"]
     monkeypatch.chdir(root)
     command = data.draw(st.sampled_from(COMMANDS), label="command")

@@ -407,7 +407,7 @@ def test_a_joint_the_kernels_do_not_cover_takes_the_pinocchio_path(tmp_path: Pat
     ctrl = TaskPDController(robot, motors, 1e-3, TaskPDParams(damping=0.01))
     start = robot.task_position(x[:2])
     line = Line(start, start + np.array([0.0, 0.01, 0.0]), 0.05)
-    result = simulate(arm, ctrl, line, duration=0.05, sampling_period=1e-3, x0=x)
+    result = simulate(arm, ctrl, line, duration=0.05, sampling_period=1e-3, substeps=4, x0=x)
     assert result.completed and result.meta["loop"] == "python"
     assert result.meta["plant_backend"] == "pinocchio"
     assert "'screw'" in result.meta["plant_backend_reason"]

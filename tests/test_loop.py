@@ -10,10 +10,12 @@ import pytest
 from conftest import CONFIGS
 from voltarm import ElectricArm
 from voltarm.config import load_config
+from voltarm.control import make_controller
 from voltarm.errors import JointLimitError, TimingError
 from voltarm.experiment import Experiment
 from voltarm.plants import PinocchioArm
 from voltarm.sim import SimResult, compute_substeps, compute_ticks, simulate
+from voltarm.sim.timing import MAX_PLANT_STEPS, MAX_SUBSTEPS
 from voltarm.trajectories import Line
 
 
@@ -68,6 +70,33 @@ def test_substep_must_divide_the_period() -> None:
         compute_ticks(1.0005, 1e-3)
     with pytest.raises(TimingError, match="does not divide"):
         _experiment("integration={method: rk4, step: 0.0003}")
+    # a step is bounded as substeps are: at most MAX_SUBSTEPS per period
+    assert compute_substeps(1.0, plant_step=1e-6) == MAX_SUBSTEPS
+    with pytest.raises(TimingError, match=r"2e\+06 steps per sampling period .* more than the"):
+        compute_substeps(1.0, plant_step=5e-7)
+
+
+def test_simulate_refuses_a_controller_built_for_another_sampling_period() -> None:
+    exp = _experiment("duration=0.05")
+    kind = exp.loaded.config.controller.type
+    controller = make_controller(kind, exp.robot, exp.motors, 2e-3, exp.controller_params, exp.task)
+    args = dict(duration=0.05, sampling_period=1e-3, substeps=4, x0=exp.x0)
+    with pytest.raises(TimingError) as info:
+        simulate(exp.arm, controller, exp.trajectory, **args)  # type: ignore[arg-type]
+    assert str(info.value) == (
+        "the controller's sampling period 0.002 s is not the loop's 0.001 s; build the "
+        "controller for the run's sampling period"
+    )
+    simulate(exp.arm, exp.controller, exp.trajectory, **args)  # type: ignore[arg-type]
+
+
+def test_simulate_refuses_more_plant_steps_than_a_run_may_take() -> None:
+    exp = _experiment("duration=0.05")
+    steps = 12_000 * MAX_SUBSTEPS
+    assert steps > MAX_PLANT_STEPS
+    with pytest.raises(TimingError, match=rf"12000 ticks x {MAX_SUBSTEPS} RK4 substeps"):
+        simulate(exp.arm, exp.controller, exp.trajectory, duration=12.0, sampling_period=1e-3,
+                 substeps=MAX_SUBSTEPS, x0=exp.x0)  # fmt: skip
 
 
 def test_same_config_twice_gives_identical_arrays(tmp_path: Path) -> None:

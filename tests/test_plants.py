@@ -16,13 +16,20 @@ from test_joints import _helical_robot
 from voltarm import ElectricArm, MotorBank, Robot
 from voltarm.config import load_config
 from voltarm.control.task_pd import TaskPDController, TaskPDParams
-from voltarm.errors import BackendError, BackendFallbackWarning, JointLimitError, VoltarmError
+from voltarm.errors import (
+    BackendError,
+    BackendFallbackWarning,
+    JointLimitError,
+    TimingError,
+    VoltarmError,
+)
 from voltarm.experiment import Experiment
 from voltarm.plants import (
     LIMIT_TOLERANCE,
     CompiledArm,
     CompiledPlant,
     ElectricModel,
+    FixedStepPlant,
     PinocchioArm,
     Plant,
     electric_arm,
@@ -92,7 +99,7 @@ def test_auto_reports_the_fallback_in_one_line(tmp_path: Path) -> None:
     ctrl = TaskPDController(robot, motors, 1e-3, TaskPDParams(damping=0.01))
     start = robot.task_position(x[:2])
     line_path = Line(start, start + np.array([0.0, 0.01, 0.0]), 0.05)
-    result = simulate(arm, ctrl, line_path, duration=0.02, sampling_period=1e-3, x0=x)
+    result = simulate(arm, ctrl, line_path, duration=0.02, sampling_period=1e-3, substeps=4, x0=x)
     assert result.meta["plant_backend"] == "pinocchio"
     assert result.meta["plant_backend_reason"] == line
 
@@ -176,6 +183,14 @@ def test_the_mujoco_plant_runs_through_the_protocol() -> None:
     assert theirs.completed and theirs.meta["plant_backend"] == "mujoco"
     assert theirs.meta["loop"] == "python"
     np.testing.assert_allclose(theirs["q"], ours["q"], atol=1e-4)
+    # its step is part of its model: the loop must run at it
+    assert isinstance(mj, FixedStepPlant) and not isinstance(exp.arm, FixedStepPlant)
+    kwargs["substeps"] = 2 * exp.substeps
+    with pytest.raises(TimingError, match=r"plant's step is fixed at 4 substeps per period"):
+        simulate(mj, exp.controller, exp.trajectory, **kwargs)  # type: ignore[arg-type]
+    slow = MujocoArm(exp.robot, exp.motors, 2 * cfg.sampling_period, 2 * exp.substeps)
+    with pytest.raises(TimingError, match=r"plant's sampling period 0.002 s is not the loop's"):
+        simulate(slow, exp.controller, exp.trajectory, **kwargs)  # type: ignore[arg-type]
 
 
 def test_one_driver_calls_back_the_same_way_for_both_loops() -> None:

@@ -427,7 +427,7 @@ def test_d6_stale_partial_folders_are_cleaned(tmp_path: Path, capsys) -> None:
 
 
 def test_d6_ctrl_c_acts_within_a_second_whatever_the_substeps(scara_arm) -> None:
-    from voltarm.sim.loop import CHUNK_WORK
+    from voltarm.sim.ticks import CHUNK_WORK
 
     loaded = load_config(SCARA, ["integration.substeps=100000", "duration=20",
                                  "monitor.check_path=false"])  # fmt: skip

@@ -175,6 +175,13 @@ class NonFiniteStateError(SimulationError):
     """The plant state became NaN or infinite (the run diverged)."""
 
 
+class NonFiniteVoltageError(NonFiniteStateError):
+    """The controller's commanded voltage became NaN or infinite (its estimate diverged).
+
+    A kind of :class:`NonFiniteStateError`: the controller's state went non-finite, not the
+    plant's (which is still the last finite one)."""
+
+
 class JointLimitError(SimulationError):
     """A joint left its position limits during a run."""
 

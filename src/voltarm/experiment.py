@@ -24,13 +24,15 @@ from voltarm.control.design import AutoGains, resolve_gains
 from voltarm.control.fuzzy_task_space import FuzzyTaskSpaceParams
 from voltarm.control.null_space import keep_null_space_inside
 from voltarm.disturbances import Disturbance
-from voltarm.errors import ConfigError, InverseKinematicsError, TimingError, TrajectoryError
+from voltarm.errors import ConfigError, InverseKinematicsError, TrajectoryError
 from voltarm.plants import LIMIT_TOLERANCE, ElectricArm
 from voltarm.robot import Robot, Task
 from voltarm.robot.reach import PathCheck, check_path, path_indices, ready_configurations
-from voltarm.sim import SimResult, compute_substeps, compute_ticks, simulate
-from voltarm.sim.loop import SEGMENT_TICKS, ProgressFn, SegmentFn, TickFn, record_row_bytes
-from voltarm.sim.step_size import StepChoice, choose_step
+from voltarm.sim import SimResult, compute_ticks, simulate
+from voltarm.sim.loop import SEGMENT_TICKS, ProgressFn, SegmentFn, TickFn
+from voltarm.sim.recorder import record_row_bytes
+from voltarm.sim.step_size import StepChoice, plant_step
+from voltarm.sim.timing import requested_substeps
 from voltarm.trajectories import Trajectory, starting_at
 from voltarm.uncertainty import Sensor
 
@@ -49,8 +51,6 @@ FloatArray = np.ndarray
 
 #: ``outputs.record_every: auto`` keeps the record under this size.
 RECORD_BUDGET_BYTES = 128_000_000
-#: The most RK4 steps a run may take (ticks x substeps), refused before the run.
-MAX_PLANT_STEPS = 5_000_000_000
 #: No record may be larger than this (refused before the run).
 RECORD_MAX_BYTES = 4_000_000_000
 
@@ -108,43 +108,6 @@ def _check_initial_limits(loaded: LoadedConfig, robot: Robot, q0: FloatArray) ->
                 f"limits [{j.lower:.6g}, {j.upper:.6g}] {unit}; q0 comes from {source} "
                 "(monitor.joint_limits: false runs it anyway)"
             )
-
-
-def _requested_substeps(loaded: LoadedConfig) -> int | None:
-    """The configured RK4 steps per period (``integration.step`` or ``substeps``), or None for
-    ``substeps: auto``.
-
-    Raises:
-        TimingError: If the step does not divide the sampling period.
-    """
-    integ = loaded.config.integration
-    T = loaded.config.sampling_period
-    if integ.step is not None:
-        return compute_substeps(T, plant_step=integ.step)
-    if integ.substeps == "auto":
-        return None
-    return compute_substeps(T, substeps=integ.substeps)
-
-
-def _plant_step(
-    arm: ElectricArm, x0: FloatArray, T: float, requested: int | None, ticks: int
-) -> StepChoice:
-    """The plant's RK4 step for the run (:func:`voltarm.sim.step_size.choose_step`).
-
-    Raises:
-        ConfigError: If the configured step is unstable for the plant.
-        TimingError: If the run would take more than :data:`MAX_PLANT_STEPS` RK4 steps.
-    """
-    electric = arm.electric
-    tau_e = np.asarray(electric.inductance) / np.asarray(electric.resistance)
-    step = choose_step(arm, x0, T, requested, electric.joint_names, tau_e)
-    if ticks * step.substeps > MAX_PLANT_STEPS:
-        raise TimingError(
-            f"{ticks} ticks x {step.substeps} RK4 substeps = {ticks * step.substeps:.3g} plant "
-            f"steps, more than the {MAX_PLANT_STEPS:.3g} a run may take; use a shorter duration"
-            + ("" if requested is not None else " (substeps: auto chose them for the motors)")
-        )
-    return step
 
 
 @dataclass
@@ -264,7 +227,7 @@ class Experiment:
         motors = build_motors(loaded, robot)
         arm, sensor = build_plant(loaded, robot, motors)
         T = cfg.sampling_period
-        requested = _requested_substeps(loaded)
+        requested = requested_substeps(T, cfg.integration.step, cfg.integration.substeps)
         ticks = compute_ticks(cfg.duration, T)
         task = build_task(loaded, robot)
         trajectory = build_trajectory(cfg.trajectory)
@@ -282,7 +245,7 @@ class Experiment:
         params, auto, motion, q0 = chosen.params, chosen.auto, chosen.motion, chosen.q0
         controller = make_controller(cfg.controller.type, robot, motors, T, params, task)
         x0 = arm.initial_state(q0)
-        step = _plant_step(arm, x0, T, requested, ticks)
+        step = plant_step(arm, x0, T, requested, ticks)
         return cls(
             loaded, robot, motors, arm, controller, trajectory, disturbances,
             x0, step.substeps, ticks, task, path_check, sensor, params, auto, step, motion,

@@ -1,10 +1,12 @@
-"""Why a sampling period of a run stopped: one enumeration for both loops and every plant.
+"""Why a sampling period of a run stopped: the status codes of every loop and every plant.
 
 A plant's :meth:`~voltarm.plants.Plant.advance` returns :attr:`Status.OK`,
 :attr:`Status.NON_FINITE_STATE` or :attr:`Status.JOINT_LIMIT`; the loop adds the controller's
-stops (:attr:`Status.NON_FINITE_VOLTAGE`, :attr:`Status.SINGULAR`). The compiled kernels return
-the same integers (``IntEnum`` members compare equal to them), and
-:func:`voltarm.sim.loop.stop_error` turns every non-OK status into its exception, once.
+stops (:attr:`Status.NON_FINITE_VOLTAGE`, :attr:`Status.SINGULAR`). This enumeration is the only
+definition: the compiled kernels compile its values in (``_OK = int(Status.OK)`` in
+:mod:`voltarm.kernels.plant` and :mod:`voltarm.kernels.loop`; an ``IntEnum`` member compares
+equal to its integer, and the kernels' cache is keyed by this file too), and
+:func:`voltarm.sim.stops.stop_error` turns every non-OK status into its exception, once.
 """
 
 from __future__ import annotations

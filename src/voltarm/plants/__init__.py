@@ -1,7 +1,8 @@
 """Plants: the electrically driven arm behind the :class:`Plant` protocol.
 
 - :mod:`.protocol`: :class:`Plant` (what the loop needs), :class:`CompiledPlant` (what the
-  compiled loop needs), :class:`PlantDescription` (what the record says);
+  compiled loop needs), :class:`FixedStepPlant` (a plant built for one step),
+  :class:`PlantDescription` (what the record says);
 - :mod:`.electric`: :class:`ElectricModel`, the one description of the motors, amplifier,
   friction and limits;
 - :mod:`.backend`: :func:`choose_backend`, the compiled kernels or Pinocchio;
@@ -15,7 +16,7 @@ from voltarm.plants.backend import BACKENDS, choose_backend
 from voltarm.plants.compiled import CompiledArm
 from voltarm.plants.electric import FRICTION_EPS, LIMIT_TOLERANCE, ElectricModel
 from voltarm.plants.pinocchio import PinocchioArm
-from voltarm.plants.protocol import CompiledPlant, Plant, PlantDescription
+from voltarm.plants.protocol import CompiledPlant, FixedStepPlant, Plant, PlantDescription
 
 __all__ = [
     "BACKENDS",
@@ -25,6 +26,7 @@ __all__ = [
     "CompiledPlant",
     "ElectricArm",
     "ElectricModel",
+    "FixedStepPlant",
     "PinocchioArm",
     "Plant",
     "PlantDescription",

@@ -127,7 +127,7 @@ class Plant(Protocol):
         Returns:
             The new state (a new array) and a :class:`voltarm.status.Status`: ``OK``,
             ``NON_FINITE_STATE`` or ``JOINT_LIMIT``. It raises nothing: the loop turns the
-            status into an exception with the run's context (:func:`voltarm.sim.loop.
+            status into an exception with the run's context (:func:`voltarm.sim.stops.
             stop_error`).
         """
         ...
@@ -142,3 +142,15 @@ class CompiledPlant(Plant, Protocol):
     ) -> Any:
         """The :class:`voltarm.kernels.loop.PlantKernel` of one run."""
         ...
+
+
+@runtime_checkable
+class FixedStepPlant(Plant, Protocol):
+    """A plant whose integration step is part of its model, fixed when it is built (MuJoCo's
+    ``timestep``, ``bench/mujoco_plant.py``): the loop must run at its sampling period and
+    substeps, or :func:`voltarm.sim.simulate` refuses it."""
+
+    #: The sampling period it was built for [s].
+    sampling_period: float
+    #: Its steps per sampling period.
+    substeps: int

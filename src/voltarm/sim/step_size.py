@@ -17,7 +17,8 @@ plant's own ``derivative``, with every coupling: electrical and mechanical, fric
 the eigenvalues, and with ``substeps: auto`` picks the fewest RK4 steps per sampling period that
 put every mode at ``|h lambda| <= ACCURACY``; an explicit ``substeps`` (or ``step``) that is
 unstable for the plant is refused before the run, naming the joint whose mode it is, its
-``L/R``, and the smallest stable value.
+``L/R``, and the smallest stable value. :func:`plant_step` is that choice for an electric arm's
+run, with the run's size checked (:func:`voltarm.sim.timing.check_plant_steps`).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from voltarm.errors import ConfigError
+from voltarm.sim.timing import MAX_SUBSTEPS, check_plant_steps
 
 FloatArray = np.ndarray
 
@@ -38,8 +40,6 @@ RK4_REAL_BOUND = 2.785293563405282
 #: amplitude error per step on a real mode (``|R(-0.5) - e^-0.5| = 2.8e-4``), and well inside
 #: the stability region in every direction (its boundary is nowhere closer than 2.5).
 ACCURACY = 0.5
-#: The most RK4 steps per period that the choice may ask for.
-MAX_SUBSTEPS = 1_000_000
 
 
 def rk4_gain(z: complex | FloatArray) -> FloatArray:
@@ -229,3 +229,23 @@ def choose_step(
             f"substeps: {stable_min} (substeps: auto takes {auto_n})"
         )
     return choice
+
+
+def plant_step(
+    arm: Any, x0: FloatArray, sampling_period: float, requested: int | None, ticks: int
+) -> StepChoice:
+    """The RK4 step of an electric arm's run: :func:`choose_step` with the arm's armature time
+    constants, for ``requested`` substeps (:func:`voltarm.sim.timing.requested_substeps`; None:
+    ``auto``) over ``ticks`` ticks.
+
+    Raises:
+        ConfigError: If the configured step is unstable for the plant.
+        TimingError: If the run would take more than
+            :data:`~voltarm.sim.timing.MAX_PLANT_STEPS` RK4 steps.
+    """
+    electric = arm.electric
+    tau_e = np.asarray(electric.inductance) / np.asarray(electric.resistance)
+    step = choose_step(arm, x0, sampling_period, requested, electric.joint_names, tau_e)
+    hint = "" if requested is not None else " (substeps: auto chose them for the motors)"
+    check_plant_steps(ticks, step.substeps, hint)
+    return step
