@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from voltarm import partials
+from voltarm.run_folder import PENDING, RESULTS, SUMMARY, stamp, write_summary
 from voltarm.sim.stream import STREAM, read_info, read_stream
 from voltarm.validation import check_name
 
@@ -39,7 +40,6 @@ def _name_of(path: Path, info: dict[str, Any]) -> str:
 
 def _whole_record(path: Path) -> dict[str, Any] | None:
     """The summary of a partial folder that holds a whole record, else None."""
-    from voltarm.runs import RESULTS, SUMMARY
     from voltarm.sim import SimResult
 
     try:
@@ -53,8 +53,6 @@ def _whole_record(path: Path) -> dict[str, Any] | None:
 def _incomplete(path: Path, info: dict[str, Any]) -> bool:
     """Write ``results.npz`` and ``summary.json`` from the stream; False if there is none."""
     from voltarm.analysis.metrics import summary as metrics_of
-    from voltarm.run_record import PENDING
-    from voltarm.runs import RESULTS, write_summary
 
     result = read_stream(path)
     if result is None:
@@ -80,8 +78,6 @@ def recover(partial: partials.Partial, parent: Path) -> Path | None:
     """Put a claimed orphan in place (a whole record, or the streamed rows as ``-incomplete``)
     and return its folder, or remove it and return None. A folder that cannot be written now
     is left as it is (and the lock dropped), for a later clean-up."""
-    from voltarm.run_record import stamp
-
     path = partial.path
     info = read_info(path)
     name = _name_of(path, info)

@@ -12,8 +12,9 @@ in the same parent folder does that (:mod:`voltarm.recovery`).
 
 from __future__ import annotations
 
+import os
+import sys
 from collections.abc import Callable, Mapping, Sequence
-from datetime import datetime
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -22,18 +23,39 @@ import yaml
 
 from voltarm import partials
 from voltarm.errors import RunDirectoryError
+from voltarm.recovery import recover, recover_orphans
+from voltarm.run_folder import CONFIG, PENDING, RESULTS, copy_robot, stamp, write_summary
 from voltarm.sim import SimResult
 from voltarm.sim.stream import STREAM, SegmentStream
 from voltarm.validation import check_name
 
 RobotFiles = tuple[Path | None, Mapping[str, Any], tuple[Path, ...]]
 
-PENDING = "pending"
 
+def check_parent(parent: str | Path, what: str = "--out") -> Path:
+    """Make sure runs can be written in ``parent`` (created if needed), before any work.
 
-def stamp() -> str:
-    """The date-time part of a run folder's name."""
-    return datetime.now().strftime("%Y%m%d-%H%M%S")
+    Raises:
+        RunDirectoryError: If it is a file, or cannot be created or written.
+    """
+    parent = Path(parent)
+    if parent.exists() and not parent.is_dir():
+        raise RunDirectoryError(
+            f"{what} {str(parent)!r} is a file, not a folder: give a folder to hold the runs"
+        )
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RunDirectoryError(
+            f"{what} {str(parent)!r}: cannot create the folder: {exc.strerror or exc}"
+        ) from exc
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise RunDirectoryError(f"{what} {str(parent)!r}: the folder is not writable")
+    for _orphan, kept in recover_orphans(parent):
+        if kept is not None:
+            print(f"voltarm: note: the record of a run that was killed is kept in {kept}",
+                  file=sys.stderr)  # fmt: skip
+    return parent
 
 
 class RunRecord:
@@ -60,8 +82,6 @@ class RunRecord:
         extras: Mapping[str, Any] | None = None,
         products: Sequence[str] = (),
     ) -> None:
-        from voltarm.runs import CONFIG, check_parent, copy_robot
-
         self.name = check_name(name, "run name")
         self.parent = check_parent(parent)
         self.started = stamp()
@@ -112,8 +132,6 @@ class RunRecord:
         """
         import shutil
 
-        from voltarm.runs import RESULTS, write_summary
-
         if self.products:
             summary["products"] = {name: PENDING for name in self.products}
         try:
@@ -131,8 +149,6 @@ class RunRecord:
     def abandon(self) -> Path | None:
         """The run ended without :meth:`finish`: keep the streamed rows as an ``-incomplete``
         folder (returned), or remove the partial folder."""
-        from voltarm.recovery import recover
-
         if self.folder is not None:
             return self.folder
         return recover(self.partial, self.parent)

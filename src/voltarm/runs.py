@@ -22,33 +22,51 @@ killed mid-way keeps the rows it had streamed to disk as ``<name>_<date-time>-in
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import shutil
-import sys
-import xml.etree.ElementTree as ET
 from collections.abc import Callable, Mapping
 from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from voltarm import partials
-from voltarm.analysis.metrics import json_safe
 from voltarm.errors import RunDirectoryError
+from voltarm.run_folder import (  # the layout, named here too for the readers of run folders
+    CONFIG,
+    FIGURES,
+    PLAYBACK,
+    RESULTS,
+    ROBOT,
+    ROBOT_MOTORS,
+    ROBOT_URDF,
+    SUMMARY,
+    copy_robot,
+    write_summary,
+)
+from voltarm.run_record import RunRecord, check_parent
 from voltarm.safe_yaml import load_json
 from voltarm.sim import SimResult
 from voltarm.validation import check_name
 
-RESULTS = "results.npz"
-SUMMARY = "summary.json"
-CONFIG = "config.yaml"
-FIGURES = "figures"
-PLAYBACK = "playback.html"
-ROBOT = "robot"
-ROBOT_URDF = "robot/robot.urdf"
-ROBOT_MOTORS = "robot/motors.yaml"
+__all__ = [
+    "CONFIG",
+    "FIGURES",
+    "PLAYBACK",
+    "RESULTS",
+    "ROBOT",
+    "ROBOT_MOTORS",
+    "ROBOT_URDF",
+    "SUMMARY",
+    "check_parent",
+    "clean_stale_partials",
+    "copy_robot",
+    "load_run",
+    "run_files",
+    "write_folder",
+    "write_products",
+    "write_run",
+    "write_summary",
+]
 
 
 def clean_stale_partials(parent: Path) -> list[Path]:
@@ -57,34 +75,6 @@ def clean_stale_partials(parent: Path) -> list[Path]:
     from voltarm.recovery import recover_orphans
 
     return [orphan for orphan, _ in recover_orphans(parent)]
-
-
-def check_parent(parent: str | Path, what: str = "--out") -> Path:
-    """Make sure runs can be written in ``parent`` (created if needed), before any work.
-
-    Raises:
-        RunDirectoryError: If it is a file, or cannot be created or written.
-    """
-    parent = Path(parent)
-    if parent.exists() and not parent.is_dir():
-        raise RunDirectoryError(
-            f"{what} {str(parent)!r} is a file, not a folder: give a folder to hold the runs"
-        )
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise RunDirectoryError(
-            f"{what} {str(parent)!r}: cannot create the folder: {exc.strerror or exc}"
-        ) from exc
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise RunDirectoryError(f"{what} {str(parent)!r}: the folder is not writable")
-    from voltarm.recovery import recover_orphans
-
-    for _orphan, kept in recover_orphans(parent):
-        if kept is not None:
-            print(f"voltarm: note: the record of a run that was killed is kept in {kept}",
-                  file=sys.stderr)  # fmt: skip
-    return parent
 
 
 def write_folder(
@@ -121,52 +111,6 @@ def write_folder(
         raise
 
 
-def write_summary(folder: Path, summary: Mapping[str, Any]) -> None:
-    """``summary.json``, strict JSON, replaced atomically."""
-    _write_summary(folder, summary)
-
-
-def _write_summary(folder: Path, summary: Mapping[str, Any]) -> None:
-    tmp = folder / (SUMMARY + ".partial")
-    tmp.write_text(json.dumps(json_safe(dict(summary)), indent=2, allow_nan=False) + "\n")
-    tmp.replace(folder / SUMMARY)
-
-
-def copy_robot(
-    folder: Path, urdf: Path | None, motors: Mapping[str, Any], package_dirs: tuple[Path, ...] = ()
-) -> None:
-    """``robot/robot.urdf`` (a user URDF, with the meshes it names by a local path copied to
-    ``robot/meshes/`` and renamed in the copy) and ``robot/motors.yaml``. ``package://`` meshes
-    and the arms of example-robot-data (``urdf`` None) are referred to, not copied. A mesh
-    outside the URDF's folder and ``package_dirs`` is refused
-    (:func:`voltarm.robot.meshes.confine`).
-
-    Raises:
-        MeshPathError: For a mesh path that leads outside.
-    """
-    robot = folder / ROBOT
-    robot.mkdir(exist_ok=True)
-    (folder / ROBOT_MOTORS).write_text(yaml.safe_dump(dict(motors), sort_keys=False))
-    if urdf is None:
-        return
-    from voltarm.robot.meshes import confine
-
-    tree = ET.parse(urdf)
-    meshes = robot / "meshes"
-    for i, mesh in enumerate(tree.getroot().iter("mesh")):
-        name = mesh.get("filename", "")
-        if not name or name.startswith("package://"):
-            continue
-        source = confine(name, urdf, [urdf.parent, *package_dirs])  # never a file from outside
-        if source is None or not source.is_file():
-            continue
-        meshes.mkdir(exist_ok=True)
-        target = meshes / f"{i}_{source.name}"
-        shutil.copyfile(source, target)
-        mesh.set("filename", f"meshes/{target.name}")
-    tree.write(folder / ROBOT_URDF, encoding="unicode", xml_declaration=True)
-
-
 Product = Callable[[Path], Any]
 
 
@@ -195,7 +139,7 @@ def write_products(
             _cleanup(aside)
             if summary is not None:
                 summary["products"] = done
-                _write_summary(folder, summary)
+                write_summary(folder, summary)
             raise
         except Exception as exc:  # an optional product must not lose the run
             reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
@@ -203,7 +147,7 @@ def write_products(
             _cleanup(aside)
         if summary is not None:
             summary["products"] = done
-            _write_summary(folder, summary)
+            write_summary(folder, summary)
     return done
 
 
@@ -257,7 +201,6 @@ def write_run(
         RunDirectoryError: If the record cannot be written.
     """
     from voltarm.interrupts import held
-    from voltarm.run_record import RunRecord
 
     with held(), RunRecord(parent, name, config, robot, products=list(products or {})) as rec:
         folder = rec.finish(result, summary, failed)  # Ctrl-C or SIGTERM meanwhile acts after
