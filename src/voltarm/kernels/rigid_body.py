@@ -25,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from voltarm.kernels.jit import no_alloc
+from voltarm.kernels.jit import no_alloc, no_alloc_inline
 from voltarm.kernels.spatial import (
     force_to_parent_add,
     inertia_to_parent_add,
@@ -86,7 +86,7 @@ def new_workspace(n: int) -> Workspace:
 workspace = njit(cache=True)(new_workspace)
 
 
-@no_alloc
+@no_alloc_inline
 def _velocities_into(x: np.ndarray, tree: Tree, ws: Workspace) -> None:  # pragma: no cover
     """The ABA's first pass, root to leaves: joint placements, body velocities, the
     velocity-product accelerations ``c`` and bias forces ``v x* (I v)``, and ``IA = I``."""
@@ -140,7 +140,7 @@ def _velocities_into(x: np.ndarray, tree: Tree, ws: Workspace) -> None:  # pragm
         pA[i, 5] = w0 * g1 - w1 * g0
 
 
-@no_alloc
+@no_alloc_inline
 def _articulated_into(tau: np.ndarray, tree: Tree, ws: Workspace) -> None:  # pragma: no cover
     """The ABA's second pass, leaves to root: articulated inertias and bias forces."""
     n = tree.parent.shape[0]
@@ -172,7 +172,7 @@ def _articulated_into(tau: np.ndarray, tree: Tree, ws: Workspace) -> None:  # pr
             inertia_to_parent_add(R, p, i, Ia, IA, j)
 
 
-@no_alloc
+@no_alloc_inline
 def _accelerations_into(tree: Tree, ws: Workspace, out: np.ndarray) -> None:  # pragma: no cover
     """The ABA's third pass, root to leaves: body and joint accelerations into ``out[n:2n]``."""
     n = tree.parent.shape[0]
