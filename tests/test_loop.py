@@ -15,6 +15,7 @@ from voltarm.errors import JointLimitError, TimingError
 from voltarm.experiment import Experiment
 from voltarm.plants import PinocchioArm
 from voltarm.sim import SimResult, compute_substeps, compute_ticks, simulate
+from voltarm.sim.controller import Controller as LoopController
 from voltarm.sim.timing import MAX_PLANT_STEPS, MAX_SUBSTEPS
 from voltarm.trajectories import Line
 
@@ -78,6 +79,7 @@ def test_substep_must_divide_the_period() -> None:
 
 def test_simulate_refuses_a_controller_built_for_another_sampling_period() -> None:
     exp = _experiment("duration=0.05")
+    assert isinstance(exp.controller, LoopController)  # voltarm.control's satisfy the protocol
     kind = exp.loaded.config.controller.type
     controller = make_controller(kind, exp.robot, exp.motors, 2e-3, exp.controller_params, exp.task)
     args = dict(duration=0.05, sampling_period=1e-3, substeps=4, x0=exp.x0)
