@@ -14,21 +14,15 @@ import numpy as np
 import pinocchio as pin
 
 from voltarm.actuators import MotorBank
-from voltarm.kernels.rigid_body import (
-    Drive,
-    KinematicTree,
-    Tree,
-    advance_period,
-    electric_derivative,
-    rk4,
-)
+from voltarm.kernels.plant import Drive, advance_period, electric_derivative, rk4
+from voltarm.kernels.tree import KinematicTree, Tree
 from voltarm.plants.arm import ElectricArm
 from voltarm.robot import Robot
 
 FloatArray = np.ndarray
 
 
-class CompiledArm(ElectricArm):
+class CompiledArm(ElectricArm, backend="compiled"):
     """The electric arm in compiled kernels (revolute and prismatic joints, aligned or not).
 
     Attributes:
@@ -38,8 +32,6 @@ class CompiledArm(ElectricArm):
     Raises:
         BackendError: If the kernels do not cover a joint (naming it).
     """
-
-    backend = "compiled"
 
     def __init__(
         self,
