@@ -1,7 +1,8 @@
 """The local Dask cluster of ``voltarm sweep`` and ``voltarm tune``: on this machine only.
 
 Its scheduler, workers and nannies listen on 127.0.0.1 (:data:`voltarm.listen.LOOPBACK`), it
-has no dashboard (the scheduler's plain HTTP routes are on a free loopback port): nothing of a study answers on the machine's network addresses. A cluster of
+has no dashboard (the scheduler's plain HTTP routes are on a free loopback port): nothing of a
+study answers on the machine's network addresses. A cluster of
 one's own (with its dashboard) is given with ``--scheduler ADDRESS``.
 """
 
