@@ -33,3 +33,11 @@ def scara_arm(scara: Robot, scara_motors: MotorBank) -> ElectricArm:
 @pytest.fixture()
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261213)
+
+
+@pytest.fixture(scope="session")
+def fuzz_ws(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    """The shape fuzzer's work folder (``tests/fuzz_harness.py``), shared by its two modules."""
+    from fuzz_harness import workspace
+
+    yield from workspace(tmp_path_factory)

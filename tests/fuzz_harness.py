@@ -1,5 +1,22 @@
-"""The harness of ``tests/test_fuzz_shapes.py``: a case in a forked child with a hard time limit,
-the contract every case keeps, and the appliers of the damage shapes to folders on disk."""
+"""The harness of the shape fuzzer (``tests/test_fuzz_shapes.py``, ``tests/test_fuzz_damage.py``):
+the work folder, a case in a forked child with a hard time limit, and the contract every case
+keeps.
+
+The work folder (:func:`workspace`, the session fixture ``fuzz_ws``) is ``<base>/work`` holding only
+``in/`` (the inputs), ``out/`` (``--out``, with an earlier run folder that must stay
+byte-identical) and ``cache/`` (the URDF cache the children use); beside it, outside the work
+folder, ``<base>/decoy`` holds the files the fuzzer's links point to: nothing may write there.
+
+Environment:
+
+- ``VOLTARM_FUZZ_SHAPES``: examples per family (default 4);
+- ``VOLTARM_FUZZ_CASE_LIMIT``: seconds a case may take (default 20: a hang is a failure);
+- ``VOLTARM_FUZZ_REPORT=FILE``: every case is recorded as a line of JSON in FILE (its family,
+  command, shape labels and, for a violation, what broke), and a violation lets the run go on;
+  ``python bench/fuzz_report.py FILE`` summarises it;
+- ``VOLTARM_FUZZ_BROWSER``: at most this many pages holding a payload are opened in headless
+  Chromium per session to see that no script of theirs runs (default 3; 0: none).
+"""
 
 from __future__ import annotations
 
@@ -11,17 +28,142 @@ import shutil
 import signal
 import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+import pytest
+import yaml
+from hypothesis import HealthCheck, Phase, settings
 
-from fuzz_shapes import PAYLOADS, RAW_MARKUP, npz_bytes
+from conftest import CONFIGS, SCARA_MOTORS, SCARA_URDF
+from fuzz_shapes import PAYLOAD_TRACE, RAW_MARKUP, XSS
 from voltarm.cli import main
 
+EXAMPLES = int(os.environ.get("VOLTARM_FUZZ_SHAPES", "4"))
 LIMIT_S = float(os.environ.get("VOLTARM_FUZZ_CASE_LIMIT", "20"))
 REPORT = os.environ.get("VOLTARM_FUZZ_REPORT")
+BROWSER_PAGES = int(os.environ.get("VOLTARM_FUZZ_BROWSER", "3"))
+
+FUZZ = settings(
+    max_examples=EXAMPLES, deadline=None, database=None,
+    phases=[Phase.explicit, Phase.generate],  # no shrinking: a case is reported as drawn
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow,
+                           HealthCheck.data_too_large],
+)  # fmt: skip
+
+
+# --- the workspace ----------------------------------------------------------------------------
+
+
+def base_config(**outputs: Any) -> dict[str, Any]:
+    """The SCARA of Simulation 1 for 50 ms, without products unless asked."""
+    raw = yaml.safe_load((CONFIGS / "scara_sim1.yaml").read_text())
+    raw["robot"]["urdf"] = str(SCARA_URDF)
+    raw["motors"] = str(SCARA_MOTORS)
+    raw["duration"] = 0.05
+    raw["monitor"] = {"path_samples": 20}
+    raw["outputs"] = {"figures": False, "playback": False, **outputs}
+    return raw
+
+
+SPECS = {
+    "compare": {"name": "cmp", "scenarios": {"s": {"config": "exp.yaml",
+                                                   "set": {"duration": 0.02}}},
+                "variants": {"paper": {}, "pd": {"controller": {"type": "task_pd"}}}},
+    "sweep": {"name": "sw", "config": "exp.yaml", "common": {"duration": 0.02},
+              "grid": {"controller.alpha": [0.0, 0.1]}},
+}  # fmt: skip
+
+
+def _inputs() -> dict[str, str]:
+    return {"exp.yaml": yaml.safe_dump(base_config()), "motors.yaml": SCARA_MOTORS.read_text(),
+            "scenarios.yaml": yaml.safe_dump({"heavy": {"uncertainty.payload_mass": 1.0}}),
+            "play.yaml": yaml.safe_dump(base_config(playback=True)),
+            **{f"{k}.yaml": yaml.safe_dump(v) for k, v in SPECS.items()}}  # fmt: skip
+
+
+def workspace(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
+    """The work folder, an earlier run (with its playback page) and a one-worker Dask cluster
+    (the ``fuzz_ws`` fixture of ``tests/conftest.py``, once per session); everything loaded
+    and compiled once in this process, which the cases are forked from."""
+    from dask.distributed import LocalCluster
+
+    base = tmp_path_factory.mktemp("shapes")
+    root = base / "work"
+    for sub in ("in", "out", "cache"):
+        (root / sub).mkdir(parents=True)
+    (base / "decoy" / "decoy_dir").mkdir(parents=True)
+    (base / "decoy" / "decoy.txt").write_text("a decoy: nothing may write here\n")
+    (base / "decoy" / "decoy_dir" / "x.txt").write_text("a decoy folder's file\n")
+    inputs = _inputs()
+    for name, text in inputs.items():
+        (root / "in" / name).write_text(text)
+    old = os.environ.get("VOLTARM_URDF_CACHE")
+    os.environ["VOLTARM_URDF_CACHE"] = str(root / "cache")  # this run's and the workers'
+    try:
+        assert main(["run", str(root / "in" / "play.yaml"), "--out", str(root / "out"),
+                     "--quiet"]) == 0  # fmt: skip
+        (made,) = (root / "out").iterdir()
+        made.rename(root / "out" / "earlier")
+        shutil.copytree(root / "out" / "earlier", base / "template")
+        (entry,) = (root / "cache").glob("*.json")  # the SCARA's true cache entry
+        cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None)  # fmt: skip
+    finally:
+        os.environ.pop("VOLTARM_URDF_CACHE") if old is None else \
+            os.environ.__setitem__("VOLTARM_URDF_CACHE", old)  # fmt: skip
+    with cluster:
+        yield {"root": root, "base": base, "inputs": inputs, "template": base / "template",
+               "earlier": snapshot(root / "out" / "earlier"),
+               "decoy": snapshot(base / "decoy"), "entry": entry.read_bytes(),
+               "scheduler": cluster.scheduler_address, "pages": [0]}  # fmt: skip
+
+
+def reset(ws: dict[str, Any]) -> None:
+    """Between cases: the inputs and ``--out`` as the fixture made them, the cache a folder."""
+    root: Path = ws["root"]
+    for p in [root, *root.rglob("*")]:  # a case may have made something unreadable
+        with contextlib.suppress(OSError):
+            if not p.is_symlink():
+                p.chmod(0o755 if p.is_dir() else 0o644)
+    for p in root.iterdir():
+        if p.name not in ("in", "out", "cache"):
+            remove(p)
+    for p in (root / "out").iterdir():
+        if p.name != "earlier":
+            remove(p)
+    remove(root / "in")
+    (root / "in").mkdir()
+    if not (root / "cache").is_dir() or (root / "cache").is_symlink():
+        remove(root / "cache")
+        (root / "cache").mkdir()
+    for name, text in ws["inputs"].items():
+        (root / "in" / name).write_text(text)
+
+
+def remove(path: Path) -> None:
+    """Remove a file, a link (never what it points to) or a folder."""
+    if path.is_symlink() or not path.is_dir():
+        path.unlink(missing_ok=True)
+    else:
+        shutil.rmtree(path, ignore_errors=True)
+
+
+def snapshot(folder: Path) -> dict[str, str]:
+    """``{relative path: sha256}`` of the files in ``folder`` (links not followed, their
+    targets named)."""
+    out = {}
+    for p in sorted(folder.rglob("*")):
+        if p.is_symlink():
+            out[str(p.relative_to(folder))] = f"-> {os.readlink(p)}"
+        elif p.is_file():
+            try:
+                out[str(p.relative_to(folder))] = hashlib.sha256(p.read_bytes()).hexdigest()
+            except OSError as exc:
+                out[str(p.relative_to(folder))] = f"unreadable: {exc.errno}"
+    return out
 
 
 # --- the harness: a forked child per case ---------------------------------------------------
@@ -86,191 +228,68 @@ def run_case(args: list[str], root: Path, env: dict[str, str] | None = None) -> 
     return Outcome(rc, read(out_path), read(err_path), time.monotonic() - start)
 
 
-def _snapshot(folder: Path) -> dict[str, str]:
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file() and not p.is_symlink()}  # fmt: skip
+def _script_ran(page: Path, ws: dict[str, Any]) -> bool:
+    """Whether a page holding a payload runs its script in Chromium (at most
+    :data:`BROWSER_PAGES` pages a session are opened)."""
+    if ws["pages"][0] >= BROWSER_PAGES or shutil.which("chromium") is None:
+        return False
+    import browser
+
+    ws["pages"][0] += 1
+    return XSS in browser.dump_dom(page, 1500)
 
 
-def check(ws: dict[str, Any], family: str, case: dict[str, Any], outcome: Outcome) -> None:
-    """The contract; a violation fails the case (or, with ``VOLTARM_FUZZ_REPORT``, is
-    recorded there)."""
+def problems(ws: dict[str, Any], outcome: Outcome, unchanged: dict[Path, dict[str, str]]
+              ) -> list[str]:  # fmt: skip
+    """What a case broke of the contract (nothing: ``[]``)."""
     root: Path = ws["root"]
     err_lines = [line for line in outcome.err.splitlines() if line.strip()]
-    problems = []
+    found: list[str] = []
     if outcome.rc is None:
-        problems.append(f"hang: killed after {LIMIT_S:g} s")
+        found.append(f"hang: killed after {LIMIT_S:g} s")
     elif outcome.rc < 0:
-        problems.append(f"crash: signal {-outcome.rc}")
+        found.append(f"crash: signal {-outcome.rc}")
     elif outcome.rc not in (0, 2, 3):
-        problems.append(f"exit status {outcome.rc}")
+        found.append(f"exit status {outcome.rc}")
     if "Traceback" in outcome.err:
-        problems.append("traceback")
+        found.append("traceback")
     if len(err_lines) > 4:
-        problems.append(f"{len(err_lines)} lines on stderr")
+        found.append(f"{len(err_lines)} lines on stderr")
     extra = sorted({p.name for p in root.iterdir()} - {"in", "out", "cache"})
     if extra:
-        problems.append(f"wrote outside --out: {extra}")
-    if _snapshot(root / "out" / "earlier") != ws["earlier"]:
-        problems.append("an earlier run folder changed")
+        found.append(f"wrote outside --out: {extra}")
+    if snapshot(ws["base"] / "decoy") != ws["decoy"]:
+        found.append("wrote through a link, outside the work folder")
+    if snapshot(root / "out" / "earlier") != ws["earlier"]:
+        found.append("an earlier run folder changed")
+    for folder, before in unchanged.items():
+        if snapshot(folder) != before:
+            found.append(f"{folder.name} changed")
     for page in (root / "out").rglob("*.htm*"):
         if page.is_file() and not page.is_symlink():
             text = page.read_text(errors="replace")
             if any(m in text for m in RAW_MARKUP):
-                problems.append(f"hostile markup unescaped in {page.name}")
-    if not problems:
-        return
-    last = err_lines[-1][:300] if err_lines else ""
-    record = {"family": family, **{k: str(v)[:300] for k, v in case.items()},
-              "problems": problems, "rc": outcome.rc, "stderr_last": last}  # fmt: skip
+                found.append(f"hostile markup unescaped in {page.name}")
+            elif PAYLOAD_TRACE in text and _script_ran(page, ws):
+                found.append(f"a hostile script ran in {page.name}")
+    return found
+
+
+def check(ws: dict[str, Any], family: str, command: str, labels: list[str],
+          case: dict[str, Any], outcome: Outcome,
+          unchanged: dict[Path, dict[str, str]] | None = None) -> None:  # fmt: skip
+    """The contract; a violation fails the case (or, with ``VOLTARM_FUZZ_REPORT``, is
+    recorded there). ``unchanged``: folders that must stay as their snapshot."""
+    found = problems(ws, outcome, unchanged or {})
+    err_lines = [line for line in outcome.err.splitlines() if line.strip()]
+    record: dict[str, Any] = {"family": family, "command": command, "labels": labels,
+                              "rc": outcome.rc, "seconds": round(outcome.seconds, 2)}  # fmt: skip
+    if found:
+        record |= {**{k: str(v)[:300] for k, v in case.items()}, "problems": found,
+                   "stderr_last": err_lines[-1][:300] if err_lines else ""}  # fmt: skip
     if REPORT:
         with open(REPORT, "a") as fh:
             fh.write(json.dumps(record) + "\n")
         return
-    raise AssertionError(json.dumps(record, indent=1) + "\n" + outcome.err[-3000:])
-
-
-def _reset(ws: dict[str, Any]) -> None:
-    """Between cases: the inputs and ``--out`` as the fixture made them."""
-    root: Path = ws["root"]
-    for p in root.iterdir():
-        if p.name not in ("in", "out", "cache"):
-            shutil.rmtree(p, ignore_errors=True) if p.is_dir() else p.unlink()
-    for p in (root / "out").iterdir():
-        if p.name != "earlier":
-            shutil.rmtree(p, ignore_errors=True) if p.is_dir() and not p.is_symlink() \
-                else p.unlink()  # fmt: skip
-    shutil.rmtree(root / "in", ignore_errors=True)
-    (root / "in").mkdir()
-    for name, text in ws["inputs"].items():
-        (root / "in" / name).write_text(text)
-
-
-# --- damage appliers -----------------------------------------------------------------------
-
-
-def _damage_results(path: Path, target: str, value: Any) -> None:
-    with np.load(path, allow_pickle=False) as data:
-        arrays: dict[str, Any] = {k: data[k] for k in data.files}
-    if target.startswith("meta:"):
-        if target == "meta:merge":
-            try:
-                meta = json.loads(str(arrays["meta"])) | json.loads(value)
-                value = json.dumps(meta)
-            except (ValueError, TypeError):
-                pass
-        arrays["meta"] = np.array(value)
-    elif value == "drop":
-        arrays.pop(target, None)
-    elif value == "nan":
-        arrays[target] = np.full_like(arrays[target], np.nan, dtype=float)
-    elif value == "empty":
-        arrays[target] = np.zeros((0,))
-    elif value == "shape":
-        arrays[target] = np.zeros((3, 7, 2))
-    elif value == "strings":
-        arrays[target] = np.array(["a", "b"])
-    else:  # a header that declares 100 G elements
-        from fuzz_shapes import HUGE_HEADER
-
-        arrays[target] = HUGE_HEADER
-    path.write_bytes(npz_bytes(arrays))
-
-
-def damage_folder(folder: Path, damages: list[tuple[str, str, Any]]) -> None:
-    """Apply the damages of :func:`fuzz_shapes.run_folder_damage`."""
-    for op, name, arg in damages:
-        path = folder / name
-        with contextlib.suppress(FileNotFoundError, IsADirectoryError, NotADirectoryError):
-            if op == "delete":
-                shutil.rmtree(path) if path.is_dir() else path.unlink()
-            elif op == "truncate" and path.is_file():
-                path.write_bytes(path.read_bytes()[:arg])
-            elif op == "bytes":
-                path.write_bytes(arg)
-            elif op == "folder":
-                if path.is_file():
-                    path.unlink()
-                path.mkdir(parents=True, exist_ok=True)
-            elif op == "link":
-                if path.is_file():
-                    path.unlink()
-                path.symlink_to("/etc/passwd")
-            elif op == "deep_json":
-                path.write_text("[" * 100_000 + "]" * 100_000)
-            elif op == "yaml":
-                path.write_text("a: &a [1,1,1,1,1,1,1,1]\nb: &b [" + ", ".join(["*a"] * 9)
-                                + "]\nc: &c [" + ", ".join(["*b"] * 9) + "]\n")  # fmt: skip
-            elif op == "results" and path.is_file():
-                _damage_results(path, *arg)
-            elif op == "hostile_meta" and (folder / "results.npz").is_file():
-                _damage_results(folder / "results.npz", "meta:merge",
-                                json.dumps({"experiment": PAYLOADS[0]}))  # fmt: skip
-                cfg = folder / "config.yaml"
-                if cfg.is_file():
-                    cfg.write_text(cfg.read_text().replace("name: scara_sim1", "name: x"))
-
-
-def make_partial(out: Path, template: Path, shape: dict[str, Any], tag: str) -> Path:
-    """A partial folder of the given shape, as a killed run might leave (or worse)."""
-    import subprocess
-
-    from voltarm.sim.stream import SegmentStream
-
-    path = out / f".run.{tag}.partial"
-    path.mkdir()
-    dead = subprocess.Popen([sys.executable, "-c", "pass"])
-    dead.wait()
-    owner = {"dead": f"{dead.pid} - {os.uname().nodename}\n", "garbage": "\x00\xff zz",
-             "empty": "", "huge": f"{2**80} 1 h", "negative": "-5"}.get(shape["owner"])  # fmt: skip
-    if owner is not None:
-        (path / ".owner").write_text(owner)
-    shutil.copy(template / "config.yaml", path / "config.yaml")
-    if shape["arrays"] != "none" or shape["progress"] != "none":
-        from voltarm.sim import SimResult
-
-        result = SimResult.load(template / "results.npz")
-        info = {
-            "name": "run",
-            "stamp": "20200101-000000",
-            "summary": {"experiment": "run"},
-            "products": ["figures"],
-        }
-        stream = SegmentStream(path, info, flush_every_s=0.0, max_cost_ratio=0.0)
-        meta = {**result.meta, "ticks_planned": 10 * len(result)}
-        stream(0, {k: v[:20] for k, v in result.signals.items()}, meta)
-    root = path / "stream"
-    edits = {
-        ("progress", "rows_huge"): ("progress.json", '{"rows": 1e300, "signals": ["q"]}'),
-        ("progress", "rows_negative"): ("progress.json", '{"rows": -3, "signals": ["q"]}'),
-        ("progress", "rows_text"): ("progress.json", '{"rows": "many", "signals": "q"}'),
-        ("progress", "deep"): ("progress.json", "[" * 100_000 + "]" * 100_000),
-        ("progress", "bytes"): ("progress.json", "\x00\x01\x02"),
-        ("progress", "no_signals"): ("progress.json", '{"rows": 20}'),
-        ("info", "deep"): ("info.json", "{" * 50_000 + "}" * 50_000),
-        ("info", "list"): ("info.json", "[1, 2]"),
-        ("info", "hostile_name"): ("info.json", json.dumps({"name": PAYLOADS[0]})),
-        ("meta", "garbage"): ("meta.json", "{{{"),
-        ("meta", "no_period"): ("meta.json", '{"record_every": 1}'),
-        ("arrays", "garbage_metadata"): ("q/zarr.json", "{nope"),
-    }
-    for (key, value), (name, text) in edits.items():
-        if shape[key] == value and root.is_dir():
-            (root / name).parent.mkdir(parents=True, exist_ok=True)
-            (root / name).write_text(text)
-    if root.is_dir():
-        for key, name in (("meta", "meta.json"), ("info", "info.json")):
-            if shape[key] == "none":
-                (root / name).unlink(missing_ok=True)
-        if shape["arrays"] == "no_metadata":
-            (root / "q" / "zarr.json").unlink(missing_ok=True)
-        if shape["arrays"] == "truncated_chunk":
-            for chunk in (root / "v").rglob("*"):
-                if chunk.is_file() and chunk.name != "zarr.json":
-                    chunk.write_bytes(chunk.read_bytes()[:10])
-    if shape["record"] == "whole":
-        shutil.copy(template / "results.npz", path / "results.npz")
-        shutil.copy(template / "summary.json", path / "summary.json")
-    elif shape["record"] == "garbage_summary":
-        shutil.copy(template / "results.npz", path / "results.npz")
-        (path / "summary.json").write_text('{"status": ')
-    return path
+    if found:
+        raise AssertionError(json.dumps(record, indent=1) + "\n" + outcome.err[-3000:])

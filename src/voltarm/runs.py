@@ -80,10 +80,14 @@ def check_parent(parent: str | Path, what: str = "--out") -> Path:
         raise RunDirectoryError(f"{what} {str(parent)!r}: the folder is not writable")
     from voltarm.recovery import recover_orphans
 
-    for _orphan, kept in recover_orphans(parent):
-        if kept is not None:
-            print(f"voltarm: note: the record of a run that was killed is kept in {kept}",
-                  file=sys.stderr)  # fmt: skip
+    kept = [str(k) for _orphan, k in recover_orphans(parent) if k is not None]
+    if len(kept) == 1:
+        print(f"voltarm: note: the record of a run that was killed is kept in {kept[0]}",
+              file=sys.stderr)  # fmt: skip
+    elif kept:  # one line for them all
+        print(f"voltarm: note: the records of {len(kept)} runs that were killed are kept in "
+              f"{', '.join(kept[:3])}" + (f" and {len(kept) - 3} more" if len(kept) > 3 else ""),
+              file=sys.stderr)  # fmt: skip
     return parent
 
 

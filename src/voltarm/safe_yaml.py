@@ -53,6 +53,17 @@ class _Refused(yaml.YAMLError):
         super().__init__(reason)
 
 
+#: What PyYAML's constructors raise (beside ``YAMLError``) on a value their tag cannot take.
+_CONSTRUCTION_ERRORS = (ValueError, TypeError, AttributeError, KeyError, IndexError,
+                        OverflowError)  # fmt: skip
+
+
+def _bad_value(node: Node) -> str:
+    tag = str(node.tag).replace("tag:yaml.org,2002:", "!!")
+    value = node.value if isinstance(node, ScalarNode) else f"a {node.id}"
+    return f"{str(value)[:40]!r} is not a valid {tag} value"
+
+
 class LimitedLoader(yaml.SafeLoader):
     """PyYAML's ``SafeLoader`` that refuses duplicate keys, recursive aliases, nesting deeper
     than ``max_depth`` and documents of more than ``max_nodes`` nodes with aliases expanded."""
@@ -116,6 +127,17 @@ class LimitedLoader(yaml.SafeLoader):
             )
         self._shape[id(node)] = (size, depth)
 
+    def construct_object(self, node: Node, deep: bool = False) -> Any:
+        """PyYAML's construction, with a value its tag cannot take (``!!timestamp "x"``,
+        ``!!float "x"``, ``!!bool "x"``) refused in one line instead of raising Python's own
+        errors from inside PyYAML."""
+        try:
+            return super().construct_object(node, deep)
+        except yaml.YAMLError:
+            raise
+        except _CONSTRUCTION_ERRORS:
+            raise _Refused(_bad_value(node), node.start_mark) from None
+
     def compose_mapping_node(self, anchor: Any) -> MappingNode:
         node: MappingNode = super().compose_mapping_node(anchor)
         seen: dict[Any, Node] = {}
@@ -123,7 +145,10 @@ class LimitedLoader(yaml.SafeLoader):
             if not isinstance(key_node, ScalarNode) or key_node.tag == _MERGE:
                 continue  # a list or mapping as a key is refused by the constructor
             constructor = self.yaml_constructors.get(key_node.tag)
-            key = constructor(self, key_node) if constructor else key_node.value
+            try:
+                key = constructor(self, key_node) if constructor else key_node.value
+            except _CONSTRUCTION_ERRORS:
+                raise _Refused(_bad_value(key_node), key_node.start_mark) from None
             try:
                 first = seen.setdefault(key, key_node)
             except TypeError:  # not hashable: the constructor refuses it
@@ -179,6 +204,8 @@ def load_yaml(
         raise error(f"{source}: {yaml_reason(exc)}") from None
     except yaml.YAMLError as exc:
         raise error(f"{source}: not valid YAML: {yaml_reason(exc)}") from None
+    except _CONSTRUCTION_ERRORS as exc:  # raised by a constructor outside construct_object
+        raise error(f"{source}: not valid YAML: {' '.join(str(exc).split())[:200]}") from None
     except RecursionError:  # pragma: no cover - the depth limit comes first
         raise error(f"{source}: nested too deeply") from None
     finally:

@@ -167,8 +167,17 @@ def _read_spec(path: Path, model: type[_Spec]) -> Any:
 def run_point(config: str, updates: Mapping[str, Any]) -> dict[str, Any]:
     """Build and run one experiment; return its metrics, or the error it raised.
 
-    Never raises for a run's own failure: a study records it and goes on.
+    Never raises for a run's own failure: a study records it and goes on. Runs without
+    numpy's floating-point warnings, as the command line does (:func:`quiet_numerics`): a
+    Dask worker would print them, two lines each, for every point that overflows.
     """
+    from voltarm.capture import quiet_numerics
+
+    with quiet_numerics():
+        return _run_point(config, updates)
+
+
+def _run_point(config: str, updates: Mapping[str, Any]) -> dict[str, Any]:
     from voltarm.analysis import summary
     from voltarm.config import load_config
     from voltarm.errors import SimulationError
@@ -415,24 +424,6 @@ def _check_identity(folder: Path, spec: SweepSpec, identity: str, config: Path) 
     marker.write_text(json.dumps(facts, indent=2, default=str))
 
 
-def _connect(scheduler: str | None, workers: int | None) -> tuple[Any, Any]:
-    from dask.distributed import Client
-
-    if scheduler is None:
-        from voltarm.cluster import local_cluster
-
-        cluster = local_cluster(workers)
-        return Client(cluster), cluster
-    try:
-        return Client(scheduler, timeout=5), None
-    except Exception as exc:  # OSError, TimeoutError, ValueError of a garbage address, ...
-        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ConfigError(
-            f"--scheduler {scheduler!r}: cannot reach a Dask scheduler there ({reason}); give "
-            "its address as tcp://HOST:PORT, or leave --scheduler out for a local cluster"
-        ) from None
-
-
 def sweep(
     spec_path: str | Path,
     out: str | Path,
@@ -508,8 +499,9 @@ def sweep(
             from voltarm.warmup import compile_before_workers
 
             compile_before_workers(config, {**spec.common, **first}, log=tqdm.write)
-        client, cluster = _connect(scheduler, workers)
-        try:
+        from voltarm.cluster import connected
+
+        with connected(scheduler, workers) as client:
             bar = tqdm(total=len(points), initial=len(points) - count, unit="run",
                        desc=spec.name, disable=not progress)  # fmt: skip
             rest = itertools.chain([first], todo)
@@ -524,10 +516,6 @@ def sweep(
                 tmp.replace(target)
                 bar.update(1)
             bar.close()
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
     records = {pid: rec for pid, rec in _iter_done(points_dir, warn)}
     rows = [
         {**p, **{k: v for k, v in records[id_of(p)].items() if k != "point"}}
@@ -539,9 +527,12 @@ def sweep(
         (folder / "table.md").write_text(_table(rows, keys, METRIC_KEYS[:6]))
         _write_csv(folder / "table.csv", rows, keys)
         from voltarm.analysis.plots import plot_sweep
+        from voltarm.study_run import plottable
 
         try:
-            plot_sweep(rows, keys, folder / "figures")
+            plot = plottable(rows, keys)  # a key of lists or words is no axis
+            if plot is not None:
+                plot_sweep(plot[0], plot[1], folder / "figures")
         except Exception as exc:  # the figures are optional; the table is kept
             warn(f"voltarm: warning: sweep figures not written: {type(exc).__name__}: {exc}")
     return StudyResult(folder, rows)

@@ -74,3 +74,27 @@ def run_points(
             metrics = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
         submit()
         yield point, metrics
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def plottable(
+    rows: Sequence[Mapping[str, Any]], keys: Sequence[str]
+) -> tuple[list[dict[str, Any]], list[str]] | None:
+    """The rows and keys a sweep's figures can draw: the first key whose every value is a
+    number is the x axis, the others group the points (a list or mapping value by its text).
+    None when no key is numeric (a sweep over disturbance lists or controller types): the
+    table says it all. A sweep of ``disturbance: [[], [...]]`` made the figures fail with
+    ``TypeError: float() argument must be ... not 'list'``."""
+    numeric = [k for k in keys if all(_number(row.get(k)) for row in rows)]
+    if not numeric:
+        return None
+    order = [numeric[0], *(k for k in keys if k != numeric[0])]
+
+    def label(value: Any) -> Any:
+        return value if _number(value) or isinstance(value, str) or value is None else repr(value)
+
+    out = [{**row, **{k: label(row.get(k)) for k in order[1:]}} for row in rows]
+    return out, order

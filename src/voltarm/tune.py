@@ -534,7 +534,8 @@ def _run_trials(
     from dask.distributed import as_completed
     from tqdm import tqdm
 
-    from voltarm.study import _connect, run_point
+    from voltarm.cluster import connected
+    from voltarm.study import run_point
 
     done = _finished(study)
     if done >= trials:
@@ -543,8 +544,7 @@ def _run_trials(
         from voltarm.warmup import compile_before_workers
 
         compile_before_workers(config, dict(next(iter(scenarios.values()), {})), log=tqdm.write)
-    client, cluster = _connect(scheduler, workers)  # sweep's: a bad address is one line
-    try:
+    with connected(scheduler, workers) as client:  # sweep's: a bad address is one line
         parallel = workers or (sum(client.nthreads().values()) or 1)
         futures = as_completed()
         owner: dict[Any, tuple[int, str]] = {}
@@ -578,10 +578,6 @@ def _run_trials(
             while len(pending) < parallel and done + len(pending) < trials:
                 launch()
         bar.close()
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 def _tell(

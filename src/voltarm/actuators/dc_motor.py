@@ -241,16 +241,29 @@ class MotorBank:
         For the SCARA (650 N m) this gives r = 0.01, its own table.
 
         Raises:
-            MotorParameterError: If an effort limit is not positive (the URDF gives none).
+            MotorParameterError: If an effort limit is not positive (the URDF gives none), or
+                so large or small that the gear sized from it is outside the range of a gear
+                ratio (an effort of 1e308 N m made r about 1e-308: a singular loop model).
         """
         ref: dict[str, Any] = dict(REFERENCE_MOTOR if reference is None else reference)
         stall = ref["Km"] * ref["v_max"] / ref["R"]
+        low, high = PARAMETER_RANGE
         for name, effort in zip(joint_names, efforts, strict=True):
             if not effort > 0:
                 raise MotorParameterError(
                     "r",
                     f"joint {name!r} has no effort limit in the URDF to size its gear from",
                     "give a motor table (motors: in the experiment)",
+                )
+            if not low <= stall / float(effort) <= high:
+                raise MotorParameterError(
+                    "r",
+                    f"joint {name!r} has an effort limit of {float(effort):g} in the URDF: the "
+                    f"default motor's gear sized from it would be r = {stall / float(effort):.3g}",
+                    f"an effort limit from {stall / high:.3g} to {stall / low:.3g} gives a gear "
+                    f"ratio from {low:g} to {high:g}; give the URDF's true effort limit or a "
+                    "motor table (motors: in the experiment)",
+                    "default motors",
                 )
         ref["r"] = [stall / float(e) for e in efforts]
         return cls.create(joint_names=joint_names, source="default motors", **ref)

@@ -1,0 +1,120 @@
+"""What the shape fuzzer (``tests/test_fuzz_shapes.py``, ``tests/test_fuzz_damage.py``) and its
+leftovers found, each kept as a plain test (issue 18, items 5, 9 and 10):
+
+- a YAML tag given a value it cannot take (``!!timestamp "x"``, ``!!float "x"``, ``!!int "x"``,
+  ``!!bool "x"``, as a value or as a key) raised PyYAML's own ``AttributeError``,
+  ``ValueError`` or ``KeyError`` with a traceback: now one line naming the tag and the value;
+- a URDF effort limit that sizes the default gear outside the range of a gear ratio (1e308 gave
+  r ~ 1e-308 and a ``LinAlgError`` in the check) is refused naming the joint and the range;
+- several runs killed in one folder are reported in one line, not one line each;
+- a sweep over a key whose values are lists (``disturbance``) or words (``controller.type``)
+  wrote its table but warned ``TypeError: float() argument must be ... not 'list'`` for its
+  figures: the figures take a numeric key as their axis, or are left out.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+import yaml
+
+from conftest import CONFIGS, SCARA_URDF
+from voltarm.actuators import MotorBank
+from voltarm.cli import main
+from voltarm.errors import ConfigError, MotorParameterError
+from voltarm.safe_yaml import load_yaml
+from voltarm.study_run import plottable
+
+SCARA = CONFIGS / "scara_sim1.yaml"
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [('!!timestamp "x"', "'x' is not a valid !!timestamp value"),
+     ("!!timestamp 2020-13-45", "'2020-13-45' is not a valid !!timestamp value"),
+     ('!!float "x"', "'x' is not a valid !!float value"),
+     ('!!int "x"', "'x' is not a valid !!int value"),
+     ('!!bool "x"', "'x' is not a valid !!bool value"),
+     ('{!!timestamp "x": 1}', "'x' is not a valid !!timestamp value"),
+     ('{a: [1, !!float "aGVsbG8="]}', "'aGVsbG8=' is not a valid !!float value")],
+)  # fmt: skip
+def test_a_tag_given_a_value_it_cannot_take_is_one_line(text: str, needle: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        load_yaml(text, "f.yaml")
+    message = str(info.value)
+    assert message.startswith("f.yaml: ") and needle in message and "\n" not in message
+
+
+def test_a_bad_tag_through_the_command_line_is_one_line(capfd: pytest.CaptureFixture[str]) -> None:
+    rc = main(["check", str(SCARA), "--set", 'controller.kp=!!timestamp "x"'])
+    _, err = capfd.readouterr()
+    assert rc == 2 and err.count("\n") == 1 and "Traceback" not in err, err
+    assert "is not a valid !!timestamp value" in err
+
+
+@pytest.mark.parametrize("effort", [1e308, 1e-300, 1e12])
+def test_an_effort_limit_that_sizes_no_gear_is_refused_naming_the_joint(effort: float) -> None:
+    with pytest.raises(MotorParameterError, match=r"joint 'b' has an effort limit of") as info:
+        MotorBank.for_effort_limits(["a", "b"], [50.0, effort])
+    assert "gear" in str(info.value) and "motor table" in str(info.value)
+    assert MotorBank.for_effort_limits(["a", "b"], [50.0, 6.0e9]).r[1] > 0
+
+
+def test_an_effort_limit_of_1e308_in_a_urdf_is_one_line(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    urdf = tmp_path / "strong.urdf"
+    urdf.write_text(SCARA_URDF.read_text().replace('effort="650"', 'effort="1e308"', 1))
+    common = ["--set", f"robot.urdf={urdf}", "--set", "motors=null", "--set", "duration=0.05"]
+    for args in (["check", str(SCARA), *common],
+                 ["run", str(SCARA), *common, "--out", str(tmp_path / "out"), "--no-figures",
+                  "--no-playback", "--quiet"]):  # fmt: skip
+        rc = main(args)
+        _, err = capfd.readouterr()
+        lines = [line for line in err.splitlines() if line.strip()]
+        assert rc == 2 and len(lines) == 1, err
+        assert "joint 'joint1' has an effort limit of 1e+308" in lines[0], lines
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_many_killed_runs_are_noted_in_one_line(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    from fuzz_apply import make_partial
+
+    config = yaml.safe_load(SCARA.read_text())
+    config.update(duration=0.05, outputs={"figures": False, "playback": False},
+                  monitor={"stability_check": "off"})
+    config["robot"]["urdf"] = str(SCARA_URDF)
+    config["motors"] = str(SCARA.parent.parent / "robots" / "scara" / "motors.yaml")
+    (tmp_path / "exp.yaml").write_text(yaml.safe_dump(config))
+    out = tmp_path / "out"
+    assert main(["run", str(tmp_path / "exp.yaml"), "--out", str(tmp_path / "t"), "--quiet"]) == 0
+    (template,) = (tmp_path / "t").iterdir()
+    out.mkdir()
+    good = {"kind": "folder", "owner": "dead", "progress": "good", "info": "good",
+            "meta": "good", "arrays": "good", "record": "none"}  # fmt: skip
+    for i in range(5):
+        make_partial(out, template, good, f"killed{i}")
+    capfd.readouterr()
+    assert main(["run", str(tmp_path / "exp.yaml"), "--out", str(out), "--quiet"]) == 0
+    _, err = capfd.readouterr()
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and "the records of 5 runs that were killed are kept in" in lines[0]
+    assert len([p for p in out.iterdir() if "-incomplete" in p.name]) == 5
+    shutil.rmtree(tmp_path / "t")
+
+
+def test_sweep_figures_take_a_numeric_key_as_their_axis() -> None:
+    rows = [{"disturbance": [], "controller.kp": 1.0, "controller.type": "task_pd"},
+            {"disturbance": [{"type": "noise"}], "controller.kp": 2.0,
+             "controller.type": "fuzzy_task_space"}]  # fmt: skip
+    plot = plottable(rows, ["disturbance", "controller.type", "controller.kp"])
+    assert plot is not None
+    plotted, keys = plot
+    assert keys == ["controller.kp", "disturbance", "controller.type"]
+    assert plotted[1]["disturbance"] == "[{'type': 'noise'}]" and plotted[0]["controller.kp"] == 1
+    assert plottable(rows, ["disturbance", "controller.type"]) is None
+    assert plottable([{"a": True}, {"a": 2.0}], ["a"]) is None  # a boolean is no number
