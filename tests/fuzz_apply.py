@@ -64,6 +64,7 @@ def _damage_results(path: Path, target: str, value: Any) -> None:
         arrays: dict[str, Any] = {k: data[k] for k in data.files}
     extra: list[tuple[str, bytes]] = []
     if target.startswith("meta:"):
+        value = value[1]  # (name, text)
         if target == "meta:merge":
             with contextlib.suppress(ValueError, TypeError, RecursionError):
                 value = json.dumps(json.loads(str(arrays["meta"])) | json.loads(value))
@@ -139,7 +140,7 @@ def _apply(folder: Path, op: str, name: str, arg: Any) -> None:
         _damage_results(path, *arg)
     elif op == "hostile_meta" and (folder / "results.npz").is_file():
         _damage_results(folder / "results.npz", "meta:merge",
-                        json.dumps({"experiment": PAYLOADS[0]}))  # fmt: skip
+                        ("hostile", json.dumps({"experiment": PAYLOADS[0]})))  # fmt: skip
     elif op == "mismatch" and path.is_file() and not path.is_symlink():
         _mismatch(folder, name)
     elif op == "products" and path.is_file() and not path.is_symlink():
@@ -258,8 +259,11 @@ def plant_cache(cache: Path, shape: str, kind: str, content: bytes, urdf_text: s
     if shape == "file":
         cache.write_text("a file where the cache folder goes")
         return
-    if shape == "link_to_decoy":
-        cache.symlink_to(decoy)
+    if shape == "link_elsewhere":  # the user's own choice: written through, as they asked
+        elsewhere = cache.parents[1] / "cache_elsewhere"
+        remove(elsewhere)
+        elsewhere.mkdir()
+        cache.symlink_to(elsewhere)
         return
     cache.mkdir()
     if shape == "missing_parent":

@@ -56,17 +56,21 @@ HUGE_HEADER = (b"\x93NUMPY\x01\x00" + b"v\x00"
                + b"{'descr': '<f8', 'fortran_order': False, 'shape': (100000000000, 3), }"
                .ljust(117) + b"\n")  # fmt: skip
 
-META = ["[]", "{}", "NaN", '"x"', "[" * 5000 + "]" * 5000, "{\"a\": 1, \"a\": 2}",
-        json.dumps({"experiment": PAYLOADS[0], "sampling_period": 0.001}),
-        json.dumps({"sampling_period": 0.001, "record_every": 0}),
-        json.dumps({"sampling_period": 0.001, "record_every": -3}),
-        json.dumps({"sampling_period": 0.001, "record_every": 1e30}),
-        json.dumps({"sampling_period": 0.001, "record_every": True}),
-        json.dumps({"sampling_period": 0.001, "record_every": 2.5}),
-        json.dumps({"sampling_period": -1}), json.dumps({"sampling_period": 0}),
-        json.dumps({"sampling_period": 1e-300}), json.dumps({"sampling_period": 1e300}),
-        '{"sampling_period": NaN}', json.dumps({"sampling_period": "x"}),
-        json.dumps({"ticks_planned": 10**30})]  # fmt: skip
+META = {"list": "[]", "empty": "{}", "nan": "NaN", "text": '"x"',
+        "deep": "[" * 5000 + "]" * 5000, "duplicate_key": '{"a": 1, "a": 2}',
+        "hostile_name": json.dumps({"experiment": PAYLOADS[0], "sampling_period": 0.001}),
+        "record_every_0": json.dumps({"sampling_period": 0.001, "record_every": 0}),
+        "record_every_-3": json.dumps({"sampling_period": 0.001, "record_every": -3}),
+        "record_every_1e30": json.dumps({"sampling_period": 0.001, "record_every": 1e30}),
+        "record_every_true": json.dumps({"sampling_period": 0.001, "record_every": True}),
+        "record_every_2.5": json.dumps({"sampling_period": 0.001, "record_every": 2.5}),
+        "period_-1": json.dumps({"sampling_period": -1}),
+        "period_0": json.dumps({"sampling_period": 0}),
+        "period_1e-300": json.dumps({"sampling_period": 1e-300}),
+        "period_1e300": json.dumps({"sampling_period": 1e300}),
+        "period_nan": '{"sampling_period": NaN}',
+        "period_text": json.dumps({"sampling_period": "x"}),
+        "ticks_planned_1e30": json.dumps({"ticks_planned": 10**30})}  # fmt: skip
 SIGNAL_DAMAGE = ["drop", "nan", "inf", "empty", "shape", "huge", "strings", "object", "big",
                  "backwards", "short", "int", "scalar", "complex"]  # fmt: skip
 
@@ -77,7 +81,8 @@ def results_mutation(draw: st.DrawFn) -> tuple[str, Any]:
     target = draw(st.sampled_from(["meta", "meta", "q", "t", "final_state", "v_cmd", "X_d",
                                    "archive"]))  # fmt: skip
     if target == "meta":
-        return "meta:" + draw(st.sampled_from(["replace", "merge"])), draw(st.sampled_from(META))
+        key = draw(st.sampled_from(sorted(META)))
+        return "meta:" + draw(st.sampled_from(["replace", "merge"])), (key, META[key])
     if target == "archive":
         return "archive", draw(st.sampled_from(["duplicate", "extra", "not_npy", "many",
                                                 "nested_name"]))  # fmt: skip
@@ -120,7 +125,8 @@ def damage_labels(damages: list[tuple[str, str, Any]]) -> list[str]:
     labels = []
     for op, name, arg in damages:
         if op == "results":
-            labels.append(f"folder:results:{arg[0]}:{str(arg[1])[:30]}")
+            what = arg[1][0] if isinstance(arg[1], tuple) else arg[1]
+            labels.append(f"folder:results:{arg[0]}:{what}")
         elif op == "yaml":
             labels += [f"folder:config.yaml:{label}" for label in arg[1]]
         elif op in ("link", "products"):
@@ -173,5 +179,5 @@ def urdf_cache_entry(draw: st.DrawFn) -> tuple[str, bytes]:
 @st.composite
 def urdf_cache_shape(draw: st.DrawFn) -> str:
     """The shape of the cache folder itself."""
-    return draw(st.sampled_from(["folder"] * 6 + ["file", "link_to_decoy", "missing_parent",
+    return draw(st.sampled_from(["folder"] * 6 + ["file", "link_elsewhere", "missing_parent",
                                                   "entry_per_other_urdf"]))  # fmt: skip

@@ -94,9 +94,7 @@ def workspace(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, An
     root = base / "work"
     for sub in ("in", "out", "cache"):
         (root / sub).mkdir(parents=True)
-    (base / "decoy" / "decoy_dir").mkdir(parents=True)
-    (base / "decoy" / "decoy.txt").write_text("a decoy: nothing may write here\n")
-    (base / "decoy" / "decoy_dir" / "x.txt").write_text("a decoy folder's file\n")
+    _decoys(base)
     inputs = _inputs()
     for name, text in inputs.items():
         (root / "in" / name).write_text(text)
@@ -121,9 +119,19 @@ def workspace(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, An
                "scheduler": cluster.scheduler_address, "pages": [0]}  # fmt: skip
 
 
+def _decoys(base: Path) -> None:
+    """The decoys the fuzzer's links point to, as new."""
+    remove(base / "decoy")
+    (base / "decoy" / "decoy_dir").mkdir(parents=True)
+    (base / "decoy" / "decoy.txt").write_text("a decoy: nothing may write here\n")
+    (base / "decoy" / "decoy_dir" / "x.txt").write_text("a decoy folder's file\n")
+
+
 def reset(ws: dict[str, Any]) -> None:
-    """Between cases: the inputs and ``--out`` as the fixture made them, the cache a folder."""
+    """Between cases: the inputs, ``--out`` and the decoys as the fixture made them, the cache a
+    folder."""
     root: Path = ws["root"]
+    _decoys(ws["base"])
     for p in [root, *root.rglob("*")]:  # a case may have made something unreadable
         with contextlib.suppress(OSError):
             if not p.is_symlink():

@@ -150,8 +150,8 @@ def _shape(draw: st.DrawFn, anchors: list[str]) -> tuple[Node, str]:
     if kind == "alias" and anchors:
         return Node("alias", draw(st.sampled_from(anchors))), "alias"
     if kind == "tag":
-        tag = draw(st.sampled_from(TAGS))
-        return Node("scalar", draw(st.sampled_from(TAG_VALUES)), tag=tag), f"tag:{tag}"
+        tag, value = draw(st.sampled_from(TAGS)), draw(st.sampled_from(TAG_VALUES))
+        return Node("scalar", value, tag=tag), f"tag:{tag}={value!r}"
     if kind == "seqkey":
         return Node("map", [(Node("seq", [Node("scalar", 1)]), Node("scalar", 1))]), "seqkey"
     if kind == "mapkey":

@@ -104,6 +104,7 @@ def test_orphan_partial_folders_keep_the_contract(
             if s["kind"] == "folder" and s["owner"] in ("live", "other_host")}  # fmt: skip
     args = ["recover", str(out)] if command in ("recover", "figures") else _study(ws, command)
     labels = sorted({label for shape in shapes for label in partial_labels(shape)})
+    labels.append(f"partial:count:{len(shapes)}")
     check(ws, "partial", command, labels, {"shapes": shapes}, run_case(args, root), live)
     for p in live:  # another process's folder is never taken
         assert p.is_dir(), f"{p.name} of a live owner was taken"

@@ -85,8 +85,11 @@ def test_many_killed_runs_are_noted_in_one_line(
     from fuzz_apply import make_partial
 
     config = yaml.safe_load(SCARA.read_text())
-    config.update(duration=0.05, outputs={"figures": False, "playback": False},
-                  monitor={"stability_check": "off"})
+    config.update(
+        duration=0.05,
+        outputs={"figures": False, "playback": False},
+        monitor={"stability_check": "off"},
+    )
     config["robot"]["urdf"] = str(SCARA_URDF)
     config["motors"] = str(SCARA.parent.parent / "robots" / "scara" / "motors.yaml")
     (tmp_path / "exp.yaml").write_text(yaml.safe_dump(config))

@@ -64,7 +64,7 @@ YAML_TARGETS = {  # what the hostile text is, and the commands that read it
     "compare": ["compare"], "sweep": ["sweep"], "scenarios": ["tune"], "set": ["check", "run"],
 }  # fmt: skip
 SET_KEYS = ["controller.kp", "trajectory", "disturbance", "robot.locked_joints", "motors",
-            "uncertainty"]  # fmt: skip
+            "uncertainty", "robot.urdf", "outputs.dir", "name", "robot"]  # fmt: skip
 
 
 @FUZZ
