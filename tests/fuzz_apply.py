@@ -14,7 +14,6 @@ import os
 import shutil
 import subprocess
 import sys
-import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -25,9 +24,9 @@ from fuzz_damage import HUGE_HEADER, npz_bytes
 from fuzz_harness import remove
 from fuzz_shapes import PAYLOADS
 
-#: What a damage may meet and go past (a file it expects was removed by an earlier damage, an
-#: archive already broken): the damage is then skipped.
-SKIPPED = (OSError, ValueError, MemoryError, RecursionError, zipfile.BadZipFile, KeyError)
+#: A damage that cannot be applied (a file it expects was removed or broken by an earlier one,
+#: an archive that no longer opens: ``BadZipFile``, ``EOFError``, ...) is skipped.
+SKIPPED = (Exception,)
 
 
 def _write(path: Path, data: bytes | str) -> None:

@@ -88,7 +88,7 @@ def workspace(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, An
     """The work folder, an earlier run (with its playback page) and a one-worker Dask cluster
     (the ``fuzz_ws`` fixture of ``tests/conftest.py``, once per session); everything loaded
     and compiled once in this process, which the cases are forked from."""
-    from dask.distributed import LocalCluster
+    from voltarm.cluster import local_cluster
 
     base = tmp_path_factory.mktemp("shapes")
     root = base / "work"
@@ -107,8 +107,7 @@ def workspace(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, An
         made.rename(root / "out" / "earlier")
         shutil.copytree(root / "out" / "earlier", base / "template")
         (entry,) = (root / "cache").glob("*.json")  # the SCARA's true cache entry
-        cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None)  # fmt: skip
+        cluster = local_cluster(1)  # voltarm's: loopback, quiet
     finally:
         os.environ.pop("VOLTARM_URDF_CACHE") if old is None else \
             os.environ.__setitem__("VOLTARM_URDF_CACHE", old)  # fmt: skip

@@ -222,12 +222,13 @@ def yaml_text(draw: st.DrawFn, base: Any) -> tuple[str, list[str]]:
 
 JOINT_TYPES = ["revolute", "revolute", "continuous", "prismatic", "fixed", "floating", "planar",
                "spherical", "", "hinge", "REVOLUTE"]  # fmt: skip
-#: Mesh paths; the test writes the URDF into ``in/arm/`` beside ``part.stl`` and ``link.stl``
-#: (a link to a system file), with ``in/part.stl`` outside its folder; ``@IN@`` is ``in/``'s
-#: absolute path.
+#: Mesh paths; the test writes the URDF into ``in/arm/`` beside ``part.stl``, ``link.stl`` (a
+#: link to a file outside the work folder) and ``loop.stl`` (a link to itself), with
+#: ``in/part.stl`` outside its folder; ``@IN@`` is ``in/``'s absolute path.
 MESHES = ["part.stl", "missing.stl", "/etc/passwd", "file:///etc/hostname",
           "package://../../../../etc/passwd", "package://nopkg/x.stl", "../part.stl",
           "sub/../../part.stl", "@IN@/part.stl", "file://@IN@/part.stl", "link.stl", "",
+          "loop.stl",
           "part.stl&#0;.txt"]  # fmt: skip
 NUMBERS = ["1", "0", "-1", "1e308", "nan", "inf", "-0", "abc", "1e-300"]
 EFFORTS = ["50", "50", "50", "0", "-5", "1e308", "1e-300", "nan", "1e12", None]
@@ -337,15 +338,17 @@ def _joint(pick: _Pick, j: int, links: list[str]) -> str:
         limit = f'<limit lower="{lo}" upper="{hi}"{effort_attr} velocity="2"/>'
     else:
         pick.labels.append("urdf:limit:none")
-    axis = pick("axis", "0 0 1", ["0 0 1", "0 0 1", "1 0 0", "0 0 0", "nan 0 1", "a b c"])
-    if axis not in ("0 0 1", "1 0 0"):
+    good_axis = ["0 0 1", "0 1 0", "0 1 0", "1 0 0", "0 1 0"][(j - 1) % 5]  # z, then elbows
+    axis = pick("axis", good_axis, ["0 0 1", "0 1 0", "1 0 0", "0 0 0", "nan 0 1", "a b c"])
+    if axis not in ("0 0 1", "0 1 0", "1 0 0"):
         pick.labels.append(f"urdf:axis:{axis}")
+    origin = "0 0 0.1" if j == 1 else "0.25 0 0"  # a base, then links along x
     mimic = '<mimic joint="j1"/>' if j > 1 and pick.chance("mimic", 10) else ""
     name = "j1" if j > 1 and pick.chance("joint_twice", 15) else f"j{j}"
     if mimic or name != f"j{j}":
         pick.labels.append("urdf:mimic" if mimic else "urdf:joint_twice")
     return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/>'
-            f'<child link="{child}"/><origin xyz="0 0 0.2"/><axis xyz="{axis}"/>{limit}'
+            f'<child link="{child}"/><origin xyz="{origin}"/><axis xyz="{axis}"/>{limit}'
             f"{mimic}</joint>")  # fmt: skip
 
 
@@ -353,7 +356,7 @@ def _joint(pick: _Pick, j: int, links: list[str]) -> str:
 def urdf_text(draw: st.DrawFn) -> tuple[str, list[str], list[str]]:
     """A URDF, its link names and the labels of its shapes: half of them "wild" (every part
     may be wrong), half with one category of shape wrong in an arm otherwise good."""
-    n = draw(st.integers(2, 6))
+    n = draw(st.integers(2, 6)) if draw(st.integers(0, 3)) == 0 else draw(st.integers(4, 6))
     links = [f"l{i}" for i in range(n)] + ["tool0"]
     labels: list[str] = []
     hostile = None if draw(st.booleans()) else draw(st.sampled_from(CATEGORIES))

@@ -64,9 +64,10 @@ READ_ONLY = ("recover", "run", "info")  # they leave the damaged folder as it is
 
 
 @FUZZ
-@given(damages=run_folder_damage(), command=st.sampled_from(FOLDER_COMMANDS))
+@given(damages=run_folder_damage(), command=st.sampled_from(FOLDER_COMMANDS),
+       target=st.sampled_from(["new", "new", "new", "loop", "decoy", "dangling"]))  # fmt: skip
 def test_damaged_run_folders_keep_the_contract(
-    damages: list[tuple[str, str, Any]], command: str, fuzz_ws: dict[str, Any]
+    damages: list[tuple[str, str, Any]], command: str, target: str, fuzz_ws: dict[str, Any]
 ) -> None:
     ws = fuzz_ws
     reset(ws)
@@ -74,13 +75,19 @@ def test_damaged_run_folders_keep_the_contract(
     folder = root / "out" / "damaged"
     shutil.copytree(ws["template"], folder, symlinks=True)
     damage_folder(folder, damages)
-    args = {"export": ["export", str(folder), "--html", str(root / "out" / "p.html")],
+    html = root / "out" / "p.html"
+    if command == "export" and target != "new":  # the page's name already taken
+        links = {"loop": html, "decoy": ws["base"] / "decoy" / "decoy.txt",
+                 "dangling": root / "out" / "gone" / "p.html"}  # fmt: skip
+        html.symlink_to(links[target])
+    args = {"export": ["export", str(folder), "--html", str(html)],
             "play": ["play", str(folder), "--loops", "1", "--speed", "50", "--fps", "2"],
             "figures": ["figures", str(folder)], "recover": ["recover", str(root / "out")],
             "info": ["info", str(folder / "robot" / "robot.urdf")],
             "run": _study(ws, "run")}[command]  # fmt: skip
     unchanged = {folder: snapshot(folder)} if command in READ_ONLY else {}
-    check(ws, "run_folder", command, damage_labels(damages), {"damages": damages},
+    labels = damage_labels(damages) + [f"html:{target}"] * (command == "export")
+    check(ws, "run_folder", command, labels, {"damages": damages},
           run_case(args, root), unchanged)  # fmt: skip
 
 

@@ -7,6 +7,9 @@ leftovers found, each kept as a plain test (issue 18, items 5, 9 and 10):
 - a URDF effort limit that sizes the default gear outside the range of a gear ratio (1e308 gave
   r ~ 1e-308 and a ``LinAlgError`` in the check) is refused naming the joint and the range;
 - several runs killed in one folder are reported in one line, not one line each;
+- a symbolic link that loops (``robot/robot.urdf`` of a run folder, the ``--html`` target, a
+  config's ``robot.urdf``, ``motors`` or ``package_dirs``, a sweep's ``config``) raised
+  Python's ``RuntimeError: Symlink loop`` from ``Path.resolve`` with a traceback: now one line;
 - a sweep over a key whose values are lists (``disturbance``) or words (``controller.type``)
   wrote its table but warned ``TypeError: float() argument must be ... not 'list'`` for its
   figures: the figures take a numeric key as their axis, or are left out.
@@ -14,6 +17,7 @@ leftovers found, each kept as a plain test (issue 18, items 5, 9 and 10):
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
@@ -121,3 +125,50 @@ def test_sweep_figures_take_a_numeric_key_as_their_axis() -> None:
     assert plotted[1]["disturbance"] == "[{'type': 'noise'}]" and plotted[0]["controller.kp"] == 1
     assert plottable(rows, ["disturbance", "controller.type"]) is None
     assert plottable([{"a": True}, {"a": 2.0}], ["a"]) is None  # a boolean is no number
+
+
+@pytest.fixture(scope="module")
+def run_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("runs")
+    args = ["--set", "duration=0.05", "--set", "monitor.stability_check=off"]
+    assert main(["run", str(SCARA), "--out", str(out), "--quiet", "--no-figures",
+                 "--no-playback", *args]) == 0  # fmt: skip
+    (folder,) = out.iterdir()
+    return folder
+
+
+def _one_line(capfd: pytest.CaptureFixture[str], args: list[str], needle: str) -> None:
+    rc = main(args)
+    _, err = capfd.readouterr()
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert rc == 2 and len(lines) == 1 and "Traceback" not in err, err
+    assert needle in lines[0], lines
+
+
+def test_symbolic_links_that_loop_are_one_line(
+    tmp_path: Path, run_folder: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    loops = "is a symbolic link that loops"
+    folder = tmp_path / "shared"
+    shutil.copytree(run_folder, folder)
+    (folder / "robot" / "robot.urdf").unlink()
+    (folder / "robot" / "robot.urdf").symlink_to(folder / "robot" / "robot.urdf")
+    page = tmp_path / "page.html"
+    page.symlink_to(page)
+    _one_line(
+        capfd, ["export", str(run_folder), "--html", str(page)], f"--html {str(page)!r} {loops}"
+    )
+    loop = tmp_path / "loop.yaml"
+    loop.symlink_to(loop)
+    relative = os.path.relpath(loop, SCARA.parent)  # a path relative to the config is resolved
+    for key in ("robot.urdf", "motors", "robot.package_dirs"):
+        value = f"[{relative}]" if key == "robot.package_dirs" else relative
+        _one_line(capfd, ["check", str(SCARA), "--set", f"{key}={value}"], loops)
+    spec = tmp_path / "sweep.yaml"
+    spec.write_text(yaml.safe_dump({"name": "s", "config": str(loop),
+                                    "grid": {"controller.kp": [1.0]}}))  # fmt: skip
+    _one_line(capfd, ["sweep", str(spec), "--out", str(tmp_path / "o"), "--limit", "0"], loops)
+    # a run folder whose robot.urdf loops: its config's URDF is used, as when it is missing
+    rc = main(["export", str(folder), "--html", str(tmp_path / "p.html")])
+    _, err = capfd.readouterr()
+    assert rc == 0 and "Traceback" not in err and (tmp_path / "p.html").is_file(), err

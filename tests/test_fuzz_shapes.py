@@ -20,6 +20,7 @@ summarises them) and lets a run go on past a violation.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import yaml
@@ -108,6 +109,23 @@ URDF_COMMANDS = ["run", "run", "run", "check", "info", "compare", "sweep", "tune
 FOLLOW_UPS = ["export", "play", "figures"]
 
 
+#: How the config names the URDF and the motors: the file, or a link to it, a link that loops,
+#: a dangling link, a folder.
+PATHS = ["file", "file", "file", "link", "loop", "dangling", "folder"]
+
+
+def _path(inp: Path, name: str, kind: str, target: str) -> str:
+    """A name for ``target`` (in ``inp``) of the given kind, made on disk."""
+    if kind == "file":
+        return target
+    path = inp / name
+    if kind == "folder":
+        path.mkdir()
+    else:
+        path.symlink_to({"link": inp / target, "loop": path, "dangling": inp / "gone"}[kind])
+    return name
+
+
 def _write_arm(ws: dict[str, Any], urdf: str) -> None:
     inp = ws["root"] / "in"
     (inp / "arm").mkdir()
@@ -115,6 +133,7 @@ def _write_arm(ws: dict[str, Any], urdf: str) -> None:
     for stl in (inp / "arm" / "part.stl", inp / "part.stl"):
         stl.write_text(STL)
     (inp / "arm" / "link.stl").symlink_to(ws["base"] / "decoy" / "decoy.txt")
+    (inp / "arm" / "loop.stl").symlink_to(inp / "arm" / "loop.stl")
 
 
 def _follow_up(ws: dict[str, Any], command: str, labels: list[str], case: dict[str, Any]
@@ -141,8 +160,12 @@ def test_urdf_shapes_keep_the_contract(data: st.DataObject, fuzz_ws: dict[str, A
     urdf, links, labels = data.draw(urdf_text(), label="urdf")
     _write_arm(ws, urdf)
     config = base_config(playback=data.draw(st.booleans(), label="playback"))
-    config["robot"] = {"urdf": "arm/arm.urdf", "end_effector": data.draw(st.sampled_from(links))}
-    config["motors"] = None
+    inp = root / "in"
+    kinds = [data.draw(st.sampled_from(PATHS), label=f"{what} path") for what in ("urdf", "motors")]
+    labels += [f"path:urdf:{kinds[0]}", f"path:motors:{kinds[1]}"]
+    config["robot"] = {"urdf": _path(inp, "arm.link", kinds[0], "arm/arm.urdf"),
+                       "end_effector": data.draw(st.sampled_from(links))}  # fmt: skip
+    config["motors"] = None if kinds[1] == "file" else _path(inp, "m.link", kinds[1], "motors.yaml")
     config["controller"] = {"type": "fuzzy_task_space", "gains": "auto"}
     config["trajectory"] = {"type": "circle", "relative": True, "center": [0, 0, 0],
                             "radius": 0.01, "period": 2.0}  # fmt: skip

@@ -385,9 +385,9 @@ def _run_robot(folder: Path) -> Any:
         raise RunDirectoryError(
             f"run folder {str(folder)!r} has no {CONFIG}: cannot rebuild its robot"
         )
-    updates = {"robot.urdf": str((folder / ROBOT_URDF).resolve())}
-    if not (folder / ROBOT_URDF).is_file():
-        updates = {}
+    updates: dict[str, str] = {}
+    if (folder / ROBOT_URDF).is_file():  # (a link that loops is no file)
+        updates = {"robot.urdf": str((folder / ROBOT_URDF).resolve())}
     return build_robot(load_config(folder / CONFIG, updates=updates))
 
 
@@ -409,8 +409,10 @@ def _check_html_target(html: Path, folder: Path) -> Path:
         raise RunDirectoryError(
             f"--html {str(html)!r}: folder {str(html.parent)!r} is not writable"
         )
-    target = html.resolve()
-    own = target in run_files(folder) and target != (folder / PLAYBACK).resolve()
+    from voltarm.paths import resolved, resolved_or_none
+
+    target = resolved(html, "--html", RunDirectoryError)
+    own = target in run_files(folder) and target != resolved_or_none(folder / PLAYBACK)
     if own or (html.exists() and html.suffix.lower() not in (".html", ".htm")):
         raise RunDirectoryError(
             f"--html {str(html)!r} would overwrite {'a file of the run' if own else 'a file'} "
@@ -429,6 +431,7 @@ def _geometry_note(robot: Any, geometry: str) -> None:
 
 def _cmd_export(args: argparse.Namespace) -> int:
     from voltarm.errors import RunDirectoryError
+    from voltarm.paths import resolved_or_none
     from voltarm.runs import PLAYBACK, RESULTS, SUMMARY, load_run, write_products
     from voltarm.sim.record_check import check_matches_robot
     from voltarm.viz import export_html
@@ -449,7 +452,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
             reason = exc.strerror or str(exc)
             raise RunDirectoryError(f"--html {str(html)!r}: cannot write: {reason}") from exc
 
-    if html.resolve() == (folder / PLAYBACK).resolve():  # the run's own: recorded in its summary
+    if html.resolve() == resolved_or_none(folder / PLAYBACK):  # the run's own: in its summary
         done = write_products(folder, summary if (folder / SUMMARY).is_file() else None,
                               {PLAYBACK: write})  # fmt: skip
         if not infos or done[PLAYBACK] != "written":

@@ -271,8 +271,13 @@ def write_run(
 
 
 def run_files(folder: Path) -> set[Path]:
-    """The resolved paths of every file and folder of a run folder."""
-    return {p.resolve() for p in folder.rglob("*")} | {folder.resolve()}
+    """The resolved paths of every file and folder of a run folder (a link that loops, which
+    leads to no file, left out)."""
+    out = set()
+    for p in [folder, *folder.rglob("*")]:
+        with contextlib.suppress(RuntimeError, OSError):
+            out.add(p.resolve())
+    return out
 
 
 def load_run(folder: str | Path) -> tuple[SimResult, dict[str, Any]]:

@@ -60,7 +60,7 @@ _CONSTRUCTION_ERRORS = (ValueError, TypeError, AttributeError, KeyError, IndexEr
 
 def _bad_value(node: Node) -> str:
     tag = str(node.tag).replace("tag:yaml.org,2002:", "!!")
-    value = node.value if isinstance(node, ScalarNode) else f"a {node.id}"
+    value = node.value if isinstance(node, ScalarNode) else f"a {type(node).__name__}"
     return f"{str(value)[:40]!r} is not a valid {tag} value"
 
 

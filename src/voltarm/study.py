@@ -46,6 +46,7 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 
 from voltarm.analysis.metrics import json_safe
 from voltarm.errors import ConfigError, ParameterError, VoltarmError
+from voltarm.paths import resolved
 from voltarm.safe_yaml import load_json, load_yaml
 from voltarm.study_points import MAX_POINTS, GridPoints, RandomPoints, grid_size
 from voltarm.study_run import check_base, run_points
@@ -469,7 +470,7 @@ def sweep(
     warn = warn or _stderr
     spec_path = Path(spec_path)
     spec: SweepSpec = _read_spec(spec_path, SweepSpec)
-    config_path = (spec_path.resolve().parent / spec.config).resolve()
+    config_path = resolved(spec_path.resolve().parent / spec.config, f"{spec_path}: config")
     if not config_path.is_file():
         raise ConfigError(f"{spec_path}: config: file not found: {str(config_path)!r}")
     config = str(config_path)

@@ -15,6 +15,7 @@ from voltarm.config.bounds import check_bounds
 from voltarm.config.schema import ExperimentConfig
 from voltarm.control import ControllerParams, controller_spec
 from voltarm.errors import ConfigError
+from voltarm.paths import resolved
 from voltarm.safe_yaml import load_yaml
 from voltarm.validation import read_text
 
@@ -221,7 +222,7 @@ def _switch_robot(raw: dict[str, Any], overrides: Sequence[str]) -> None:
 def _resolve(base: Path, value: Any) -> Any:
     if isinstance(value, str) and value:
         p = Path(value).expanduser()
-        return str(p if p.is_absolute() else (base / p).resolve())
+        return str(p if p.is_absolute() else resolved(base / p, "path"))
     return value
 
 
