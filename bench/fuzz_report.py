@@ -24,7 +24,8 @@ def main() -> None:
     parser.add_argument("report", help="the JSON-lines file the fuzzer wrote")
     parser.add_argument("--labels", action="store_true", help="list every label and its count")
     args = parser.parse_args()
-    cases = [json.loads(line) for line in open(args.report) if line.strip()]
+    with open(args.report) as fh:
+        cases = [json.loads(line) for line in fh if line.strip()]
     by_family = Counter(c["family"] for c in cases)
     by_command = Counter((c["family"], c["command"]) for c in cases)
     labels = Counter(label for c in cases for label in c["labels"])
@@ -42,6 +43,7 @@ def main() -> None:
     seconds = sorted(c.get("seconds", 0.0) for c in cases)
     if seconds:
         print(f"case time: median {seconds[len(seconds) // 2]:.2f} s, max {seconds[-1]:.2f} s")
+    print(f"pages opened in Chromium: {sum(c.get('pages_opened', 0) for c in cases)}")
     failures: Counter[tuple[str, str, str, str]] = Counter()
     for c in cases:
         if "problems" in c:

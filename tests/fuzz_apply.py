@@ -229,9 +229,16 @@ def make_partial(out: Path, template: Path, shape: dict[str, Any], tag: str) -> 
     if shape["kind"] == "file":
         path.write_text("a file named like a partial folder")
         return path
+    if shape["kind"] == "loop":
+        path.symlink_to(path)
+        return path
     path.mkdir()
     owner = _owner(shape["owner"])
-    if owner is not None:
+    if shape["owner"] == "loop":
+        (path / ".owner").symlink_to(path / ".owner")
+    elif shape["owner"] == "folder":
+        (path / ".owner").mkdir()
+    elif owner is not None:
         (path / ".owner").write_text(owner)
     shutil.copy(template / "config.yaml", path / "config.yaml")
     if shape["arrays"] != "none" or shape["progress"] != "none":

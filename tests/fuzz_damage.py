@@ -141,9 +141,9 @@ def partial_folder(draw: st.DrawFn) -> dict[str, Any]:
     """An orphan (or not) partial folder: owner marker, stream progress, info, arrays."""
     pick = lambda *xs: draw(st.sampled_from(xs))  # noqa: E731
     return {
-        "kind": pick("folder", "folder", "folder", "folder", "folder", "link", "file"),
+        "kind": pick("folder", "folder", "folder", "folder", "folder", "link", "file", "loop"),
         "owner": pick("dead", "dead", "garbage", "none", "empty", "huge", "negative", "live",
-                      "other_host"),
+                      "other_host", "loop", "folder"),
         "progress": pick("good", "none", "rows_huge", "rows_negative", "rows_text", "deep",
                          "bytes", "no_signals", "more_rows"),
         "info": pick("good", "none", "deep", "list", "hostile_name", "traversal_name"),

@@ -287,13 +287,15 @@ def check(ws: dict[str, Any], family: str, command: str, labels: list[str],
           unchanged: dict[Path, dict[str, str]] | None = None) -> None:  # fmt: skip
     """The contract; a violation fails the case (or, with ``VOLTARM_FUZZ_REPORT``, is
     recorded there). ``unchanged``: folders that must stay as their snapshot."""
+    opened = ws["pages"][0]
     found = problems(ws, outcome, unchanged or {})
     err_lines = [line for line in outcome.err.splitlines() if line.strip()]
     record: dict[str, Any] = {"family": family, "command": command, "labels": labels,
-                              "rc": outcome.rc, "seconds": round(outcome.seconds, 2)}  # fmt: skip
+                              "rc": outcome.rc, "seconds": round(outcome.seconds, 2),
+                              "stderr_last": err_lines[-1][:300] if err_lines else "",
+                              "pages_opened": ws["pages"][0] - opened}  # fmt: skip
     if found:
-        record |= {**{k: str(v)[:300] for k, v in case.items()}, "problems": found,
-                   "stderr_last": err_lines[-1][:300] if err_lines else ""}  # fmt: skip
+        record |= {**{k: str(v)[:300] for k, v in case.items()}, "problems": found}
     if REPORT:
         with open(REPORT, "a") as fh:
             fh.write(json.dumps(record) + "\n")

@@ -172,3 +172,74 @@ def test_symbolic_links_that_loop_are_one_line(
     rc = main(["export", str(folder), "--html", str(tmp_path / "p.html")])
     _, err = capfd.readouterr()
     assert rc == 0 and "Traceback" not in err and (tmp_path / "p.html").is_file(), err
+
+
+# --- the shapes earlier reports named, through the fuzzer's harness, in every run -------------
+
+REPORTED = ["compare_deep_spec", "timestamp_tag", "float_tag_scenarios", "timestamp_tag_motors",
+            "export_record_every_0", "deep_cache_entry", "urdf_loop_export", "urdf_loop_play",
+            "killed_runs", "effort_1e308", "html_loop"]  # fmt: skip
+
+
+def _reported_args(ws: dict, case: str) -> list[str]:
+    """Make the shape of ``case`` in the fuzzer's work folder; return the command."""
+    from fuzz_apply import damage_folder, make_partial, plant_cache
+
+    root, inp, out = ws["root"], ws["root"] / "in", str(ws["root"] / "out")
+    folder = root / "out" / "damaged"
+    if case in ("export_record_every_0", "urdf_loop_export", "urdf_loop_play", "html_loop"):
+        shutil.copytree(ws["template"], folder, symlinks=True)
+    if case == "compare_deep_spec":
+        (inp / "compare.yaml").write_text("name: cmp\nscenarios: " + "{a: " * 3000 + "1"
+                                          + "}" * 3000 + "\n")  # fmt: skip
+        return ["compare", "in/compare.yaml", "--out", out]
+    if case == "timestamp_tag":
+        return ["run", "in/exp.yaml", "--out", out, "--set", 'controller.kp=!!timestamp "x"']
+    if case == "float_tag_scenarios":
+        (inp / "scenarios.yaml").write_text('{"heavy": {"uncertainty.payload_mass": 1.0}, '
+                                            '"motors": !!float "aGVsbG8="}')  # fmt: skip
+        return ["tune", "in/exp.yaml", "--trials", "1", "--out", out, "--quiet", "--scheduler",
+                ws["scheduler"], "--scenario", "in/scenarios.yaml"]  # fmt: skip
+    if case == "timestamp_tag_motors":
+        (inp / "motors.yaml").write_text('{"R": 1.6, "x": !!timestamp "aGVsbG8="}')
+        config = yaml.safe_load((inp / "exp.yaml").read_text())
+        config["motors"] = "motors.yaml"
+        (inp / "exp.yaml").write_text(yaml.safe_dump(config))
+        return ["run", "in/exp.yaml", "--out", out, "--quiet"]
+    if case == "export_record_every_0":
+        damage_folder(folder, [("results", "results.npz", ("meta:merge", (
+            "record_every_0", '{"sampling_period": 0.001, "record_every": 0}')))])  # fmt: skip
+        return ["export", str(folder), "--html", str(root / "out" / "p.html")]
+    if case == "deep_cache_entry":
+        plant_cache(root / "cache", "folder", "deep", b"[" * 100_000 + b"]" * 100_000,
+                    SCARA_URDF.read_text(), ws["entry"])  # fmt: skip
+        return ["run", "in/exp.yaml", "--out", out, "--quiet"]
+    if case in ("urdf_loop_export", "urdf_loop_play", "html_loop"):
+        damage_folder(folder, [("link", "robot/robot.urdf", "self")] * (case != "html_loop"))
+        if case == "html_loop":
+            (root / "out" / "p.html").symlink_to(root / "out" / "p.html")
+        if case == "urdf_loop_play":
+            return ["play", str(folder), "--loops", "1", "--speed", "50", "--fps", "2"]
+        return ["export", str(folder), "--html", str(root / "out" / "p.html")]
+    if case == "killed_runs":
+        good = {"kind": "folder", "owner": "dead", "progress": "good", "info": "good",
+                "meta": "good", "arrays": "good", "record": "none"}  # fmt: skip
+        for i in range(6):
+            make_partial(root / "out", ws["template"], good, f"killed{i}")
+        return ["run", "in/exp.yaml", "--out", out, "--quiet"]
+    (inp / "strong.urdf").write_text(
+        SCARA_URDF.read_text().replace('effort="650"', 'effort="1e308"', 1)
+    )
+    return ["check", "in/exp.yaml", "--set", "robot.urdf=strong.urdf", "--set", "motors=null"]
+
+
+@pytest.mark.parametrize("case", REPORTED)
+def test_reported_shapes_keep_the_contract(case: str, fuzz_ws: dict) -> None:
+    from fuzz_harness import check, reset, run_case
+
+    reset(fuzz_ws)
+    args = _reported_args(fuzz_ws, case)
+    outcome = run_case(args, fuzz_ws["root"])
+    check(fuzz_ws, "reported", args[0], [f"reported:{case}"], {"args": args}, outcome)
+    succeeds = ("urdf_loop_export", "urdf_loop_play", "killed_runs", "deep_cache_entry")
+    assert outcome.rc == (0 if case in succeeds else 2), outcome.err

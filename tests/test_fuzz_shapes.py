@@ -111,7 +111,7 @@ FOLLOW_UPS = ["export", "play", "figures"]
 
 #: How the config names the URDF and the motors: the file, or a link to it, a link that loops,
 #: a dangling link, a folder.
-PATHS = ["file", "file", "file", "link", "loop", "dangling", "folder"]
+PATHS = ["file"] * 9 + ["link", "loop", "dangling", "folder"]
 
 
 def _path(inp: Path, name: str, kind: str, target: str) -> str:
@@ -163,8 +163,9 @@ def test_urdf_shapes_keep_the_contract(data: st.DataObject, fuzz_ws: dict[str, A
     inp = root / "in"
     kinds = [data.draw(st.sampled_from(PATHS), label=f"{what} path") for what in ("urdf", "motors")]
     labels += [f"path:urdf:{kinds[0]}", f"path:motors:{kinds[1]}"]
+    frame = data.draw(st.sampled_from(["tool0"] * 4 + links), label="end_effector")
     config["robot"] = {"urdf": _path(inp, "arm.link", kinds[0], "arm/arm.urdf"),
-                       "end_effector": data.draw(st.sampled_from(links))}  # fmt: skip
+                       "end_effector": frame}  # fmt: skip
     config["motors"] = None if kinds[1] == "file" else _path(inp, "m.link", kinds[1], "motors.yaml")
     config["controller"] = {"type": "fuzzy_task_space", "gains": "auto"}
     config["trajectory"] = {"type": "circle", "relative": True, "center": [0, 0, 0],
