@@ -85,6 +85,7 @@ def _when(found: Callable[[], object], proc: subprocess.Popen[str]) -> None:
     raise AssertionError("the tune never got there")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs Linux /proc")
 @pytest.mark.parametrize("moment", ["cluster_starting", "trial_running"])
 def test_sigterm_during_a_local_tune_is_one_line(tmp_path: Path, moment: str) -> None:
@@ -111,6 +112,7 @@ def test_sigterm_during_a_local_tune_is_one_line(tmp_path: Path, moment: str) ->
     assert not _alive(seen), f"processes of the cluster left: {_alive(seen)}"
 
 
+@pytest.mark.slow
 def test_a_sweep_prints_nothing_of_dask_when_8787_is_taken(tmp_path: Path) -> None:
     spec = {"name": "sw", "config": str(SCARA), "common": {"duration": 0.2,
             "outputs.figures": False, "outputs.playback": False},
