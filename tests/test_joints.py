@@ -173,7 +173,9 @@ def test_a_simulated_motion_equals_the_revolute_copy_and_raw_pinocchio(
         x_c, status = arm_c.advance(x_c, v, np.zeros(2), T, sub)
         assert status == 0  # no limits to leave
         x_r = arm_r.integrate(x_r, v, np.zeros(2), T, sub)
-        x_raw = _raw_rk4(model, data, motors, x_raw, motors.saturate(v), T / sub, sub)
+        x_raw = _raw_rk4(
+            model, data, motors, x_raw, np.clip(v, -motors.v_max, motors.v_max), T / sub, sub
+        )
     np.testing.assert_allclose(x_c, x_r, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(x_c, x_raw, rtol=1e-9, atol=1e-9)
     assert np.all(np.abs(x_c[2:4]) > 0.1)  # it moved
@@ -405,7 +407,7 @@ def test_a_joint_the_kernels_do_not_cover_takes_the_pinocchio_path(tmp_path: Pat
     ctrl = TaskPDController(robot, motors, 1e-3, TaskPDParams(damping=0.01))
     start = robot.task_position(x[:2])
     line = Line(start, start + np.array([0.0, 0.01, 0.0]), 0.05)
-    result = simulate(arm, ctrl, line, duration=0.05, sampling_period=1e-3, x0=x)
+    result = simulate(arm, ctrl, line, duration=0.05, sampling_period=1e-3, substeps=4, x0=x)
     assert result.completed and result.meta["loop"] == "python"
     assert result.meta["plant_backend"] == "pinocchio"
     assert "'screw'" in result.meta["plant_backend_reason"]

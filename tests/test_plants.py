@@ -3,6 +3,7 @@ the backend choice said and refused, one status enum, one electric model."""
 
 from __future__ import annotations
 
+import ast
 import sys
 import warnings
 from pathlib import Path
@@ -15,16 +16,23 @@ from test_joints import _helical_robot
 from voltarm import ElectricArm, MotorBank, Robot
 from voltarm.config import load_config
 from voltarm.control.task_pd import TaskPDController, TaskPDParams
-from voltarm.errors import BackendError, BackendFallbackWarning, JointLimitError, VoltarmError
+from voltarm.errors import (
+    BackendError,
+    BackendFallbackWarning,
+    JointLimitError,
+    TimingError,
+    VoltarmError,
+)
 from voltarm.experiment import Experiment
-from voltarm.kernels import loop as compiled_loop
 from voltarm.plants import (
     LIMIT_TOLERANCE,
     CompiledArm,
     CompiledPlant,
     ElectricModel,
+    FixedStepPlant,
     PinocchioArm,
     Plant,
+    electric_arm,
 )
 from voltarm.sim import SimResult, simulate
 from voltarm.status import Status
@@ -35,9 +43,18 @@ def _short_sim1(*overrides: str) -> Experiment:
     return Experiment.build(load_config(CONFIGS / "scara_sim1.yaml", ["duration=0.3", *overrides]))
 
 
-def test_the_status_enum_is_the_compiled_loops_codes() -> None:
-    for status in Status:
-        assert getattr(compiled_loop, status.name) == status.value
+def test_the_kernels_take_their_status_codes_from_the_status_enum() -> None:
+    # a kernel compiles its codes in as plain integers: each must be ``int(Status.NAME)``, never
+    # a literal of its own that could drift from the enumeration the loops translate
+    names = {status.name for status in Status}
+    for path in sorted((ROOT / "src" / "voltarm" / "kernels").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, ast.Assign):
+                continue
+            for target in node.targets:
+                if isinstance(target, ast.Name) and target.id.strip("_") in names:
+                    value = ast.unparse(node.value)
+                    assert value == f"int(Status.{target.id.strip('_')})", (path.name, value)
 
 
 def test_both_plants_implement_the_protocol(scara: Robot, scara_motors: MotorBank) -> None:
@@ -82,9 +99,28 @@ def test_auto_reports_the_fallback_in_one_line(tmp_path: Path) -> None:
     ctrl = TaskPDController(robot, motors, 1e-3, TaskPDParams(damping=0.01))
     start = robot.task_position(x[:2])
     line_path = Line(start, start + np.array([0.0, 0.01, 0.0]), 0.05)
-    result = simulate(arm, ctrl, line_path, duration=0.02, sampling_period=1e-3, x0=x)
+    result = simulate(arm, ctrl, line_path, duration=0.02, sampling_period=1e-3, substeps=4, x0=x)
     assert result.meta["plant_backend"] == "pinocchio"
     assert result.meta["plant_backend_reason"] == line
+
+
+def test_the_factory_chooses_and_the_base_class_calls_it(tmp_path: Path) -> None:
+    robot = _helical_robot(tmp_path)
+    motors = MotorBank.for_effort_limits(robot.joint_names, [10.0, 10.0])
+    assert set(ElectricArm.ARM_CLASSES) == {"compiled", "pinocchio"}
+    assert ElectricArm.ARM_CLASSES["compiled"] is CompiledArm
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        by_factory = electric_arm(robot, motors)
+        by_class = ElectricArm(robot, motors)
+    # both spellings choose the same backend and say so once each, at the caller's line
+    assert type(by_factory) is type(by_class) is PinocchioArm
+    assert by_factory.backend_reason == by_class.backend_reason != ""
+    assert [Path(w.filename).name for w in caught] == [Path(__file__).name] * 2
+    assert caught[0].lineno + 1 == caught[1].lineno
+    # a backend's own class takes no other backend's name
+    with pytest.raises(BackendError, match="PinocchioArm is the 'pinocchio' backend"):
+        PinocchioArm(robot, motors, backend="compiled")
 
 
 def test_compiled_refuses_naming_the_joint(tmp_path: Path) -> None:
@@ -147,6 +183,14 @@ def test_the_mujoco_plant_runs_through_the_protocol() -> None:
     assert theirs.completed and theirs.meta["plant_backend"] == "mujoco"
     assert theirs.meta["loop"] == "python"
     np.testing.assert_allclose(theirs["q"], ours["q"], atol=1e-4)
+    # its step is part of its model: the loop must run at it
+    assert isinstance(mj, FixedStepPlant) and not isinstance(exp.arm, FixedStepPlant)
+    kwargs["substeps"] = 2 * exp.substeps
+    with pytest.raises(TimingError, match=r"plant's step is fixed at 4 substeps per period"):
+        simulate(mj, exp.controller, exp.trajectory, **kwargs)  # type: ignore[arg-type]
+    slow = MujocoArm(exp.robot, exp.motors, 2 * cfg.sampling_period, 2 * exp.substeps)
+    with pytest.raises(TimingError, match=r"plant's sampling period 0.002 s is not the loop's"):
+        simulate(slow, exp.controller, exp.trajectory, **kwargs)  # type: ignore[arg-type]
 
 
 def test_one_driver_calls_back_the_same_way_for_both_loops() -> None:

@@ -6,7 +6,7 @@ Per joint i (all diagonal in the paper's matrix form):
     r thm_d = qd                               gear (eq. 3)
     R I + L dI/dt + Kb r^-1 qd + phi = v       armature circuit (eqs. 4, 8)
 
-The amplifier saturates the commanded voltage at ``±v_max``.
+The amplifier saturates the commanded voltage at ``±v_max`` (:mod:`voltarm.kernels.amplifier`).
 """
 
 from __future__ import annotations
@@ -241,16 +241,29 @@ class MotorBank:
         For the SCARA (650 N m) this gives r = 0.01, its own table.
 
         Raises:
-            MotorParameterError: If an effort limit is not positive (the URDF gives none).
+            MotorParameterError: If an effort limit is not positive (the URDF gives none), or
+                so large or small that the gear sized from it is outside the range of a gear
+                ratio (an effort of 1e308 N m made r about 1e-308: a singular loop model).
         """
         ref: dict[str, Any] = dict(REFERENCE_MOTOR if reference is None else reference)
         stall = ref["Km"] * ref["v_max"] / ref["R"]
+        low, high = PARAMETER_RANGE
         for name, effort in zip(joint_names, efforts, strict=True):
             if not effort > 0:
                 raise MotorParameterError(
                     "r",
                     f"joint {name!r} has no effort limit in the URDF to size its gear from",
                     "give a motor table (motors: in the experiment)",
+                )
+            if not low <= stall / float(effort) <= high:
+                raise MotorParameterError(
+                    "r",
+                    f"joint {name!r} has an effort limit of {float(effort):g} in the URDF: the "
+                    f"default motor's gear sized from it would be r = {stall / float(effort):.3g}",
+                    f"an effort limit from {stall / high:.3g} to {stall / low:.3g} gives a gear "
+                    f"ratio from {low:g} to {high:g}; give the URDF's true effort limit or a "
+                    "motor table (motors: in the experiment)",
+                    "default motors",
                 )
         ref["r"] = [stall / float(e) for e in efforts]
         return cls.create(joint_names=joint_names, source="default motors", **ref)
@@ -266,10 +279,6 @@ class MotorBank:
     def reflected_inertia(self) -> FloatArray:
         """Rotor inertia seen at the joint, ``J / r^2`` [kg m^2 or kg]."""
         return self.J / self.r**2
-
-    def saturate(self, v: FloatArray) -> FloatArray:
-        """The amplifier: commanded voltage -> applied voltage, clipped to ``±v_max`` [V]."""
-        return np.minimum(np.maximum(v, -self.v_max), self.v_max)
 
     def table(self) -> str:
         """A plain-text table of the parameters, one row per joint."""

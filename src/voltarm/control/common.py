@@ -19,8 +19,8 @@ from voltarm.errors import ConfigError
 from voltarm.kernels.dispatch import tick_once
 from voltarm.kernels.loop import ControllerKernel
 from voltarm.kernels.models import kernel_tree, task_kernel
-from voltarm.kernels.rigid_body import Tree
 from voltarm.kernels.task import TaskLaw, measure_task, smallest_singular_value
+from voltarm.kernels.tree import Tree
 from voltarm.robot import Robot, Task
 
 FloatArray = np.ndarray

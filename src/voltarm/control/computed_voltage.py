@@ -27,8 +27,8 @@ from voltarm.control.common import FloatArray, TaskController, TaskLog, TaskStat
 from voltarm.errors import ConfigError
 from voltarm.kernels.dispatch import register_tick
 from voltarm.kernels.dynamics import bias_acceleration, rnea
-from voltarm.kernels.rigid_body import Tree
 from voltarm.kernels.task import TaskLaw, inverse_apply
+from voltarm.kernels.tree import Tree
 
 
 class ComputedVoltageParams(ControllerParams):

@@ -50,8 +50,8 @@ from voltarm.control.fuzzy import (
 )
 from voltarm.errors import ConfigError
 from voltarm.kernels.dispatch import register_tick
-from voltarm.kernels.rigid_body import Tree
 from voltarm.kernels.task import TaskLaw, damped_apply, inverse_apply
+from voltarm.kernels.tree import Tree
 from voltarm.robot import Robot, Task
 from voltarm.validation import StrictModel
 

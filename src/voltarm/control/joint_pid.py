@@ -25,8 +25,9 @@ from pydantic import Field, PositiveFloat
 from voltarm.control.base import ControllerParams, register
 from voltarm.control.common import FloatArray, TaskController, TaskLog, TaskState, measure_into
 from voltarm.kernels.dispatch import register_tick
-from voltarm.kernels.rigid_body import Tree, frame_kinematics
+from voltarm.kernels.rigid_body import frame_kinematics
 from voltarm.kernels.task import TaskKernel, TaskLaw, damped_apply, inverse_apply
+from voltarm.kernels.tree import Tree
 
 
 class JointPIDParams(ControllerParams):

@@ -24,8 +24,8 @@ from pydantic import Field, PositiveFloat
 from voltarm.control.base import ControllerParams, register
 from voltarm.control.common import FloatArray, TaskController, TaskLog, TaskState, measure_into
 from voltarm.kernels.dispatch import register_tick
-from voltarm.kernels.rigid_body import Tree
 from voltarm.kernels.task import TaskLaw, inverse_apply, scaled
+from voltarm.kernels.tree import Tree
 
 
 class SlidingModeParams(ControllerParams):

@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 from numba.extending import overload
 
-from voltarm.kernels.rigid_body import Tree
+from voltarm.kernels.tree import Tree
 
 __all__ = ["TICKS", "controller_tick", "register_tick", "tick_once"]
 

@@ -18,7 +18,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from voltarm.kernels.rigid_body import Tree, frame_kinematics
+from voltarm.kernels.rigid_body import frame_kinematics
+from voltarm.kernels.tree import Tree
 
 _EPS = float(np.finfo(float).eps)
 #: Pinocchio's ``TaylorSeriesExpansion<double>::precision<2>()``, ``eps^(1/3)``.
