@@ -11,8 +11,8 @@ import pytest
 from conftest import SCARA_URDF
 from voltarm import Robot
 from voltarm.errors import BackendError
-from voltarm.kernels.fuzzy import smallest_singular_value
 from voltarm.kernels.rigid_body import aba, frame_kinematics
+from voltarm.kernels.task import smallest_singular_value
 from voltarm.kernels.tree import KinematicTree
 
 ROBOTS = {

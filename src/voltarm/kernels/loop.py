@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from voltarm.kernels.amplifier import amplifier_into
-from voltarm.kernels.laws import controller_tick
+from voltarm.kernels.dispatch import controller_tick
 from voltarm.kernels.plant import Drive, advance_period_into
 from voltarm.kernels.rigid_body import Workspace
 from voltarm.kernels.sensor import SensorKernel, measured
@@ -33,7 +33,7 @@ _SINGULAR = int(Status.SINGULAR)
 class ControllerKernel(NamedTuple):
     """A compiled controller: its kinematic model, parameters, state, record and sensor.
 
-    The type of ``params`` picks the law (:func:`voltarm.kernels.laws.controller_tick`); the
+    The type of ``params`` picks the law (:func:`voltarm.kernels.dispatch.controller_tick`); the
     record has at least ``v_cmd`` (N, n) and ``sigma_min`` (N,). ``sensor`` None: the ideal
     sensor (the loop is then compiled without the sensor's code).
     """
