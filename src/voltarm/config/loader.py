@@ -41,6 +41,15 @@ class LoadedConfig:
         """The experiment's name: ``name:`` or the file's stem."""
         return self.config.name or self.path.stem
 
+    @property
+    def robot_label(self) -> str:
+        """The arm as the config names it (``robot.name``, or the URDF file's stem), not the
+        ``<robot name>`` inside the URDF (e.g. ``UF_ROBOT`` for an xArm)."""
+        sec = self.config.robot
+        if sec.name:
+            return sec.name
+        return sec.urdf.stem if sec.urdf is not None else ""
+
 
 def _loc_path(loc: Sequence[int | str]) -> str:
     parts: list[str] = []
