@@ -247,14 +247,14 @@ def bench(config: str, repeat: int) -> None:
 
 def shipped_cases() -> list[tuple[str, str, dict[str, Any]]]:
     """``(label, config file, updates)`` of every shipped configuration and study variant."""
-    from voltarm.study import CompareSpec, _read_spec
+    from voltarm.study import CompareSpec, read_spec
 
     configs = ROOT / "configs"
     cases: list[tuple[str, str, dict[str, Any]]] = [
         (p.stem, p.name, {}) for p in sorted(configs.glob("*.yaml"))
         if p.name not in ("compare_scara.yaml", "sweep_scara_jacobian.yaml")
     ]  # fmt: skip
-    spec: CompareSpec = _read_spec(configs / "compare_scara.yaml", CompareSpec)
+    spec: CompareSpec = read_spec(configs / "compare_scara.yaml", CompareSpec)
     for scen_name, scen in spec.scenarios.items():
         for var_name, updates in spec.variants.items():
             merged = {**spec.common, **scen.set, **updates}

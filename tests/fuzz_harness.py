@@ -88,7 +88,7 @@ def workspace(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, An
     """The work folder, an earlier run (with its playback page) and a one-worker Dask cluster
     (the ``fuzz_ws`` fixture of ``tests/conftest.py``, once per session); everything loaded
     and compiled once in this process, which the cases are forked from."""
-    from voltarm.cluster import local_cluster
+    from voltarm.studies.cluster import local_cluster
 
     base = tmp_path_factory.mktemp("shapes")
     root = base / "work"

@@ -29,7 +29,7 @@ from voltarm.actuators import MotorBank
 from voltarm.cli import main
 from voltarm.errors import ConfigError, MotorParameterError
 from voltarm.safe_yaml import load_yaml
-from voltarm.study_run import plottable
+from voltarm.studies.sweep import plottable
 
 SCARA = CONFIGS / "scara_sim1.yaml"
 

@@ -21,7 +21,7 @@ import yaml
 from conftest import CONFIGS, SCARA_MOTORS, SCARA_URDF
 from voltarm.cli import main
 from voltarm.config import load_config
-from voltarm.identity import experiment_files
+from voltarm.studies.identity import experiment_files
 
 SCARA = CONFIGS / "scara_sim1.yaml"
 

@@ -23,7 +23,7 @@ from voltarm.kernels.dynamics import bias_acceleration, rnea
 from voltarm.kernels.task import log3
 from voltarm.kernels.tree import KinematicTree
 from voltarm.sim import SimResult, simulate
-from voltarm.study import CompareSpec, _read_spec
+from voltarm.study import CompareSpec, read_spec
 from voltarm.uncertainty import Sensor
 
 SENSOR = [
@@ -170,7 +170,7 @@ def _shipped() -> list[tuple[str, dict[str, Any]]]:
         (p.name, {}) for p in sorted(CONFIGS.glob("*.yaml"))
         if p.name not in ("compare_scara.yaml", "sweep_scara_jacobian.yaml")
     ]  # fmt: skip
-    spec: CompareSpec = _read_spec(CONFIGS / "compare_scara.yaml", CompareSpec)
+    spec: CompareSpec = read_spec(CONFIGS / "compare_scara.yaml", CompareSpec)
     for scen in spec.scenarios.values():
         for updates in spec.variants.values():
             cases.append((scen.config, {**spec.common, **scen.set, **updates}))

@@ -18,8 +18,8 @@ import yaml
 from voltarm.actuators import MotorBank
 from voltarm.errors import ConfigError, MotorParameterError, TuneError
 from voltarm.safe_yaml import MAX_DEPTH, MAX_NODES, load_json, load_yaml, nesting_depth
-from voltarm.study_points import GridPoints, RandomPoints
-from voltarm.tune_checks import repair_journal
+from voltarm.studies.points import GridPoints, RandomPoints
+from voltarm.studies.tune_journal import repair_journal
 from voltarm.validation import StrictModel, out_of_range
 
 

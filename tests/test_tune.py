@@ -89,9 +89,11 @@ def test_rerun_resumes_the_study_and_reruns_a_trial_left_running(
     shutil.copytree(tuned, folder)
     before = (folder / "trials.csv").read_text().splitlines()
     # an interrupted session: a trial asked and never told
-    from voltarm.tune import _journal
+    from voltarm.studies.tune_journal import journal_storage
 
-    study = optuna.load_study(study_name=STUDY_NAME, storage=_journal(folder / "study.journal"))
+    study = optuna.load_study(
+        study_name=STUDY_NAME, storage=journal_storage(folder / "study.journal")
+    )
     stale = study.ask()
     spec = ParamSpec("controller.kp", 38.8, 3880.0, log=True)
     stale_kp = spec.suggest(stale)

@@ -1,5 +1,5 @@
 """``voltarm compare SPEC``: several controllers or settings side by side on the same scenarios
-(:func:`voltarm.study.compare`)."""
+(:mod:`voltarm.studies.compare`)."""
 
 from __future__ import annotations
 
@@ -18,9 +18,10 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the comparison; print its table and where it was written."""
-    from voltarm.study import METRIC_KEYS, _table, compare, format_counts
+    from voltarm.studies.compare import COMPARE_KEYS, compare
+    from voltarm.studies.table import format_counts, markdown_table
 
     study = compare(args.spec, Path(args.out))
-    print(_table(study.rows, ["scenario", "variant"], METRIC_KEYS[:6]))
+    print(markdown_table(study.rows, COMPARE_KEYS))
     print(f"compare folder: {study.folder}  ({format_counts(study.rows)})")
     return 0

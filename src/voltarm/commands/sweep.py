@@ -1,5 +1,5 @@
 """``voltarm sweep SPEC``: a grid or a seeded random study over config keys, on Dask
-(:func:`voltarm.study.sweep`); a rerun resumes it."""
+(:mod:`voltarm.studies.sweep`); a rerun resumes it."""
 
 from __future__ import annotations
 
@@ -29,7 +29,8 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the missing points; print the table (once every point is done) and the counts."""
-    from voltarm.study import format_counts, sweep
+    from voltarm.studies.sweep import sweep
+    from voltarm.studies.table import format_counts
 
     study = sweep(args.spec, Path(args.out), scheduler=args.scheduler, workers=args.workers,
                   limit=args.limit, progress=not args.quiet,

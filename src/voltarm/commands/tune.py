@@ -1,5 +1,5 @@
 """``voltarm tune CONFIG --trials N``: search a controller's gains with Optuna, the trials on
-Dask (:mod:`voltarm.tune`); a rerun with more trials resumes the search."""
+Dask (:mod:`voltarm.studies.tuner`); a rerun with more trials resumes the search."""
 
 from __future__ import annotations
 
@@ -53,7 +53,9 @@ def add_parser(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Tune; print the start and best values and where ``tuned.yaml`` is (exit 3: no trial
     completed)."""
-    from voltarm.tune import Objective, failure_summary, format_result, tune
+    from voltarm.studies.tune_objective import Objective
+    from voltarm.studies.tune_outputs import failure_summary, format_result
+    from voltarm.studies.tuner import tune
 
     objective = Objective(aggregate=args.aggregate, saturation_weight=args.saturation_weight,
                           orientation_weight=args.orientation_weight)  # fmt: skip

@@ -1,0 +1,98 @@
+"""The rows of a study: the metrics its tables show, how many runs completed, diverged and
+failed, and the tables themselves (``table.md``, ``table.csv``)."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from voltarm.analysis.metrics import STATUSES
+
+#: The metrics of a study's CSV table, in its column order.
+METRIC_KEYS = (
+    "tracking_rms_m",
+    "tracking_rms_last_half_m",
+    "tracking_max_last_half_m",
+    "voltage_max_abs_v",
+    "saturation_fraction",
+    "energy_j",
+    "steps",
+    "wall_time_s",
+)
+#: The metrics of the markdown table (the first six).
+TABLE_METRICS = METRIC_KEYS[:6]
+
+
+@dataclass
+class StudyResult:
+    """The rows of a study and where they were written."""
+
+    folder: Path
+    rows: list[dict[str, Any]] = field(default_factory=list)
+
+
+def status_counts(rows: list[dict[str, Any]]) -> dict[str, int]:
+    """How many rows completed, diverged and failed (a row without a status failed)."""
+    counts = dict.fromkeys(STATUSES, 0)
+    for row in rows:
+        status = row.get("status")
+        counts[status if status in counts else "failed"] += 1
+    return counts
+
+
+def format_counts(rows: list[dict[str, Any]]) -> str:
+    """``N runs: a completed, b diverged, c failed``."""
+    c = status_counts(rows)
+    return (
+        f"{len(rows)} runs: {c['completed']} completed, {c['diverged']} diverged, "
+        f"{c['failed']} failed"
+    )
+
+
+def _reason(row: dict[str, Any]) -> str:
+    text = str(row.get("reason") or row.get("error") or "")
+    return text.replace("|", "/").replace("\n", " ")
+
+
+def markdown_table(rows: list[dict[str, Any]], keys: Sequence[str]) -> str:
+    """The rows as a markdown table: ``keys``, :data:`TABLE_METRICS`, the status (in bold when
+    not ``completed``) and its reason; then :func:`format_counts`."""
+    head = "| " + " | ".join([*keys, *TABLE_METRICS, "status", "reason"]) + " |"
+    sep = "|" + "|".join(["---"] * (len(keys) + len(TABLE_METRICS) + 2)) + "|"
+    lines = [head, sep]
+    for row in rows:
+        cells = [str(row.get(k, "")) for k in keys]
+        for m in TABLE_METRICS:
+            v = row.get(m)
+            cells.append(f"{v:.4g}" if isinstance(v, float) else ("" if v is None else str(v)))
+        status = str(row.get("status", "failed"))
+        cells.append(status if status == "completed" else f"**{status}**")
+        cells.append(_reason(row))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n\n" + format_counts(rows) + "\n"
+
+
+def write_csv(
+    path: Path, rows: Sequence[Mapping[str, Any]], columns: Sequence[str], footer: str = ""
+) -> None:
+    """The rows as CSV with a header of ``columns`` (other keys left out, a missing one
+    empty), then ``footer``."""
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(columns), extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+        fh.write(footer)
+
+
+def write_tables(folder: Path, rows: list[dict[str, Any]], keys: Sequence[str]) -> None:
+    """``table.md`` (:func:`markdown_table`) and ``table.csv`` (every metric of
+    :data:`METRIC_KEYS`, the status, its reason and the error; the counts in a last comment
+    line) of a comparison or a sweep."""
+    (folder / "table.md").write_text(markdown_table(rows, keys))
+    c = status_counts(rows)
+    counts = f"# {c['completed']} completed, {c['diverged']} diverged, {c['failed']} failed\n"
+    columns = [*keys, *METRIC_KEYS, "status", "reason", "error"]
+    write_csv(folder / "table.csv", rows, columns, footer=counts)
