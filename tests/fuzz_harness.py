@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import io
 import json
 import os
 import shutil
@@ -107,6 +108,12 @@ def workspace(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, An
         made.rename(root / "out" / "earlier")
         shutil.copytree(root / "out" / "earlier", base / "template")
         (entry,) = (root / "cache").glob("*.json")  # the SCARA's true cache entry
+        # The compare spec's baseline law compiled here too, once, so that no case forked from
+        # this process spends its time limit compiling it (a hang is a failure).
+        with contextlib.redirect_stdout(io.StringIO()):
+            assert main(["compare", str(root / "in" / "compare.yaml"), "--out",
+                         str(base / "warm")]) == 0  # fmt: skip
+        remove(base / "warm")
         cluster = local_cluster(1)  # voltarm's: loopback, quiet
     finally:
         os.environ.pop("VOLTARM_URDF_CACHE") if old is None else \
