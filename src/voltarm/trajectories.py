@@ -81,7 +81,7 @@ class Circle(Trajectory):
 
     def __init__(
         self,
-        center: Sequence[float],
+        center: Sequence[float] | FloatArray,
         radius: float,
         period: float,
         plane: str = "xy",
@@ -136,7 +136,7 @@ class PointToPoint(Trajectory):
 
     def __init__(
         self,
-        points: Sequence[Sequence[float]],
+        points: Sequence[Sequence[float] | FloatArray],
         segment_duration: float | Sequence[float],
         dwell: float = 0.0,
         start_time: float = 0.0,
@@ -180,8 +180,8 @@ class Line(PointToPoint):
 
     def __init__(
         self,
-        start: Sequence[float],
-        end: Sequence[float],
+        start: Sequence[float] | FloatArray,
+        end: Sequence[float] | FloatArray,
         duration: float,
         start_time: float = 0.0,
     ) -> None:
@@ -196,7 +196,9 @@ class Waypoints(Trajectory):
         times: Strictly increasing times of the waypoints [s].
     """
 
-    def __init__(self, points: Sequence[Sequence[float]], times: Sequence[float]) -> None:
+    def __init__(
+        self, points: Sequence[Sequence[float] | FloatArray], times: Sequence[float] | FloatArray
+    ) -> None:
         pts = np.array([_point(p, f"waypoint {i}") for i, p in enumerate(points)])
         ts = np.asarray(times, dtype=float)
         if len(pts) < 2 or ts.shape != (len(pts),):

@@ -150,7 +150,7 @@ class MotorBank:
         n: int | None = None,
         joint_names: Sequence[str] | None = None,
         source: str = "",
-        **params: float | Sequence[float],
+        **params: float | Sequence[float] | Mapping[str, float],
     ) -> MotorBank:
         """Build and validate a bank from keyword arguments; a scalar applies to every joint.
 
@@ -158,7 +158,8 @@ class MotorBank:
             n: Number of motors (defaults to ``len(joint_names)``).
             joint_names: Joint names for messages and tables.
             source: Where the values come from (a file), for messages.
-            **params: ``R, L, Kb, Km, J, B, r, v_max`` (all required).
+            **params: ``R, L, Kb, Km, J, B, r, v_max`` (all required), each a scalar, one
+                value per joint, or a mapping of every joint name to its value.
 
         Returns:
             The validated bank.

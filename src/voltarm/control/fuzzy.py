@@ -88,8 +88,8 @@ class AdaptiveFuzzyEstimator:
     def __init__(
         self,
         n_outputs: int,
-        centers: Sequence[float],
-        widths: Sequence[float],
+        centers: Sequence[float] | FloatArray,
+        widths: Sequence[float] | FloatArray,
         alpha: float,
         initial_consequents: float | FloatArray = 0.0,
     ) -> None:

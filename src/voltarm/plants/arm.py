@@ -15,6 +15,7 @@ call (the base class, called, calls the factory), so this module imports neither
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
@@ -143,9 +144,9 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
 
     def initial_state(
         self,
-        q: FloatArray,
-        qd: FloatArray | None = None,
-        current: FloatArray | None = None,
+        q: Sequence[float] | FloatArray,
+        qd: Sequence[float] | FloatArray | None = None,
+        current: Sequence[float] | FloatArray | None = None,
     ) -> FloatArray:
         """Stack ``[q, qd, I]`` (zeros where not given) and check it.
 

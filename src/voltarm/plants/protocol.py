@@ -14,6 +14,7 @@ one sampling period with the voltage held (zero-order hold). Three implementatio
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
@@ -81,7 +82,10 @@ class Plant(Protocol):
         ...
 
     def initial_state(
-        self, q: FloatArray, qd: FloatArray | None = None, current: FloatArray | None = None
+        self,
+        q: Sequence[float] | FloatArray,
+        qd: Sequence[float] | FloatArray | None = None,
+        current: Sequence[float] | FloatArray | None = None,
     ) -> FloatArray:
         """Stack ``[q, qd, I]`` (zeros where not given) and check it (:meth:`check_state`)."""
         ...
