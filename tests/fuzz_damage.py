@@ -23,6 +23,7 @@ from __future__ import annotations
 import io
 import json
 import zipfile
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -35,7 +36,7 @@ FILES = ["results.npz", "summary.json", "config.yaml", "robot/robot.urdf", "robo
          "playback.html", "robot", "figures"]  # fmt: skip
 
 
-def npz_bytes(arrays: dict[str, Any], extra: list[tuple[str, bytes]] = ()) -> bytes:  # type: ignore[assignment]
+def npz_bytes(arrays: dict[str, Any], extra: Sequence[tuple[str, bytes]] = ()) -> bytes:
     """A ``.npz`` archive of the arrays (bytes given as is), then the ``extra`` members."""
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w") as zf:
@@ -92,7 +93,7 @@ def results_mutation(draw: st.DrawFn) -> tuple[str, Any]:
 @st.composite
 def run_folder_damage(draw: st.DrawFn) -> list[tuple[str, str, Any]]:
     """One to three damages to a good run folder: ``(operation, file, argument)``."""
-    out = []
+    out: list[tuple[str, str, Any]] = []
     for _ in range(draw(st.integers(1, 3))):
         op = draw(st.sampled_from(["delete", "truncate", "bytes", "folder", "link", "link",
                                    "deep_json", "yaml", "results", "results", "results",

@@ -192,7 +192,7 @@ def run_case(args: list[str], root: Path, env: dict[str, str] | None = None) -> 
     start = time.monotonic()
     pid = os.fork()
     if pid == 0:  # the child: never returns
-        rc = 97
+        child_rc = 97
         try:
             os.chdir(root)
             os.environ.update({"VOLTARM_URDF_CACHE": str(root / "cache"), **(env or {})})
@@ -206,18 +206,18 @@ def run_case(args: list[str], root: Path, env: dict[str, str] | None = None) -> 
 
             faulthandler.disable()  # pytest's writes to the test's own stderr: the crash is ours
             try:
-                rc = main(args)
+                child_rc = main(args)
             except SystemExit as exc:
-                rc = int(exc.code) if isinstance(exc.code, int) else 2
+                child_rc = int(exc.code) if isinstance(exc.code, int) else 2
             except BaseException:
                 import traceback
 
                 traceback.print_exc()
-                rc = 98
+                child_rc = 98
             sys.stdout.flush()
             sys.stderr.flush()
         finally:
-            os._exit(rc)
+            os._exit(child_rc)
     deadline = start + LIMIT_S
     rc: int | None = None
     while True:

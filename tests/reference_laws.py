@@ -20,6 +20,7 @@ from voltarm.control import (
     TaskPDController,
 )
 from voltarm.control.base import Controller
+from voltarm.control.common import TaskController
 from voltarm.robot import damped_solve
 
 FloatArray = np.ndarray
@@ -58,7 +59,9 @@ class _Baseline:
 class TaskPDReference(_Baseline, TaskPDController):
     """``v = Jh^-1 (a_ref + kd ed + kp e)``."""
 
-    def numpy_law(self, q, qd, x_d, v_d, J, e, ed, a_ref):  # type: ignore[no-untyped-def]
+    def numpy_law(self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
+                  J: FloatArray, e: FloatArray, ed: FloatArray,
+                  a_ref: FloatArray) -> FloatArray:  # fmt: skip
         p = self.params
         return inverse(p.jacobian_scale * J, a_ref + p.kd * ed + p.kp * e, p.damping)
 
@@ -66,7 +69,9 @@ class TaskPDReference(_Baseline, TaskPDController):
 class SlidingModeReference(_Baseline, SlidingModeController):
     """``v = Jh^-1 (a_ref + lam ed) + K sat(Jh^-1 (ed + lam e) / phi)``."""
 
-    def numpy_law(self, q, qd, x_d, v_d, J, e, ed, a_ref):  # type: ignore[no-untyped-def]
+    def numpy_law(self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
+                  J: FloatArray, e: FloatArray, ed: FloatArray,
+                  a_ref: FloatArray) -> FloatArray:  # fmt: skip
         p = self.params
         rhs = np.stack([a_ref + p.lam * ed, ed + p.lam * e], axis=1)
         sol = inverse(p.jacobian_scale * J, rhs, p.damping)
@@ -85,7 +90,9 @@ class JointPIDReference(_Baseline, JointPIDController):
         self._q_d: FloatArray | None = None
         self._integral = np.zeros(self.robot.nv)
 
-    def numpy_law(self, q, qd, x_d, v_d, J, e, ed, a_ref):  # type: ignore[no-untyped-def]
+    def numpy_law(self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
+                  J: FloatArray, e: FloatArray, ed: FloatArray,
+                  a_ref: FloatArray) -> FloatArray:  # fmt: skip
         p = self.params
         start = np.array(q) if self._q_d is None else self._q_d
         q_d, _ = self.task.solve(x_d, start, tol=1e-12, max_iter=5, damping=p.damping)
@@ -107,7 +114,9 @@ class ComputedVoltageReference(_Baseline, ComputedVoltageController):
         super().reset()
         self._i_prev: FloatArray | None = None
 
-    def numpy_law(self, q, qd, x_d, v_d, J, e, ed, a_ref):  # type: ignore[no-untyped-def]
+    def numpy_law(self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
+                  J: FloatArray, e: FloatArray, ed: FloatArray,
+                  a_ref: FloatArray) -> FloatArray:  # fmt: skip
         p, robot, m = self.params, self.robot, self.motors
         bias = robot.task_bias_acceleration(q, qd)[self.task.rows]
         qdd_ref = inverse(J, a_ref + p.kd * ed + p.kp * e - bias, p.damping)
@@ -203,7 +212,7 @@ class FuzzyReference(FuzzyTaskSpaceController):
         return v
 
 
-REFERENCES: dict[type[Controller], type[Controller]] = {
+REFERENCES: dict[type[Controller], type[TaskController]] = {
     TaskPDController: TaskPDReference,
     SlidingModeController: SlidingModeReference,
     JointPIDController: JointPIDReference,

@@ -6,6 +6,7 @@ from __future__ import annotations
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from conftest import CONFIGS, SCARA_URDF
 from voltarm import MotorBank, Robot
 from voltarm.analysis import summary
 from voltarm.config import load_config
+from voltarm.control import FuzzyTaskSpaceController
 from voltarm.errors import ConfigError, MotorParameterError, TrajectoryError
 from voltarm.experiment import Experiment
 from voltarm.robot import Task, orientation_error, orientation_error_jacobian
@@ -99,7 +101,7 @@ def test_default_motors_give_the_scara_its_own_table(scara: Robot, scara_motors:
 
 
 def test_per_joint_motor_mapping(scara: Robot) -> None:
-    table = dict(R=1.6, L=4.8e-3, Kb=0.26, Km=0.26, J=2e-4, B=1e-3, v_max=40.0)
+    table: dict[str, Any] = dict(R=1.6, L=4.8e-3, Kb=0.26, Km=0.26, J=2e-4, B=1e-3, v_max=40.0)
     bank = MotorBank.create(
         joint_names=scara.joint_names, r={"joint3": 0.02, "joint1": 0.01, "joint2": 0.015}, **table
     )
@@ -186,6 +188,7 @@ def test_swapping_the_robot_line_runs_the_paper_controller_on_another_arm() -> N
         "duration=2.0",
     ]
     exp = Experiment.build(load_config(CONFIGS / "scara_sim1.yaml", overrides))
+    assert isinstance(exp.controller, FuzzyTaskSpaceController)
     assert exp.robot.nv == 6 and exp.controller.premise == "joint"
     assert exp.controller.inverse == "dls"
     result = exp.run()
@@ -208,6 +211,7 @@ def test_position_subset_task() -> None:
         "controller.null_space.gain=50",
     ]  # fmt: skip
     exp = Experiment.build(load_config(CONFIGS / "scara_sim1.yaml", overrides))
+    assert isinstance(exp.controller, FuzzyTaskSpaceController)
     assert exp.task.m == 2 and exp.controller.inverse == "dls"
     assert exp.controller.premise == "joint"
     result = exp.run()

@@ -17,7 +17,7 @@ import pytest
 from conftest import CONFIGS
 from reference_laws import FuzzyReference
 from voltarm.config import load_config
-from voltarm.control import FuzzyTaskSpaceController
+from voltarm.control import FuzzyTaskSpaceController, FuzzyTaskSpaceParams
 from voltarm.errors import (
     JointLimitError,
     NonFiniteStateError,
@@ -35,17 +35,18 @@ SIGNALS = ("q", "qd", "I", "v_cmd", "v", "X", "e", "ed", "edd", "s", "f", "ybar"
 def _runs(exp: Experiment, **kwargs: Any) -> dict[str, SimResult | SimulationError]:
     """The experiment three ways; a run that stops gives its exception."""
     cfg = exp.loaded.config
+    params = exp.loaded.controller
+    assert isinstance(params, FuzzyTaskSpaceParams)
     out: dict[str, SimResult | SimulationError] = {}
     for label, compiled_tick, compiled_loop in (
         ("python", False, False), ("tick", True, False), ("loop", True, True),
     ):  # fmt: skip
         cls = FuzzyTaskSpaceController if compiled_tick else FuzzyReference
         ctrl = cls(
-            exp.robot, exp.motors, cfg.sampling_period, exp.loaded.controller, exp.task,
-            compiled=compiled_tick,
+            exp.robot, exp.motors, cfg.sampling_period, params, exp.task, compiled=compiled_tick,
         )  # fmt: skip
         assert ctrl.compiled == compiled_tick
-        args = dict(
+        args: dict[str, Any] = dict(
             duration=cfg.duration, sampling_period=cfg.sampling_period, substeps=exp.substeps,
             x0=exp.x0, singular_value_min=cfg.monitor.singular_value_min,
             compiled=compiled_loop,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -24,7 +25,7 @@ from voltarm.errors import (
     VoltarmError,
 )
 
-GOOD = dict(R=1.6, L=4.8e-3, Kb=0.26, Km=0.26, J=2e-4, B=1e-3, r=0.01, v_max=40.0)
+GOOD: dict[str, Any] = dict(R=1.6, L=4.8e-3, Kb=0.26, Km=0.26, J=2e-4, B=1e-3, r=0.01, v_max=40.0)
 NAMES = ["joint1", "joint2", "joint3"]
 
 

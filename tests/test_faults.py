@@ -69,7 +69,8 @@ class _Calls:
     number ``at`` from there (never once main restores the signal handlers)."""
 
     def __init__(self, at: int | None = None) -> None:
-        self.at, self.n, self.names = at, 0, [] if at is None else None
+        self.at, self.n = at, 0
+        self.names: list[str] | None = [] if at is None else None
         self.started = self.sent = False
 
     def __call__(self, frame: Any, event: str, arg: Any) -> None:
@@ -104,7 +105,9 @@ def _profiled_run(out: Path, calls: _Calls, capsys: pytest.CaptureFixture[str]) 
 # a signal that lands in a finalizer (tqdm's __del__ at a garbage collection) is dropped by
 # Python ("Exception ignored"): that run goes on and completes, which the test accepts
 @pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
-def test_sigterm_at_any_instant_after_the_loop_keeps_the_run(tmp_path: Path, capsys) -> None:
+def test_sigterm_at_any_instant_after_the_loop_keeps_the_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     _profiled_run(tmp_path / "warm", _Calls(), capsys)  # imports and caches, once
     probe = _Calls()
     rc, err = _profiled_run(tmp_path / "probe", probe, capsys)
@@ -172,7 +175,9 @@ def test_a_second_ctrl_c_waits_for_the_first_ones_record(tmp_path: Path) -> None
 # --- kill -9 mid-run ---------------------------------------------------------------------------
 
 
-def test_kill_9_mid_run_keeps_the_streamed_rows(tmp_path: Path, capsys) -> None:
+def test_kill_9_mid_run_keeps_the_streamed_rows(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "runs"
     proc = subprocess.Popen(
         [sys.executable, "-m", "voltarm.cli", "run", str(SCARA), "--out", str(out), "--quiet",
@@ -245,7 +250,9 @@ def test_kill_9_while_products_are_written_leaves_them_pending(tmp_path: Path) -
     assert not [p for p in folder.iterdir() if p.name.startswith(".")]
 
 
-def test_figures_command_writes_the_figures_of_a_run_without(tmp_path: Path, capsys) -> None:
+def test_figures_command_writes_the_figures_of_a_run_without(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "runs"
     assert main(["run", str(SCARA), "--out", str(out), "--quiet", "--no-figures",
                  "--no-playback", "--set", "duration=0.2", *QUICK]) == 0  # fmt: skip

@@ -77,8 +77,10 @@ def test_the_task_point_is_a_frame_origin_and_a_frame_on_an_axis_is_named_as_the
 def test_set_help_says_paths_are_relative_to_the_config_file() -> None:
     parser = cli.build_parser()
     subparsers = next(a for a in parser._actions if a.dest == "command")
+    choices = subparsers.choices
+    assert isinstance(choices, dict)
     for command in ("run", "check", "tune"):
-        text = " ".join(subparsers.choices[command].format_help().split())
+        text = " ".join(choices[command].format_help().split())
         assert "relative to the config file" in text, command
 
 

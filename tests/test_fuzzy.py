@@ -4,6 +4,7 @@ eqs. 21, 23, 24, 29), and its sets' checks."""
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 
 import numpy as np
 import pytest
@@ -28,7 +29,7 @@ def strengths(u: np.ndarray) -> np.ndarray:
     )  # fmt: skip
 
 
-def weights(u: np.ndarray) -> np.ndarray:
+def weights(u: Sequence[float] | np.ndarray) -> np.ndarray:
     """The compiled normalised strengths of one system with inputs u (3,)."""
     out = np.empty(8)
     normalised_weights(np.asarray(u, dtype=float), C, 1.0 / SIGMA, BITS_T, out)

@@ -26,6 +26,7 @@ from voltarm.analysis import summary
 from voltarm.analysis.stability import linearise_plant
 from voltarm.cli import main
 from voltarm.config import load_config
+from voltarm.control import FuzzyTaskSpaceController
 from voltarm.control.design import model_voltage_scale
 from voltarm.errors import SimulationError
 from voltarm.experiment import Experiment
@@ -148,6 +149,7 @@ def test_one_tick_of_the_scaled_law_by_hand(compiled: bool) -> None:
     scale = [[0.7, 0.1, 0.0], [0.1, 0.5, 0.0], [0.0, 0.0, 0.3]]
     exp = _build(SIM1, {"controller.voltage_scale": scale, "duration": 0.01})
     ctrl = exp.controller
+    assert isinstance(ctrl, FuzzyTaskSpaceController)
     if not compiled:
         ctrl._tree = None  # the kinematics from Pinocchio, the same compiled law
     q = exp.x0[:3] + np.array([0.01, -0.02, 0.003])
@@ -226,6 +228,7 @@ def test_scaled_law_and_null_damping_agree_in_python_and_compiled() -> None:
     assert np.count_nonzero(np.asarray(fast.auto.voltage_scale) - np.diag(
         np.diag(fast.auto.voltage_scale))) > 0  # fmt: skip
     c = slow.controller  # the numpy evaluation of the law, in the Python loop
+    assert isinstance(c, FuzzyTaskSpaceController)
     slow.controller = FuzzyReference(c.robot, c.motors, c.T, c.params, c.task, compiled=False)
     a = fast.run()
     b = slow.run()
@@ -398,7 +401,8 @@ def test_gains_auto_tracks_on_the_first_run(arm: str, arm_files: dict[str, Path]
     exp = _build(config, updates)
     assert exp.auto is not None
     report = exp.check()
-    assert report is not None and report.verdict in ("stable", "at risk"), report.reason
+    assert report is not None
+    assert report.verdict in ("stable", "at risk"), report.reason
     metrics = _run(exp)
     assert metrics["status"] == "completed", metrics.get("reason") or metrics.get("error")
     assert metrics["tracking_rms_last_half_m"] < 0.5e-3

@@ -114,7 +114,7 @@ def _set_experiment(npz: Path, name: str) -> None:
     meta = json.loads(str(arrays["meta"]))
     meta["experiment"] = name
     arrays["meta"] = np.array(json.dumps(meta))
-    np.savez(npz, **arrays)  # type: ignore[arg-type]
+    np.savez(npz, **arrays)
 
 
 def test_run_and_export_of_hostile_names_run_no_script(tmp_path: Path) -> None:

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 import yaml
 
 from conftest import CONFIGS, SCARA_MOTORS, SCARA_URDF
@@ -333,7 +334,9 @@ def _damage(good: Path, root: Path) -> dict[str, Path]:
     return folders
 
 
-def test_damaged_run_folders_are_refused_by_play_and_export(tmp_path: Path, capsys) -> None:
+def test_damaged_run_folders_are_refused_by_play_and_export(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     exp = tmp_path / "exp.yaml"
     exp.write_text(yaml.safe_dump(_base_config()))
     assert main(["run", str(exp), "--out", str(tmp_path / "good"), "--quiet"]) == 0
@@ -386,7 +389,9 @@ def test_damaged_run_folders_are_refused_by_play_and_export(tmp_path: Path, caps
     assert not (tmp_path / "p.html").exists()
 
 
-def test_a_journal_ending_in_a_partial_line_is_repaired(tmp_path: Path, capsys) -> None:
+def test_a_journal_ending_in_a_partial_line_is_repaired(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     exp = tmp_path / "exp.yaml"
     exp.write_text(yaml.safe_dump(_base_config()))
     args = [

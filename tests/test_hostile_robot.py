@@ -11,6 +11,7 @@ import json
 import os
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -110,7 +111,9 @@ def test_an_arm_with_every_joint_locked_is_refused_not_a_segfault(tmp_path: Path
     assert not list((tmp_path / "o").iterdir())  # no run folder
 
 
-def test_every_command_refuses_an_arm_with_no_active_joint(tmp_path: Path, capfd) -> None:
+def test_every_command_refuses_an_arm_with_no_active_joint(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
     rc, _, err = _cli(capfd, "check", str(SCARA), *ALL_LOCKED)
     _one_line(rc, err, "every movable joint is locked ('joint1', 'joint2', 'joint3', 'joint4')")
     locks = [a for j in range(1, 5) for a in ("--lock", f"joint{j}=0")]
@@ -143,7 +146,9 @@ def test_every_command_refuses_an_arm_with_no_active_joint(tmp_path: Path, capfd
     ],
     ids=["duplicate-link", "missing-child", "nan-axis", "bad-number", "no-name", "truncated"],
 )  # fmt: skip
-def test_a_malformed_urdf_prints_one_line(tmp_path: Path, capfd, edit, needle: str) -> None:
+def test_a_malformed_urdf_prints_one_line(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str], edit: Callable[[str], str], needle: str
+) -> None:
     urdf = _arm(tmp_path)
     urdf.write_text(edit(urdf.read_text()))
     rc, _, err = _cli(capfd, "info", str(urdf), "--end-effector", "tool")
@@ -160,7 +165,7 @@ def test_a_malformed_urdf_prints_one_line(tmp_path: Path, capfd, edit, needle: s
     ids=["stl", "dae"],
 )  # fmt: skip
 def test_a_mesh_assimp_cannot_read_prints_one_line(
-    tmp_path: Path, capfd, content: bytes, needle: str
+    tmp_path: Path, capfd: pytest.CaptureFixture[str], content: bytes, needle: str
 ) -> None:
     suffix = ".stl" if needle.startswith("Failed") else ".dae"
     (tmp_path / f"broken{suffix}").write_bytes(content)
@@ -173,7 +178,9 @@ def test_a_mesh_assimp_cannot_read_prints_one_line(
     assert "ticks" not in out  # refused before the run
 
 
-def test_numpy_warnings_do_not_reach_the_user(tmp_path: Path, capfd) -> None:
+def test_numpy_warnings_do_not_reach_the_user(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
     urdf = tmp_path / "weak.urdf"  # an effort limit that sizes a gear of 1e-300: overflows
     urdf.write_text(SCARA_URDF.read_text().replace('effort="650"', 'effort="1e-300"'))
     rc, _, err = _cli(capfd, "run", str(SCARA), "--out", str(tmp_path / "o"), *FAST,
@@ -215,7 +222,7 @@ def _escaping_meshes(tmp_path: Path) -> tuple[Path, list[str]]:
 
 @pytest.mark.parametrize("playback", [True, False])
 def test_a_mesh_path_that_leaves_its_folders_is_refused(
-    tmp_path: Path, capfd, playback: bool
+    tmp_path: Path, capfd: pytest.CaptureFixture[str], playback: bool
 ) -> None:
     robot, paths = _escaping_meshes(tmp_path)
     for i, mesh in enumerate(paths):
@@ -233,7 +240,7 @@ def test_a_mesh_path_that_leaves_its_folders_is_refused(
 
 
 def test_meshes_inside_the_urdf_folder_or_a_declared_package_folder_are_used(
-    tmp_path: Path, capfd
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
 ) -> None:
     shared = tmp_path / "common"
     shared.mkdir()

@@ -108,7 +108,7 @@ def test_files_by_content_urdf_meshes_motors(tmp_path: Path) -> None:
 
 
 def test_sweep_resume_after_a_motor_table_edit_is_refused(
-    tmp_path: Path, scheduler: str, capsys
+    tmp_path: Path, scheduler: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
     _experiment(tmp_path)
     rc, err = _sweep(tmp_path, {"controller.alpha": [0.0, 0.285]}, scheduler, capsys)
@@ -127,7 +127,7 @@ def test_sweep_resume_after_a_motor_table_edit_is_refused(
 
 
 def test_sweep_point_naming_an_edited_file_is_recomputed(
-    tmp_path: Path, scheduler: str, capsys
+    tmp_path: Path, scheduler: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
     _experiment(tmp_path)
     grid = {"motors": ["motors.yaml", "other.yaml"]}
@@ -148,7 +148,7 @@ def test_sweep_point_naming_an_edited_file_is_recomputed(
 
 
 def test_tune_resume_after_a_motor_table_edit_is_refused(
-    tmp_path: Path, scheduler: str, capsys
+    tmp_path: Path, scheduler: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
     exp = _experiment(tmp_path)
     args = ["tune", str(exp), "--out", str(tmp_path / "out"), "--quiet", "--scheduler",

@@ -10,6 +10,7 @@ import subprocess
 import sys
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -31,7 +32,7 @@ from voltarm.trajectories import Line
 
 PENDULUM = "double_pendulum_continuous"
 # A motor table written out here (docs/scara.md's motor, a lighter gear for a 0.3 kg pendulum).
-MOTOR = dict(R=1.6, L=4.8e-3, Kb=0.26, Km=0.26, J=2e-4, B=1e-3, r=0.1, v_max=40.0)
+MOTOR: dict[str, Any] = dict(R=1.6, L=4.8e-3, Kb=0.26, Km=0.26, J=2e-4, B=1e-3, r=0.1, v_max=40.0)
 
 
 def _continuous_urdf() -> Path:

@@ -9,6 +9,7 @@ acceleration against Pinocchio; every shipped configuration on the compiled loop
 from __future__ import annotations
 
 from collections import deque
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -18,6 +19,7 @@ import pytest
 from conftest import CONFIGS
 from reference_laws import REFERENCES
 from voltarm.config import load_config
+from voltarm.control.common import TaskController
 from voltarm.experiment import Experiment
 from voltarm.kernels.dynamics import bias_acceleration, rnea
 from voltarm.kernels.task import log3
@@ -35,14 +37,15 @@ UNCERTAIN = ["uncertainty.payload_mass=1.0", "uncertainty.motor_scale={R: 1.2, K
 
 def _three_ways(exp: Experiment) -> dict[str, SimResult]:
     cfg = exp.loaded.config
+    assert isinstance(exp.controller, TaskController)
     out = {}
     for label, tick, loop in (("numpy", False, False), ("pinocchio", False, False),
                               ("tick", True, False), ("loop", True, True)):  # fmt: skip
         cls: Any = type(exp.controller)
         if label == "numpy":
             cls = REFERENCES[cls]
-        ctrl = cls(exp.robot, exp.motors, cfg.sampling_period, exp.controller.params,  # type: ignore[attr-defined]
-                   exp.task, compiled=tick)  # fmt: skip
+        ctrl = cls(exp.robot, exp.motors, cfg.sampling_period, exp.controller.params, exp.task,
+                   compiled=tick)  # fmt: skip
         assert ctrl.compiled == tick
         out[label] = simulate(
             exp.arm, ctrl, exp.trajectory, exp.disturbances, duration=cfg.duration,
@@ -164,9 +167,9 @@ def test_inverse_dynamics_and_bias_acceleration_are_pinocchios(config: str) -> N
         np.testing.assert_allclose(bias, robot.task_bias_acceleration(q, qd), atol=1e-12)
 
 
-def _shipped() -> list[tuple[str, dict[str, Any]]]:
+def _shipped() -> list[tuple[str | Path, dict[str, Any]]]:
     """Every shipped configuration, and every scenario x variant of the compare study."""
-    cases: list[tuple[str, dict[str, Any]]] = [
+    cases: list[tuple[str | Path, dict[str, Any]]] = [
         (p.name, {}) for p in sorted(CONFIGS.glob("*.yaml"))
         if p.name not in ("compare_scara.yaml", "sweep_scara_jacobian.yaml")
     ]  # fmt: skip
@@ -178,7 +181,9 @@ def _shipped() -> list[tuple[str, dict[str, Any]]]:
 
 
 @pytest.mark.parametrize("config, updates", _shipped())
-def test_every_shipped_config_takes_the_compiled_loop(config: str, updates: dict[str, Any]) -> None:
+def test_every_shipped_config_takes_the_compiled_loop(
+    config: str | Path, updates: dict[str, Any]
+) -> None:
     loaded = load_config(CONFIGS / config, ["duration=0.01"], updates=updates)
     assert Experiment.build(loaded).run().meta["loop"] == "compiled"
 
@@ -186,13 +191,14 @@ def test_every_shipped_config_takes_the_compiled_loop(config: str, updates: dict
 def test_joint_pid_on_a_pose_task_runs_the_compiled_law_on_pinocchios_kinematics() -> None:
     overrides = ["duration=0.2", "controller={type: joint_pid}"]
     exp = Experiment.build(load_config(CONFIGS / "ur5_pose.yaml", overrides))
-    assert not exp.controller.compiled  # type: ignore[attr-defined]
+    assert isinstance(exp.controller, TaskController)
+    assert not exp.controller.compiled
     cfg = exp.loaded.config
-    args = dict(duration=cfg.duration, sampling_period=cfg.sampling_period,
-                substeps=exp.substeps, x0=exp.x0)  # fmt: skip
-    ours = simulate(exp.arm, exp.controller, exp.trajectory, **args)  # type: ignore[arg-type]
+    args: dict[str, Any] = dict(duration=cfg.duration, sampling_period=cfg.sampling_period,
+                                substeps=exp.substeps, x0=exp.x0)  # fmt: skip
+    ours = simulate(exp.arm, exp.controller, exp.trajectory, **args)
     ref = REFERENCES[type(exp.controller)](exp.robot, exp.motors, cfg.sampling_period,
-                                           exp.controller.params, exp.task)  # type: ignore[attr-defined]  # fmt: skip
-    theirs = simulate(exp.arm, ref, exp.trajectory, **args)  # type: ignore[arg-type]
+                                           exp.controller.params, exp.task)  # fmt: skip
+    theirs = simulate(exp.arm, ref, exp.trajectory, **args)
     assert ours.meta["loop"] == "python"
     _compare(ours, theirs, rtol=1e-8, atol=1e-10)

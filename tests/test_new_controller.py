@@ -128,5 +128,6 @@ def test_a_controller_without_a_measured_law_needs_the_compiled_kinematics(
 ) -> None:
     overrides = ["duration=0.01", "controller={type: clipped_pd}"]
     exp = Experiment.build(load_config(CONFIGS / "scara_sim1.yaml", overrides))
+    assert isinstance(exp.controller, ClippedPDController)
     with pytest.raises(ConfigError, match="clipped_pd: the law runs on the compiled kinematics"):
         clipped_pd(exp.robot, exp.motors, 1e-3, exp.controller.params, exp.task, compiled=False)

@@ -158,20 +158,21 @@ def test_a_motor_table_refuses_booleans_other_keys_and_absurd_values() -> None:
              "v_max": 40.0}  # fmt: skip
     assert MotorBank.from_mapping(table, names).R.tolist() == [1.6, 1.6]
     assert MotorBank.from_mapping({**table, "L": "1e-3"}, names).L.tolist() == [1e-3, 1e-3]
-    for change, needle in (
+    bad_changes: list[tuple[dict[Any, Any], str]] = [
         ({"R": True}, "True is not a number"),
         ({"R": [1.6, False]}, "False is not a number"),
         ({"R": [[1.6], [1.6]]}, "not a number"),
         ({"Kb": 1e308}, "out of range"),
         ({"L": 1e-300}, "out of range"),
         ({1: 2.0}, "not a parameter name"),
-    ):
+    ]
+    for change, needle in bad_changes:
         with pytest.raises(MotorParameterError, match=needle):
             MotorBank.from_mapping({**table, **change}, names)
 
 
 def test_grid_points_are_the_product_counted_and_indexed_lazily() -> None:
-    grid = {"a": [1, 2, 3], "b": ["x", "y"], "c": [0.5, {"k": 1}]}
+    grid: dict[str, list[Any]] = {"a": [1, 2, 3], "b": ["x", "y"], "c": [0.5, {"k": 1}]}
     points = GridPoints(grid)
     expected = [dict(zip(grid, combo, strict=True)) for combo in itertools.product(*grid.values())]
     assert list(points) == expected

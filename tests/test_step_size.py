@@ -141,7 +141,7 @@ def test_choose_step_sees_friction_modes_the_armature_does_not() -> None:
     motors = MotorBank.from_yaml(Path(__file__).parents[1] / "robots/scara/motors.yaml",
                                  robot.joint_names)  # fmt: skip
     bare = ElectricArm(robot, motors)
-    rough = ElectricArm(robot, motors, coulomb=[0.0, 0.0, 200.0])
+    rough = ElectricArm(robot, motors, coulomb=np.array([0.0, 0.0, 200.0]))
     x0 = bare.initial_state(np.array([0.3, 1.2, 0.2]))
     tau = np.asarray(motors.L) / np.asarray(motors.R)
     plain = choose_step(bare, x0, 1e-3, None, robot.joint_names, tau)

@@ -7,6 +7,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -39,7 +40,7 @@ def test_every_baseline_runs_and_tracks(name: str) -> None:
     assert metrics["status"] == "completed" and metrics["tracking_max_last_half_m"] < 2e-2
 
 
-SOURCES = {
+SOURCES: dict[str, dict[str, Any]] = {
     "payload": {"uncertainty.payload_mass": 1.0},
     "link_mass": {"uncertainty.link_mass_scale": 1.3},
     "motor_R": {"uncertainty.motor_scale": {"R": 1.2}},

@@ -46,19 +46,21 @@ def _spec(tmp_path: Path, name: str) -> Path:
     return spec
 
 
-def _sweep(capsys, tmp_path: Path, out: Path, name: str) -> tuple[int, str]:
+def _sweep(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, out: Path, name: str
+) -> tuple[int, str]:
     return _cli(capsys, "sweep", str(_spec(tmp_path, name)), "--out", str(out), "--quiet",
                 "--workers", "1")  # fmt: skip
 
 
-def _tune(capsys, out: Path, name: str) -> tuple[int, str]:
+def _tune(capsys: pytest.CaptureFixture[str], out: Path, name: str) -> tuple[int, str]:
     return _cli(capsys, "tune", str(SCARA), "--trials", "1", "--workers", "1", "--quiet",
                 "--out", str(out), "--name", name, "--set", "duration=0.05")  # fmt: skip
 
 
 @pytest.mark.parametrize("command", ["sweep", "tune"])
 def test_a_link_planted_at_the_study_folder_is_not_followed(
-    tmp_path: Path, capsys, command: str
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], command: str
 ) -> None:
     out, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
     out.mkdir()
@@ -83,7 +85,7 @@ def test_a_link_planted_at_the_study_folder_is_not_followed(
 
 
 @pytest.fixture()
-def run_folder(tmp_path: Path, capsys) -> Path:
+def run_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Path:
     out = tmp_path / "out"
     rc, err = _cli(capsys, "run", str(SCARA), "--out", str(out), "--quiet", "--no-figures",
                    "--no-playback", "--set", "duration=0.05")  # fmt: skip
@@ -94,7 +96,7 @@ def run_folder(tmp_path: Path, capsys) -> Path:
 
 @pytest.mark.parametrize("command", ["sweep", "tune"])
 def test_a_study_named_like_a_run_folder_is_refused(
-    tmp_path: Path, capsys, run_folder: Path, command: str
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], run_folder: Path, command: str
 ) -> None:
     before = _tree(run_folder)
     out, name = run_folder.parent, run_folder.name
@@ -105,7 +107,9 @@ def test_a_study_named_like_a_run_folder_is_refused(
     assert _tree(run_folder) == before
 
 
-def test_a_study_resumes_only_into_a_folder_of_its_kind(tmp_path: Path, capsys) -> None:
+def test_a_study_resumes_only_into_a_folder_of_its_kind(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "out"
     (out / "tuning").mkdir(parents=True)
     (out / "tuning" / "study.journal").write_text("")
@@ -131,7 +135,9 @@ def test_a_study_resumes_only_into_a_folder_of_its_kind(tmp_path: Path, capsys) 
     _refused(rc, err, "is a file")
 
 
-def test_a_study_folder_holding_a_link_is_not_resumed(tmp_path: Path, capsys) -> None:
+def test_a_study_folder_holding_a_link_is_not_resumed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out, victim = tmp_path / "out", tmp_path / "victim.txt"
     victim.write_text("precious")
     folder = out / "shared"

@@ -69,6 +69,7 @@ def test_point_to_point_dwells_at_each_point() -> None:
 
 def test_waypoints_pass_through_points_at_rest_at_ends() -> None:
     wp = TRAJECTORIES["waypoints"]
+    assert isinstance(wp, Waypoints)
     x, v, _ = wp.evaluate(np.array([0.0, 1.0, 2.2, 3.0, 4.0]))
     np.testing.assert_allclose(x[:4], wp.points, atol=1e-15)
     np.testing.assert_allclose(v[[0, 3, 4]], 0.0, atol=1e-14)

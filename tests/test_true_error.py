@@ -8,6 +8,8 @@ delay, the measurement is the truth of d ticks before.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -18,12 +20,13 @@ from voltarm.analysis import summary
 from voltarm.analysis.metrics import error_norm
 from voltarm.config import load_config
 from voltarm.experiment import Experiment
+from voltarm.sim import SimResult
 
 SIM1 = CONFIGS / "scara_sim1.yaml"
 
 
-def _run(config: object, overrides: list[str]) -> tuple[Experiment, object]:
-    exp = Experiment.build(load_config(config, overrides))  # type: ignore[arg-type]
+def _run(config: Path, overrides: list[str]) -> tuple[Experiment, SimResult]:
+    exp = Experiment.build(load_config(config, overrides))
     return exp, exp.run()
 
 
