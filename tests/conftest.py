@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -36,7 +38,7 @@ def rng() -> np.random.Generator:
 
 
 @pytest.fixture(scope="session")
-def fuzz_ws(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+def fuzz_ws(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
     """The shape fuzzer's work folder (``tests/fuzz_harness.py``), shared by its two modules."""
     from fuzz_harness import workspace
 

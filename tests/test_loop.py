@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -24,8 +25,8 @@ class RecordingArm(PinocchioArm):
     """The real plant (Pinocchio backend, whose derivative is a Python method), recording the
     input of every derivative evaluation."""
 
-    def __init__(self, *args: object) -> None:
-        super().__init__(*args)  # type: ignore[arg-type]
+    def __init__(self, *args: Any) -> None:
+        super().__init__(*args)
         self.inputs: list[np.ndarray] = []
 
     def derivative_for_input(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -82,14 +83,14 @@ def test_simulate_refuses_a_controller_built_for_another_sampling_period() -> No
     assert isinstance(exp.controller, LoopController)  # voltarm.control's satisfy the protocol
     kind = exp.loaded.config.controller.type
     controller = make_controller(kind, exp.robot, exp.motors, 2e-3, exp.controller_params, exp.task)
-    args = dict(duration=0.05, sampling_period=1e-3, substeps=4, x0=exp.x0)
+    args: dict[str, Any] = dict(duration=0.05, sampling_period=1e-3, substeps=4, x0=exp.x0)
     with pytest.raises(TimingError) as info:
-        simulate(exp.arm, controller, exp.trajectory, **args)  # type: ignore[arg-type]
+        simulate(exp.arm, controller, exp.trajectory, **args)
     assert str(info.value) == (
         "the controller's sampling period 0.002 s is not the loop's 0.001 s; build the "
         "controller for the run's sampling period"
     )
-    simulate(exp.arm, exp.controller, exp.trajectory, **args)  # type: ignore[arg-type]
+    simulate(exp.arm, exp.controller, exp.trajectory, **args)
 
 
 def test_simulate_refuses_more_plant_steps_than_a_run_may_take() -> None:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import scara_closed_form as cf
-from voltarm import ElectricArm, MotorBank
+from voltarm import ElectricArm, MotorBank, Robot
 
 # docs/scara.md motor table, written out here rather than read from the code under test.
 R, L, KB, KM, J, B, GEAR = 1.6, 4.8e-3, 0.26, 0.26, 2e-4, 1e-3, 0.01
@@ -24,9 +24,9 @@ def closed_form_derivative(x: np.ndarray, v: np.ndarray, phi: np.ndarray) -> np.
 
 @pytest.mark.parametrize("backend", ["compiled", "pinocchio"])
 def test_derivative_matches_closed_form(
-    scara: object, scara_motors: MotorBank, rng: np.random.Generator, backend: str
+    scara: Robot, scara_motors: MotorBank, rng: np.random.Generator, backend: str
 ) -> None:
-    scara_arm = ElectricArm(scara, scara_motors, backend=backend)  # type: ignore[arg-type]
+    scara_arm = ElectricArm(scara, scara_motors, backend=backend)
     for _ in range(200):
         q, qd = cf.random_state(rng)
         x = np.concatenate([q, qd, rng.uniform(-20, 20, 3)])

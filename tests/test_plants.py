@@ -7,6 +7,7 @@ import ast
 import sys
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -176,9 +177,9 @@ def test_the_mujoco_plant_runs_through_the_protocol() -> None:
     cfg = exp.loaded.config
     mj = MujocoArm(exp.robot, exp.motors, cfg.sampling_period, exp.substeps)
     assert isinstance(mj, Plant) and not isinstance(mj, CompiledPlant)
-    kwargs = dict(duration=cfg.duration, sampling_period=cfg.sampling_period,
-                  substeps=exp.substeps, x0=exp.x0)  # fmt: skip
-    theirs = simulate(mj, exp.controller, exp.trajectory, exp.disturbances, **kwargs)  # type: ignore[arg-type]
+    kwargs: dict[str, Any] = dict(duration=cfg.duration, sampling_period=cfg.sampling_period,
+                                  substeps=exp.substeps, x0=exp.x0)  # fmt: skip
+    theirs = simulate(mj, exp.controller, exp.trajectory, exp.disturbances, **kwargs)
     ours = exp.run()
     assert theirs.completed and theirs.meta["plant_backend"] == "mujoco"
     assert theirs.meta["loop"] == "python"
@@ -187,10 +188,10 @@ def test_the_mujoco_plant_runs_through_the_protocol() -> None:
     assert isinstance(mj, FixedStepPlant) and not isinstance(exp.arm, FixedStepPlant)
     kwargs["substeps"] = 2 * exp.substeps
     with pytest.raises(TimingError, match=r"plant's step is fixed at 4 substeps per period"):
-        simulate(mj, exp.controller, exp.trajectory, **kwargs)  # type: ignore[arg-type]
+        simulate(mj, exp.controller, exp.trajectory, **kwargs)
     slow = MujocoArm(exp.robot, exp.motors, 2 * cfg.sampling_period, 2 * exp.substeps)
     with pytest.raises(TimingError, match=r"plant's sampling period 0.002 s is not the loop's"):
-        simulate(slow, exp.controller, exp.trajectory, **kwargs)  # type: ignore[arg-type]
+        simulate(slow, exp.controller, exp.trajectory, **kwargs)
 
 
 def test_one_driver_calls_back_the_same_way_for_both_loops() -> None:
@@ -220,7 +221,7 @@ def test_one_driver_calls_back_the_same_way_for_both_loops() -> None:
 def test_the_electric_model_is_frozen(scara: Robot, scara_motors: MotorBank) -> None:
     arm = ElectricArm(scara, scara_motors, viscous=0.1)
     with pytest.raises(AttributeError):
-        arm.electric.v_max = np.zeros(3)  # type: ignore[misc]
+        arm.electric.v_max = np.zeros(3)  # type: ignore[misc]  # the refusal under test
     with pytest.raises(ValueError, match="read-only"):
         arm.electric.viscous[0] = 1.0
     np.testing.assert_array_equal(arm.electric.km_r, scara_motors.Km / scara_motors.r)

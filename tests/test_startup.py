@@ -7,11 +7,16 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 
 from conftest import CONFIGS, ROOT
 from voltarm import cli
+
+if TYPE_CHECKING:  # for annotations only (a test imports what it patches itself)
+    from voltarm.config import LoadedConfig
+    from voltarm.experiment import Experiment
 
 SRC = ROOT / "src"
 
@@ -125,12 +130,12 @@ def test_a_local_study_compiles_the_kernels_once_before_its_workers(
     import voltarm.experiment
     import voltarm.warmup
 
-    built: list[str] = []
+    built: list[str | None] = []
     real = voltarm.experiment.Experiment.build
 
-    def spy(loaded: object) -> object:
-        built.append(loaded.config.name)  # type: ignore[attr-defined]
-        return real(loaded)  # type: ignore[arg-type]
+    def spy(loaded: LoadedConfig) -> Experiment:
+        built.append(loaded.config.name)
+        return real(loaded)
 
     monkeypatch.setattr(voltarm.warmup, "kernels_cached", lambda: cached)
     monkeypatch.setattr(voltarm.experiment.Experiment, "build", staticmethod(spy))
