@@ -61,6 +61,7 @@ def _verdict_and_status(config: Any, overrides: list[str]) -> tuple[str, str, An
     return verdict, status, report
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("delay", [0, 1, 2, 3])
 @pytest.mark.parametrize("arm", ["scara, the paper's gains", "ur5, gains: auto"])
 def test_the_check_sees_the_sensors_delay(arm: str, delay: int, ur5_auto: Path) -> None:

@@ -20,7 +20,7 @@ from cli_helpers import (
 )
 
 
-def test_binary_files(tmp_path: Path, capsys) -> None:
+def test_binary_files(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     binary = tmp_path / "bin.yaml"
     binary.write_bytes(bytes(range(256)) * 4)
     rc, _, err = main_of(capsys, "run", str(binary), *FAST)
@@ -43,7 +43,9 @@ def test_binary_files(tmp_path: Path, capsys) -> None:
         ("integration.substeps=1000000000", "substeps"),
     ],
 )
-def test_values_that_raised(tmp_path: Path, capsys, assignment: str, needle: str) -> None:
+def test_values_that_raised(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], assignment: str, needle: str
+) -> None:
     rc, _, err = main_of(capsys, "run", str(SCARA), "--out", str(tmp_path), "--quiet",
                        "--no-figures", "--no-playback", "--set", assignment)  # fmt: skip
     one_line_error(rc, err, needle)
@@ -51,7 +53,9 @@ def test_values_that_raised(tmp_path: Path, capsys, assignment: str, needle: str
 
 @pytest.mark.parametrize("damage", ["truncated", "empty", "not_a_zip", "no_meta"])
 @pytest.mark.parametrize("command", ["play", "export"])
-def test_damaged_results(tmp_path: Path, capsys, damage: str, command: str) -> None:
+def test_damaged_results(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], damage: str, command: str
+) -> None:
     folder = results_of_a_run(tmp_path, capsys)
     npz = folder / "results.npz"
     data = npz.read_bytes()
@@ -68,7 +72,7 @@ def test_damaged_results(tmp_path: Path, capsys, damage: str, command: str) -> N
     one_line_error(rc, err, "results")
 
 
-def test_export_targets_and_fps(tmp_path: Path, capsys) -> None:
+def test_export_targets_and_fps(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     folder = results_of_a_run(tmp_path, capsys)
     rc, _, err = main_of(capsys, "export", str(folder), "--html", str(tmp_path))
     one_line_error(rc, err, "is a folder")
@@ -89,12 +93,12 @@ def test_export_targets_and_fps(tmp_path: Path, capsys) -> None:
         (["run", "C", "--live-fps", "0"], "> 0"),
     ],
 )
-def test_counts_refused(capsys, args: list[str], needle: str) -> None:
+def test_counts_refused(capsys: pytest.CaptureFixture[str], args: list[str], needle: str) -> None:
     rc, _, err = main_of(capsys, *args)
     assert rc == 2 and needle in err and "Traceback" not in err
 
 
-def test_playback_frame_count_capped(tmp_path: Path, capsys) -> None:
+def test_playback_frame_count_capped(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     folder = results_of_a_run(tmp_path, capsys)
     start = time.monotonic()
     rc, out, err = main_of(capsys, "export", str(folder), "--html", str(tmp_path / "p.html"),

@@ -66,6 +66,7 @@ def _compare(a: SimResult, b: SimResult, rtol: float, atol: float) -> None:
     np.testing.assert_allclose(a.final_state, b.final_state, rtol=rtol, atol=atol)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "config, overrides",
     [

@@ -80,6 +80,7 @@ def test_wrong_type_names_its_path(tmp_path: Path) -> None:
         load_config(_write(tmp_path, drop="duration"))
 
 
+@pytest.mark.slow
 def test_missing_urdf_and_bad_sampling_period(tmp_path: Path) -> None:
     res = _cli("run", str(_write(tmp_path, {"robot.urdf": "nowhere/arm.urdf"})), "--quiet")
     assert res.returncode == 2 and "Traceback" not in res.stderr
@@ -90,6 +91,7 @@ def test_missing_urdf_and_bad_sampling_period(tmp_path: Path) -> None:
     assert "sampling_period: Input should be greater than 0 (got 0.0)" in res.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "override, words",
     [
@@ -108,6 +110,7 @@ def test_cli_config_errors_are_one_line(override: str, words: str, tmp_path: Pat
     assert not list(tmp_path.iterdir())  # nothing written
 
 
+@pytest.mark.slow
 def test_run_writes_a_new_folder_each_time(tmp_path: Path) -> None:
     args = ("run", str(CONFIGS / "scara_sim2.yaml"), "--out", str(tmp_path), "--quiet")
     first = _cli(*args, "--set", "duration=0.3")
@@ -139,6 +142,7 @@ def test_run_writes_a_new_folder_each_time(tmp_path: Path) -> None:
     assert "tracking_rms_m" in first.stdout and "run folder:" in first.stdout
 
 
+@pytest.mark.slow
 def test_failed_run_keeps_its_record_and_leaves_earlier_runs_alone(tmp_path: Path) -> None:
     ok = _cli("run", str(CONFIGS / "scara_sim1.yaml"), "--out", str(tmp_path), "--quiet",
               "--set", "duration=0.2", "--no-figures")  # fmt: skip
@@ -162,6 +166,7 @@ def test_failed_run_keeps_its_record_and_leaves_earlier_runs_alone(tmp_path: Pat
     assert {p.name: p.read_bytes() for p in earlier.rglob("*") if p.is_file()} == before
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spec", STUDIES, ids=[p.stem for p in STUDIES])
 def test_every_shipped_study_runs_a_short_horizon(spec: Path, tmp_path: Path) -> None:
     raw = yaml.safe_load(spec.read_text())

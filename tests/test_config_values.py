@@ -52,7 +52,9 @@ def test_new_controller_options_still_work() -> None:
         ('ixx="0.0"', 'ixx="-1.0"', "not positive semi-definite"),
     ],
 )
-def test_impossible_inertials_refused_with_the_link(tmp_path: Path, old, new, needle) -> None:
+def test_impossible_inertials_refused_with_the_link(
+    tmp_path: Path, old: str, new: str, needle: str
+) -> None:
     from voltarm.robot import Robot
 
     text = SCARA_URDF.read_text()

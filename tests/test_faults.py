@@ -104,6 +104,7 @@ def _profiled_run(out: Path, calls: _Calls, capsys: pytest.CaptureFixture[str]) 
 
 # a signal that lands in a finalizer (tqdm's __del__ at a garbage collection) is dropped by
 # Python ("Exception ignored"): that run goes on and completes, which the test accepts
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
 def test_sigterm_at_any_instant_after_the_loop_keeps_the_run(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
@@ -175,6 +176,7 @@ def test_a_second_ctrl_c_waits_for_the_first_ones_record(tmp_path: Path) -> None
 # --- kill -9 mid-run ---------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_kill_9_mid_run_keeps_the_streamed_rows(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -250,6 +252,7 @@ def test_kill_9_while_products_are_written_leaves_them_pending(tmp_path: Path) -
     assert not [p for p in folder.iterdir() if p.name.startswith(".")]
 
 
+@pytest.mark.slow
 def test_figures_command_writes_the_figures_of_a_run_without(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -285,6 +288,7 @@ _CLEANER = textwrap.dedent(
 )
 
 
+@pytest.mark.slow
 def test_a_clean_up_racing_live_runs_never_takes_their_folder(tmp_path: Path) -> None:
     parent = tmp_path / "runs"
     parent.mkdir()
@@ -320,6 +324,7 @@ _ORPHAN = textwrap.dedent(
 )
 
 
+@pytest.mark.slow
 def test_two_clean_ups_recover_one_orphan_once(tmp_path: Path) -> None:
     parent = tmp_path / "runs"
     parent.mkdir()

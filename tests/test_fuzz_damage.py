@@ -63,6 +63,7 @@ FOLDER_COMMANDS = ["export", "export", "play", "figures", "recover", "run", "inf
 READ_ONLY = ("recover", "run", "info")  # they leave the damaged folder as it is
 
 
+@pytest.mark.slow
 @FUZZ
 @given(damages=run_folder_damage(), command=st.sampled_from(FOLDER_COMMANDS),
        target=st.sampled_from(["new", "new", "new", "loop", "decoy", "dangling"]))  # fmt: skip
@@ -96,6 +97,7 @@ def test_damaged_run_folders_keep_the_contract(
 PARTIAL_COMMANDS = ["recover", "recover", "run", "figures", "compare", "sweep", "tune"]
 
 
+@pytest.mark.slow
 @FUZZ
 @given(shapes=st.lists(partial_folder(), min_size=1, max_size=6),
        command=st.sampled_from(PARTIAL_COMMANDS))  # fmt: skip

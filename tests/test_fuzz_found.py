@@ -233,6 +233,7 @@ def _reported_args(ws: dict, case: str) -> list[str]:
     return ["check", "in/exp.yaml", "--set", "robot.urdf=strong.urdf", "--set", "motors=null"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", REPORTED)
 def test_reported_shapes_keep_the_contract(case: str, fuzz_ws: dict) -> None:
     from fuzz_harness import check, reset, run_case

@@ -145,6 +145,7 @@ def workspace(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
 COMMANDS = ["run", "run", "run", "check", "compare", "sweep"]
 
 
+@pytest.mark.slow
 @settings(
     max_examples=EXAMPLES,
     deadline=None,

@@ -281,6 +281,7 @@ CHECK_CASES = [
 ]  # fmt: skip
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("config", "updates", "verdict", "status"),
     [case[1:] for case in CHECK_CASES],
@@ -386,6 +387,7 @@ AUTO_ARMS: dict[str, dict[str, Any]] = {
 }  # fmt: skip
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arm", list(AUTO_ARMS))
 def test_gains_auto_tracks_on_the_first_run(arm: str, arm_files: dict[str, Path]) -> None:
     case = dict(AUTO_ARMS[arm])
@@ -427,6 +429,7 @@ def test_the_pose_task_tracks_under_a_millimetre_and_a_milliradian() -> None:
     assert metrics["orientation_max_last_half_rad"] < 1e-3
 
 
+@pytest.mark.slow
 def test_auto_states_its_choice_and_the_run_folder_reruns_it(tmp_path: Path) -> None:
     out1, out2 = tmp_path / "a", tmp_path / "b"
     base = ["--set", "robot.name=ur3", "--set", "duration=2", "--quiet", "--no-figures",

@@ -19,6 +19,7 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
+import pytest
 
 import browser
 from conftest import CONFIGS, SCARA_URDF
@@ -84,6 +85,7 @@ def test_script_json_is_json_with_no_markup() -> None:
         assert raw not in encoded
 
 
+@pytest.mark.slow
 def test_hostile_robot_link_and_experiment_names_run_no_script(tmp_path: Path) -> None:
     robot = Robot.from_urdf(_hostile_arm(tmp_path), "tool")
     assert robot.name == ROBOT_NAME
@@ -117,6 +119,7 @@ def _set_experiment(npz: Path, name: str) -> None:
     np.savez(npz, **arrays)
 
 
+@pytest.mark.slow
 def test_run_and_export_of_hostile_names_run_no_script(tmp_path: Path) -> None:
     urdf = tmp_path / "scara.urdf"
     urdf.write_text(

@@ -389,6 +389,7 @@ def test_damaged_run_folders_are_refused_by_play_and_export(
     assert not (tmp_path / "p.html").exists()
 
 
+@pytest.mark.slow
 def test_a_journal_ending_in_a_partial_line_is_repaired(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -100,6 +100,7 @@ ALL_LOCKED = ["--set", "robot.locked_joints={joint1: 0, joint2: 0, joint3: 0.1, 
               "--set", "robot.initial={q: neutral}"]  # fmt: skip
 
 
+@pytest.mark.slow
 def test_an_arm_with_every_joint_locked_is_refused_not_a_segfault(tmp_path: Path) -> None:
     res = subprocess.run(
         [sys.executable, "-m", "voltarm.cli", "run", str(SCARA), "--out", str(tmp_path / "o"),

@@ -107,6 +107,7 @@ def test_files_by_content_urdf_meshes_motors(tmp_path: Path) -> None:
     assert "missing" not in files.values()
 
 
+@pytest.mark.slow
 def test_sweep_resume_after_a_motor_table_edit_is_refused(
     tmp_path: Path, scheduler: str, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -29,6 +29,7 @@ def _env() -> dict[str, str]:
     return {**os.environ, "PYTHONPATH": str(ROOT / "src")}
 
 
+@pytest.mark.slow
 def test_sigterm_keeps_the_finished_ticks(tmp_path: Path) -> None:
     proc = subprocess.Popen(
         [sys.executable, "-m", "voltarm.cli", "run", str(SCARA), "--out", str(tmp_path),
@@ -54,6 +55,7 @@ def _interrupt(*_: object) -> None:
     raise KeyboardInterrupt
 
 
+@pytest.mark.slow
 def test_ctrl_c_acts_within_a_tick_whatever_the_substeps() -> None:
     """Ctrl-C in a run whose ticks each take 100 000 plant steps stops it at the end of the tick.
 

@@ -78,6 +78,7 @@ CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("config, overrides", CASES)
 def test_each_law_gives_the_numpy_record_through_both_loops(
     config: str, overrides: list[str]
@@ -89,6 +90,7 @@ def test_each_law_gives_the_numpy_record_through_both_loops(
     _compare(runs["loop"], runs["tick"], rtol=1e-13, atol=1e-15)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("config, overrides", [
     ("scara_sim1.yaml", []),
     ("scara_sim1.yaml", ["controller={type: sliding_mode, jacobian_scale: 0.8}"]),
@@ -180,6 +182,7 @@ def _shipped() -> list[tuple[str | Path, dict[str, Any]]]:
     return cases
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("config, updates", _shipped())
 def test_every_shipped_config_takes_the_compiled_loop(
     config: str | Path, updates: dict[str, Any]

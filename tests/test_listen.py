@@ -133,17 +133,20 @@ def run_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return folder
 
 
+@pytest.mark.slow
 def test_play_listens_on_loopback_only(run_folder: Path) -> None:
     seen = _watch(["play", str(run_folder), "--loops", "0"], enough=2)  # web page, commands
     _assert_loopback_only(seen, 2)
 
 
+@pytest.mark.slow
 def test_run_live_listens_on_loopback_only(tmp_path: Path) -> None:
     seen = _watch(["run", str(SCARA), "--live", "--out", str(tmp_path), "--quiet",
                    "--no-figures", "--no-playback", "--set", "duration=30"], enough=2)  # fmt: skip
     _assert_loopback_only(seen, 2)
 
 
+@pytest.mark.slow
 def test_sweep_listens_on_loopback_only(tmp_path: Path) -> None:
     spec = tmp_path / "spec.yaml"
     spec.write_text(yaml.safe_dump({
@@ -156,6 +159,7 @@ def test_sweep_listens_on_loopback_only(tmp_path: Path) -> None:
     _assert_loopback_only(seen, 3)  # the scheduler, the nanny, the worker
 
 
+@pytest.mark.slow
 def test_tune_listens_on_loopback_only(tmp_path: Path) -> None:
     seen = _watch(["tune", str(SCARA), "--trials", "1", "--workers", "1", "--quiet", "--out",
                    str(tmp_path), "--set", "duration=0.1"])  # fmt: skip

@@ -92,6 +92,7 @@ def _index() -> Path:
     return Path(closed_loop._cache._cache_file._index_path)  # type: ignore[attr-defined]
 
 
+@pytest.mark.slow
 def test_a_controller_in_one_file_runs_in_both_loops_with_the_same_record(
     clipped_pd: type[ClippedPDController],
 ) -> None:

@@ -233,6 +233,7 @@ def test_play_refuses_a_folder_that_is_not_a_run(tmp_path: Path) -> None:
     assert res.returncode == 2 and "is not a folder" in res.stderr
 
 
+@pytest.mark.slow
 def test_play_one_loop_on_a_meshcat_server(scara_run: Path) -> None:
     res = _cli("play", str(scara_run), "--loops", "1", "--speed", "10", "--fps", "10")
     assert res.returncode == 0, res.stderr

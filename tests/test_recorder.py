@@ -12,7 +12,8 @@ from cli_helpers import (
 )
 from voltarm.config import load_config
 from voltarm.experiment import RECORD_BUDGET_BYTES, Experiment
-from voltarm.sim import simulate
+from voltarm.sim import SimResult, simulate
+from voltarm.sim.loop import SEGMENT_TICKS
 
 
 def test_long_runs_are_decimated_to_a_bounded_record() -> None:
@@ -31,10 +32,11 @@ def test_long_runs_are_decimated_to_a_bounded_record() -> None:
 def test_segmented_and_decimated_loop_matches_the_whole(compiled: bool) -> None:
     exp = Experiment.build(load_config(SCARA, ["duration=0.3"]))
 
-    def run(**kw: int):
+    def run(segment_ticks: int = SEGMENT_TICKS, record_every: int = 1) -> SimResult:
         return simulate(exp.arm, exp.controller, exp.trajectory, exp.disturbances,
                         duration=0.3, sampling_period=0.001, substeps=exp.substeps, x0=exp.x0,
-                        compiled=compiled, **kw)  # fmt: skip
+                        compiled=compiled, segment_ticks=segment_ticks,
+                        record_every=record_every)  # fmt: skip
 
     whole = run()
     parts = run(segment_ticks=37, record_every=7)

@@ -26,7 +26,9 @@ from cli_helpers import (
 from voltarm.runs import clean_stale_partials, load_run
 
 
-def test_missing_mesh_refused_before_the_run(tmp_path: Path, capsys) -> None:
+def test_missing_mesh_refused_before_the_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     urdf = urdf_with(tmp_path, "<visual>", '<visual><geometry><mesh filename="gone.stl"/>'
                       "</geometry></visual><visual>")  # fmt: skip
     rc, out, err = main_of(capsys, "run", str(SCARA), "--out", str(tmp_path / "o"), "--quiet",
@@ -36,7 +38,9 @@ def test_missing_mesh_refused_before_the_run(tmp_path: Path, capsys) -> None:
     assert not any((tmp_path / "o").iterdir())
 
 
-def test_failed_product_is_recorded_and_the_run_kept(tmp_path: Path, capsys, monkeypatch):
+def test_failed_product_is_recorded_and_the_run_kept(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     import voltarm.viz
 
     def broken(*args: object, **kwargs: object) -> None:
@@ -55,14 +59,18 @@ def test_failed_product_is_recorded_and_the_run_kept(tmp_path: Path, capsys, mon
     assert len(load_run(folder)[0]) == 50
 
 
-def test_out_that_is_a_file_refused_before_the_run(tmp_path: Path, capsys) -> None:
+def test_out_that_is_a_file_refused_before_the_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     (tmp_path / "afile").write_text("x")
     rc, out, err = main_of(capsys, "run", str(SCARA), "--out", str(tmp_path / "afile"), *FAST)
     one_line_error(rc, err, "is a file, not a folder")
     assert "ticks" not in out
 
 
-def test_compare_validates_every_variant_before_running(tmp_path: Path, capsys) -> None:
+def test_compare_validates_every_variant_before_running(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     spec = {
         "name": "cmp",
         "scenarios": {"s1": {"config": str(SCARA), "set": {"duration": 0.05}}},
@@ -76,7 +84,9 @@ def test_compare_validates_every_variant_before_running(tmp_path: Path, capsys) 
 
 
 @pytest.mark.parametrize("name", ["/../../../tmp/elsewhere", "../x", "a/b", "..", ".hidden"])
-def test_run_name_cannot_leave_out(tmp_path: Path, capsys, name: str) -> None:
+def test_run_name_cannot_leave_out(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str
+) -> None:
     rc, _, err = main_of(capsys, "run", str(SCARA), "--out", str(tmp_path / "o"), *FAST,
                        "--set", f"name={name}")  # fmt: skip
     one_line_error(rc, err, "cannot be a folder name: a name is letters")
@@ -85,7 +95,9 @@ def test_run_name_cannot_leave_out(tmp_path: Path, capsys, name: str) -> None:
 
 
 @pytest.mark.parametrize("kind", ["compare", "sweep"])
-def test_study_names_cannot_leave_out(tmp_path: Path, capsys, kind: str) -> None:
+def test_study_names_cannot_leave_out(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], kind: str
+) -> None:
     for name in ("../../x", str(tmp_path / "abs")):
         if kind == "compare":
             spec = {"name": name, "scenarios": {"s": {"config": str(SCARA)}},
@@ -99,14 +111,16 @@ def test_study_names_cannot_leave_out(tmp_path: Path, capsys, kind: str) -> None
     assert not (tmp_path / "abs").exists() and not (tmp_path.parent / "x").exists()
 
 
-def test_tune_name_cannot_leave_out(tmp_path: Path, capsys) -> None:
+def test_tune_name_cannot_leave_out(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     rc, _, err = main_of(capsys, "tune", str(SCARA), "--trials", "1", "--out", str(tmp_path),
                        "--name", "../escape")  # fmt: skip
     one_line_error(rc, err, "cannot be a folder name")
     assert not (tmp_path.parent / "escape").exists()
 
 
-def test_stale_partial_folders_are_cleaned(tmp_path: Path, capsys) -> None:
+def test_stale_partial_folders_are_cleaned(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
     stale = tmp_path / ".scara_sim1_x.abc.partial"
@@ -123,7 +137,9 @@ def test_stale_partial_folders_are_cleaned(tmp_path: Path, capsys) -> None:
 
 
 @pytest.mark.parametrize("target", ["results.npz", "summary.json", "config.yaml"])
-def test_export_refuses_the_runs_own_files(tmp_path: Path, capsys, target: str) -> None:
+def test_export_refuses_the_runs_own_files(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], target: str
+) -> None:
     folder = results_of_a_run(tmp_path, capsys)
     before = file_tree(folder)
     rc, _, err = main_of(capsys, "export", str(folder), "--html", str(folder / target))
@@ -131,7 +147,7 @@ def test_export_refuses_the_runs_own_files(tmp_path: Path, capsys, target: str) 
     assert file_tree(folder) == before
 
 
-def test_run_folder_is_a_whole_record(tmp_path: Path, capsys) -> None:
+def test_run_folder_is_a_whole_record(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     src = tmp_path / "src"
     src.mkdir()
     mesh = src / "meshes" / "part.stl"

@@ -83,6 +83,7 @@ def test_importing_the_cli_imports_no_heavy_library() -> None:
     assert _python(code, _env()).strip() == ""
 
 
+@pytest.mark.slow
 def test_a_run_of_a_known_urdf_does_not_import_the_urdf_parser(tmp_path: Path) -> None:
     code = (
         "import sys\n"

@@ -94,6 +94,7 @@ def test_auto_takes_the_armature_mode_and_refuses_nothing_it_could_run(planar: P
     assert any(n.startswith("integrator: RK4, 60 steps") for n in report.notes)
 
 
+@pytest.mark.slow
 def test_an_unstable_configured_step_is_refused_before_the_run(
     planar: Path, tmp_path: Path
 ) -> None:

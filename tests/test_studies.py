@@ -110,6 +110,7 @@ def _sweep_spec(tmp_path: Path, bad: bool = False) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_sweep_on_a_local_dask_cluster_equals_the_runs_one_by_one(tmp_path: Path) -> None:
     study = sweep(_sweep_spec(tmp_path), tmp_path / "out", workers=2, progress=False)
     assert len(study.rows) == 4
@@ -128,6 +129,7 @@ def test_sweep_on_a_local_dask_cluster_equals_the_runs_one_by_one(tmp_path: Path
     assert (study.folder / "figures" / "tracking_rms_last_half_m_heatmap.png").is_file()
 
 
+@pytest.mark.slow
 def test_interrupted_sweep_resumes_with_only_the_missing_runs(tmp_path: Path) -> None:
     spec = _sweep_spec(tmp_path)
     first = sweep(spec, tmp_path / "out", workers=1, limit=2, progress=False)
@@ -143,6 +145,7 @@ def test_interrupted_sweep_resumes_with_only_the_missing_runs(tmp_path: Path) ->
     assert len(started) == 4
 
 
+@pytest.mark.slow
 def test_a_run_that_raises_is_recorded_and_the_sweep_goes_on(tmp_path: Path) -> None:
     study = sweep(_sweep_spec(tmp_path, bad=True), tmp_path / "out", workers=1, progress=False)
     failed = [r for r in study.rows if r["status"] != "completed"]
@@ -155,6 +158,7 @@ def test_a_run_that_raises_is_recorded_and_the_sweep_goes_on(tmp_path: Path) -> 
     assert record["status"] == "failed" and "greater than 0" in record["error"]
 
 
+@pytest.mark.slow
 def test_compare_writes_the_table_and_overlays(tmp_path: Path) -> None:
     spec = {
         "name": "cmp",

@@ -27,7 +27,9 @@ def _sweep_spec(tmp_path: Path, common: dict, grid: dict | None = None) -> Path:
     return path
 
 
-def test_sweep_resume_refuses_a_changed_experiment(tmp_path: Path, capsys) -> None:
+def test_sweep_resume_refuses_a_changed_experiment(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from voltarm.study import point_id, sweep, sweep_identity
 
     path = _sweep_spec(tmp_path, {"duration": 0.1})
@@ -48,7 +50,10 @@ def test_sweep_resume_refuses_a_changed_experiment(tmp_path: Path, capsys) -> No
     assert point_id(p, sweep_identity(a, SCARA)) != point_id(p, sweep_identity(b, SCARA))
 
 
-def test_retry_failed_and_corrupt_points(tmp_path: Path, capsys) -> None:
+@pytest.mark.slow
+def test_retry_failed_and_corrupt_points(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from voltarm.study import sweep
 
     path = _sweep_spec(tmp_path, {"duration": 0.05},
@@ -69,7 +74,8 @@ def test_retry_failed_and_corrupt_points(tmp_path: Path, capsys) -> None:
     assert len(study.rows) == 2
 
 
-def test_sweep_counts_diverged_points(tmp_path: Path, capsys) -> None:
+@pytest.mark.slow
+def test_sweep_counts_diverged_points(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     spec = {"name": "ur", "config": str(CONFIGS / "ur5_circle.yaml"),
             "common": {"duration": 1.0, "monitor.stability_check": "off",
                        # the paper's law and gains by hand, as ur5_circle had before gains: auto
@@ -90,7 +96,10 @@ def test_sweep_counts_diverged_points(tmp_path: Path, capsys) -> None:
     assert (tmp_path / "ur" / "figures" / "tracking_rms_last_half_m.png").is_file()
 
 
-def test_scheduler_garbage_and_unreachable(tmp_path: Path, capsys) -> None:
+@pytest.mark.slow
+def test_scheduler_garbage_and_unreachable(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     path = _sweep_spec(tmp_path, {"duration": 0.05})
     for address in ("garbage", "tcp://127.0.0.1:9"):
         start = time.monotonic()
@@ -111,7 +120,13 @@ def test_scheduler_garbage_and_unreachable(tmp_path: Path, capsys) -> None:
         ("compare", {"variants": {}}, "at least one variant"),
     ],
 )  # fmt: skip
-def test_bad_study_specs(tmp_path: Path, capsys, kind: str, spec: dict, needle: str) -> None:
+def test_bad_study_specs(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    kind: str,
+    spec: dict[str, object],
+    needle: str,
+) -> None:
     base = {"name": "s", "config": str(SCARA)} if kind == "sweep" else {
         "name": "s", "scenarios": {"a": {"config": str(SCARA)}}}  # fmt: skip
     path = tmp_path / "spec.yaml"
@@ -121,7 +136,7 @@ def test_bad_study_specs(tmp_path: Path, capsys, kind: str, spec: dict, needle: 
     one_line_error(rc, err, needle)
 
 
-def test_sweep_out_that_is_a_file(tmp_path: Path, capsys) -> None:
+def test_sweep_out_that_is_a_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = _sweep_spec(tmp_path, {"duration": 0.05})
     (tmp_path / "f").write_text("")
     rc, _, err = main_of(capsys, "sweep", str(path), "--out", str(tmp_path / "f"), "--quiet")

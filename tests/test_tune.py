@@ -43,6 +43,7 @@ def tuned(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out / "scara_sim1"
 
 
+@pytest.mark.slow
 def test_tune_writes_a_runnable_tuned_experiment_no_worse_than_the_start(
     tuned: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -80,6 +81,7 @@ def test_tune_writes_a_runnable_tuned_experiment_no_worse_than_the_start(
     assert value == pytest.approx(best, rel=1e-9) and value <= values[0]
 
 
+@pytest.mark.slow
 def test_rerun_resumes_the_study_and_reruns_a_trial_left_running(
     tuned: Path, tmp_path: Path
 ) -> None:
@@ -147,6 +149,7 @@ def test_a_bad_param_is_a_one_line_error_with_exit_2(
     assert not list(tmp_path.iterdir())  # refused before anything was written
 
 
+@pytest.mark.slow
 def test_failed_runs_are_recorded_and_robust_scenarios_take_the_worst(tmp_path: Path) -> None:
     # jacobian_scale must be > 0: most of the range makes the run fail at validation
     code = main([
@@ -266,6 +269,7 @@ def test_the_default_ranges_are_centred_on_auto(tmp_path: Path) -> None:
     assert specs["controller.alpha"].zero
 
 
+@pytest.mark.slow
 def test_when_no_trial_completes_no_tuned_yaml_is_written(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
