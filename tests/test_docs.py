@@ -99,3 +99,25 @@ def test_every_docs_page_named_in_the_repository_exists() -> None:
             elif match.group(2) and match.group(2)[1:] not in _anchors(page):
                 missing.append(f"{path.relative_to(ROOT)}: {match.group(0)} (no such heading)")
     assert not missing, "references to missing docs pages or headings:\n" + "\n".join(missing)
+
+
+def test_ci_runs_the_readme_test_command_and_stops_at_a_failed_step() -> None:
+    """`.ci/run` runs the README's test command as a step of its own (not after ``&&``, where
+    ``set -e`` would not stop at a failed install), after the lint and type steps."""
+    readme = (ROOT / "README.md").read_text()
+    (command,) = [line for line in readme.splitlines() if 'pip install -e ".[test]"' in line]
+    pytest_part = command.split("&&")[-1].strip()
+    assert pytest_part.startswith("python -m pytest") and "not slow" in pytest_part
+    ci = (ROOT / ".ci" / "run").read_text().splitlines()
+    steps = [line.strip() for line in ci if line.strip() and not line.lstrip().startswith("#")]
+    assert "set -euo pipefail" in steps
+    assert pytest_part in steps
+    expected = [
+        'python -m pip install -q -e ".[test]"',
+        "ruff check src tests bench",
+        "mypy src/voltarm tests",
+        pytest_part,
+        "python -m pytest -q -n auto -m slow",
+    ]
+    order = [steps.index(step) for step in expected]
+    assert order == sorted(order)
