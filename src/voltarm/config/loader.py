@@ -12,10 +12,10 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 
 from voltarm.config.bounds import check_bounds
+from voltarm.config.config_paths import resolve_paths
 from voltarm.config.schema import ExperimentConfig
 from voltarm.control import ControllerParams, controller_spec
 from voltarm.errors import ConfigError
-from voltarm.paths import resolved
 from voltarm.safe_yaml import load_yaml
 from voltarm.validation import read_text
 
@@ -228,29 +228,6 @@ def _switch_robot(raw: dict[str, Any], overrides: Sequence[str]) -> None:
                 robot.pop(key, None)
 
 
-def _resolve(base: Path, value: Any) -> Any:
-    if isinstance(value, str) and value:
-        p = Path(value).expanduser()
-        return str(p if p.is_absolute() else resolved(base / p, "path"))
-    return value
-
-
-def _resolve_paths(raw: dict[str, Any], base: Path) -> None:
-    robot = raw.get("robot")
-    if isinstance(robot, dict):
-        if "urdf" in robot:
-            robot["urdf"] = _resolve(base, robot["urdf"])
-        if isinstance(robot.get("package_dirs"), list):
-            robot["package_dirs"] = [_resolve(base, p) for p in robot["package_dirs"]]
-    if isinstance(raw.get("motors"), str):
-        raw["motors"] = _resolve(base, raw["motors"])
-    elif isinstance(raw.get("motors"), dict) and isinstance(raw["motors"].get("file"), str):
-        raw["motors"]["file"] = _resolve(base, raw["motors"]["file"])
-    outputs = raw.get("outputs")
-    if isinstance(outputs, dict) and outputs.get("dir"):
-        outputs["dir"] = _resolve(base, outputs["dir"])
-
-
 def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
     """Set ``a.b.c`` in a nested mapping (creating sections), as ``--set`` does.
 
@@ -299,7 +276,7 @@ def load_config(
         _set_override(raw, assignment)
     for key, value in (updates or {}).items():
         set_key(raw, key, value)
-    _resolve_paths(raw, path.resolve().parent)
+    resolve_paths(raw, ExperimentConfig, path.resolve().parent)
     try:
         config = ExperimentConfig.model_validate(raw)
     except ValidationError as exc:

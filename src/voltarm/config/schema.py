@@ -28,6 +28,19 @@ Scalars = float | list[float]
 PerJoint = float | list[float] | dict[str, float]
 
 
+class RelativeToConfig:
+    """The mark of a key that holds a file or folder: before validation the loader expands its
+    ``~`` and makes it absolute against the config file's folder
+    (:mod:`voltarm.config.config_paths` finds the marked keys)."""
+
+    def __repr__(self) -> str:
+        return "RelativeToConfig()"
+
+
+#: A path in a config file: ``~`` expanded, relative to the config file's folder.
+ConfigPath = Annotated[Path, RelativeToConfig()]
+
+
 class Section(StrictModel):
     """Base of every section: unknown keys are errors, values are frozen, numbers finite and
     never booleans (:class:`voltarm.validation.StrictModel`)."""
@@ -61,9 +74,9 @@ class InitialState(Section):
 class RobotSection(Section):
     """Which arm: a URDF file (relative to the config file) or an example-robot-data name."""
 
-    urdf: Path | None = None
+    urdf: ConfigPath | None = None
     name: str | None = None
-    package_dirs: list[Path] = []
+    package_dirs: list[ConfigPath] = []
     end_effector: str | None = None
     locked_joints: dict[str, float] = {}  # [rad, m]
     initial: InitialState = InitialState()
@@ -89,7 +102,7 @@ class MotorTable(Section):
     gears only, whether ``motors:`` named a file or was left out.
     """
 
-    file: Path | None = None
+    file: ConfigPath | None = None
     R: PerJoint | None = None  # [ohm]
     L: PerJoint | None = None  # [H]
     Kb: PerJoint | None = None  # [V s/rad]
@@ -272,7 +285,7 @@ class OutputsSection(Section):
     """What a run writes. ``dir`` is relative to the config file (default: ``runs`` in the
     current directory)."""
 
-    dir: Path | None = None
+    dir: ConfigPath | None = None
     figures: bool = True
     playback: bool = True
     playback_fps: PositiveFloat = 30.0  # [frames/s]
@@ -316,7 +329,7 @@ class ExperimentConfig(Section):
     description: str = ""
     seed: Seed = 0
     robot: RobotSection
-    motors: Path | MotorTable | None = None
+    motors: ConfigPath | MotorTable | None = None
     task: TaskSection = TaskSection()
     controller: ControllerSection = ControllerSection()
     trajectory: TrajectorySection
