@@ -9,13 +9,12 @@ import numpy as np
 import pinocchio as pin
 
 from voltarm.actuators import MotorBank
-from voltarm.actuators.dc_motor import PARAMETERS
 from voltarm.config import LoadedConfig
+from voltarm.config.motors import motor_bank
 from voltarm.config.schema import (
     CircleSection,
     DisturbanceSection,
     LineSection,
-    MotorTable,
     NoiseSection,
     PointToPointSection,
     PulseTrainSection,
@@ -45,26 +44,11 @@ def build_robot(loaded: LoadedConfig) -> Robot:
 
 
 def build_motors(loaded: LoadedConfig, robot: Robot) -> MotorBank:
-    """The motor bank of the ``motors`` section: a file, an inline table, or (no section) the
-    reference motor with gears sized from the URDF's effort limits
-    (:meth:`MotorBank.for_effort_limits`)."""
-    motors = loaded.config.motors
-    if motors is None:
-        return MotorBank.for_effort_limits(robot.joint_names, [j.effort for j in robot.joints])
-    if isinstance(motors, MotorTable):
-        given = {k: v for k, v in motors.model_dump().items() if k != "file" and v is not None}
-        if motors.file is None and len(given) == len(PARAMETERS):
-            return MotorBank.from_mapping(given, robot.joint_names, source="motors")
-        # a partial table: its entries on top of the file's, or of the default motors
-        base = (
-            MotorBank.from_yaml(motors.file, robot.joint_names)
-            if motors.file is not None
-            else MotorBank.for_effort_limits(robot.joint_names, [j.effort for j in robot.joints])
-        )
-        table: dict[str, Any] = {p: getattr(base, p).tolist() for p in PARAMETERS}
-        table.update(given)
-        return MotorBank.from_mapping(table, robot.joint_names, source="motors")
-    return MotorBank.from_yaml(motors, robot.joint_names)
+    """The motor bank of the ``motors`` section: a file, an inline table (a partial one on top
+    of its file's or of the default motors), or (no section) the reference motor with gears
+    sized from the URDF's effort limits (:func:`voltarm.config.motors.motor_bank`)."""
+    efforts = [j.effort for j in robot.joints]
+    return motor_bank(loaded.config.motors, robot.joint_names, efforts)
 
 
 def build_plant(

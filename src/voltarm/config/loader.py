@@ -13,6 +13,7 @@ from pydantic import BaseModel, ValidationError
 
 from voltarm.config.bounds import check_bounds
 from voltarm.config.config_paths import resolve_paths
+from voltarm.config.motors import file_as_base
 from voltarm.config.schema import ExperimentConfig
 from voltarm.control import ControllerParams, controller_spec
 from voltarm.errors import ConfigError
@@ -176,7 +177,7 @@ def _set_override(raw: dict[str, Any], assignment: str) -> None:
     if not parts:
         raise ConfigError(f"--set {assignment!r}: empty key")
     value = load_yaml(text, f"--set {key}: value {text[:40]!r}")
-    _motor_table_on_top(raw, parts)
+    file_as_base(raw, parts)
     node: Any = raw
     for i, part in enumerate(parts[:-1]):
         if isinstance(node, list) and part.isdigit() and int(part) < len(node):
@@ -194,13 +195,6 @@ def _set_override(raw: dict[str, Any], assignment: str) -> None:
         node[last] = value
     else:
         raise ConfigError(f"--set {key}: {'.'.join(parts[:-1])} is not a section")
-
-
-def _motor_table_on_top(raw: dict[str, Any], parts: Sequence[str]) -> None:
-    """``motors.r=...`` when ``motors:`` names a file: the file becomes the base of a partial
-    table (:class:`~voltarm.config.schema.MotorTable`), so that the entry is set on top of it."""
-    if len(parts) > 1 and parts[0] == "motors" and isinstance(raw.get("motors"), str):
-        raw["motors"] = {"file": raw["motors"]}
 
 
 #: The keys of ``robot:`` that belong to one arm, dropped when ``--set`` switches the arm.
@@ -238,7 +232,7 @@ def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
     parts = [p for p in str(key).split(".") if p]
     if not parts:
         raise ConfigError(f"{key!r}: an empty key; give a dotted path such as controller.kp")
-    _motor_table_on_top(raw, parts)
+    file_as_base(raw, parts)
     for i, part in enumerate(parts[:-1]):
         if not isinstance(node, dict):
             raise ConfigError(f"{key}: {'.'.join(parts[:i])} is not a section")

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from voltarm.config.loader import LoadedConfig
+from voltarm.config.motors import motor_file
 
 #: Keys of a config (dotted prefixes) whose values name files the experiment reads.
 FILE_KEYS = ("robot", "motors")
@@ -87,8 +88,7 @@ def experiment_files(loaded: LoadedConfig) -> dict[str, str]:
         files[str(urdf)] = file_digest(urdf)
         for mesh in _mesh_paths(urdf, dirs):
             files.setdefault(str(mesh), file_digest(mesh))
-    motors = loaded.config.motors
-    table = motors if isinstance(motors, Path) else getattr(motors, "file", None)
+    table = motor_file(loaded.config.motors)
     if table is not None:
         files[str(table)] = file_digest(Path(table))
     return files
