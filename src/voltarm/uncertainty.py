@@ -5,15 +5,22 @@ The controller is always built from the nominal robot and motor table; these fun
 joint friction (:func:`~voltarm.plants.electric_arm` arguments), and an imperfect sensor between
 the plant and the controller (:class:`Sensor`: noise, encoder quantisation, a delay of whole
 ticks).
+
+The ranges of these values are stated once, here (:data:`PayloadMass`, :data:`LinkMassScale`,
+:data:`SensorNoise`, :data:`Quantization`, :data:`DelayTicks`): the schema types the keys of
+``uncertainty:`` with them, and the functions check their arguments against them, so that a
+Python caller meets the rule a config file does, as a :class:`~voltarm.errors.ConfigError`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from functools import cache
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from pydantic import NonNegativeFloat, NonNegativeInt, PositiveFloat, TypeAdapter, ValidationError
 
 from voltarm.actuators import PARAMETERS, MotorBank
 from voltarm.errors import ConfigError
@@ -22,14 +29,47 @@ from voltarm.robot import Robot
 
 FloatArray = np.ndarray
 
+#: A payload at the task frame [kg]: >= 0.
+PayloadMass = NonNegativeFloat
+#: The factor on every link's mass and inertia: > 0.
+LinkMassScale = PositiveFloat
+#: The standard deviation of a sensor's white noise [rad, m; rad/s, m/s]: >= 0.
+SensorNoise = NonNegativeFloat
+#: An encoder's resolution [rad, m]: >= 0 (0: none).
+Quantization = NonNegativeFloat
+#: A measurement delay in whole ticks: >= 0.
+DelayTicks = NonNegativeInt
+
+
+@cache
+def _adapter(kind: Any) -> TypeAdapter[Any]:
+    return TypeAdapter(kind)
+
+
+def check_range(value: Any, kind: Any, key: str) -> None:
+    """Refuse a value outside its range (one of the types above).
+
+    Raises:
+        ConfigError: ``uncertainty.<key>: <what is wrong> (got <value>)``.
+    """
+    try:
+        _adapter(kind).validate_python(value)
+    except ValidationError as exc:
+        msg = exc.errors()[0]["msg"]
+        raise ConfigError(f"uncertainty.{key}: {msg} (got {value!r})") from None
+
 
 def perturbed_rigid_body(
     robot: Robot, payload_mass: float = 0.0, link_mass_scale: float = 1.0
 ) -> pin.Model:
     """A copy of the robot's model with every link's mass and inertia scaled by
-    ``link_mass_scale`` and a point mass ``payload_mass`` [kg] at the task frame's origin."""
-    if link_mass_scale <= 0 or payload_mass < 0:
-        raise ConfigError("uncertainty: link_mass_scale must be > 0 and payload_mass >= 0")
+    ``link_mass_scale`` and a point mass ``payload_mass`` [kg] at the task frame's origin.
+
+    Raises:
+        ConfigError: If ``payload_mass`` < 0 or ``link_mass_scale`` <= 0.
+    """
+    check_range(payload_mass, PayloadMass, "payload_mass")
+    check_range(link_mass_scale, LinkMassScale, "link_mass_scale")
     model = pin.Model(robot.model)
     for j in range(1, model.njoints):
         body = model.inertias[j]
@@ -107,6 +147,10 @@ class Sensor:
         quantization: Encoder resolution on q [rad or m] (0: none); qd is not quantised.
         delay_ticks: The controller sees the measurement of ``delay_ticks`` ticks ago.
         seed: Seed of the noise.
+
+    Raises:
+        ConfigError: If a value is out of its range, or the delay line would take more than
+            :data:`DELAY_LINE_MAX_BYTES`.
     """
 
     def __init__(
@@ -118,8 +162,10 @@ class Sensor:
         delay_ticks: int = 0,
         seed: int = 0,
     ) -> None:
-        if min(noise_q, noise_qd, quantization) < 0 or delay_ticks < 0:
-            raise ConfigError("uncertainty.sensor: noise, quantization and delay must be >= 0")
+        check_range(noise_q, SensorNoise, "sensor.noise_q")
+        check_range(noise_qd, SensorNoise, "sensor.noise_qd")
+        check_range(quantization, Quantization, "sensor.quantization")
+        check_range(delay_ticks, DelayTicks, "sensor.delay_ticks")
         line = (int(delay_ticks) + 1) * 2 * n * 8
         if line > DELAY_LINE_MAX_BYTES:
             most = DELAY_LINE_MAX_BYTES // (16 * max(n, 1)) - 1

@@ -19,6 +19,7 @@ from pydantic import (
     model_validator,
 )
 
+from voltarm.uncertainty import DelayTicks, LinkMassScale, PayloadMass, Quantization, SensorNoise
 from voltarm.validation import StrictModel
 
 #: A random seed: numpy takes whole numbers in [0, 2^63).
@@ -294,20 +295,24 @@ class OutputsSection(Section):
     record_every: PositiveInt | Literal["auto"] = "auto"
 
 
+# The ranges of the uncertainty's keys are voltarm.uncertainty's types (stated once there, where
+# the functions a Python caller uses check them too).
+
+
 class SensorSection(Section):
     """What the controller measures: noise, encoder quantisation, delay of whole ticks."""
 
-    noise_q: NonNegativeFloat = 0.0  # [rad, m]
-    noise_qd: NonNegativeFloat = 0.0  # [rad/s, m/s]
-    quantization: NonNegativeFloat = 0.0  # [rad, m]
-    delay_ticks: Annotated[int, Field(ge=0)] = 0
+    noise_q: SensorNoise = 0.0  # [rad, m]
+    noise_qd: SensorNoise = 0.0  # [rad/s, m/s]
+    quantization: Quantization = 0.0  # [rad, m]
+    delay_ticks: DelayTicks = 0
 
 
 class UncertaintySection(Section):
     """How the plant differs from the controller's nominal model."""
 
-    payload_mass: NonNegativeFloat = 0.0  # [kg] at the task frame
-    link_mass_scale: PositiveFloat = 1.0
+    payload_mass: PayloadMass = 0.0  # [kg] at the task frame
+    link_mass_scale: LinkMassScale = 1.0
     motor_scale: dict[str, PositiveFloat] = {}  # parameter -> factor, e.g. {R: 1.2}
     viscous_friction: PerJoint = 0.0  # [N m s/rad, N s/m]
     coulomb_friction: PerJoint = 0.0  # [N m, N]
