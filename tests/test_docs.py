@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from voltarm.config.reference import COMMAND, render
+from voltarm.config.reference import COMMAND, NOTES, render
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,6 +39,21 @@ def test_config_reference_matches_the_schema() -> None:
         f"docs/config.md differs from the schema; rewrite it with `{COMMAND}` "
         "(from the repository root, PYTHONPATH=src) and commit it"
     )
+
+
+def test_no_key_in_the_reference_takes_a_top_level_key_s_description() -> None:
+    # the motors of a disturbance (joint names) were described as the top-level motor table
+    section, rows = "", []
+    for line in render().splitlines():
+        if line.startswith("#"):
+            section = line
+        elif line.startswith("| `"):
+            rows.append((section, line.split("`")[1], line.rsplit(" | ", 1)[1]))
+    top = [key for where, key, _ in rows if where == "## Top level" and key in NOTES]
+    assert {"motors", "seed", "name"} <= set(top), top
+    taken = [(where, key) for where, key, text in rows for name in top
+             if where != "## Top level" and NOTES[name][:40] in text]  # fmt: skip
+    assert not taken, taken
 
 
 def test_no_file_refers_outside_the_repository() -> None:

@@ -91,11 +91,13 @@ NOTES: dict[str, str] = {
     "task.type": "`position`: the task frame's origin; `pose`: origin and orientation (6-D).",
     "task.axes": "The tracked position axes, a subset of `xyz` (a pose task tracks all three).",
     "controller.type": "A registered controller (see [Controllers](#controllers)).",
-    "relative": "Shift the path so that it starts where the tool is at t = 0.",
-    "type": "The variant.",
-    "plane": "The plane of the circle (`u`, `w` its axes).",
-    "direction": "1 counter-clockwise in the plane, -1 clockwise.",
-    "seed@noise": "Seed of this noise; default derived from the experiment's `seed`.",
+    "trajectory.relative": "Shift the path so that it starts where the tool is at t = 0.",
+    "trajectory.type": "The variant.",
+    "trajectory.plane": "The plane of the circle (`u`, `w` its axes).",
+    "trajectory.direction": "1 counter-clockwise in the plane, -1 clockwise.",
+    "disturbance.type": "The variant.",
+    "disturbance.motors": "The motors whose circuits it enters: `all`, or a list of joint names.",
+    "disturbance.seed@noise": "Seed of this noise; default derived from the experiment's `seed`.",
     "uncertainty.link_mass_scale": "Factor on every link's mass and inertia in the plant.",
     "uncertainty.sensor": "The sensor between plant and controller.",
     "uncertainty.sensor.delay_ticks": "Measurement delay in whole ticks.",
@@ -345,9 +347,12 @@ def _table(model: type[BaseModel], prefix: str, variant: str | None, skip: tuple
     for name, field in model.model_fields.items():
         if name in skip:
             continue
+        # a variant's key by its list's path (``disturbance.motors``, or one variant's
+        # ``disturbance.seed@noise``), never by its bare name, which would take the description
+        # of a top-level key of the same name (``motors``)
         keys = [f"{prefix}.{name}" if prefix else name]
         if variant is not None:
-            keys += [f"{name}@{variant}", name]
+            keys.insert(0, f"{prefix}.{name}@{variant}")
         kind = _type(field.annotation, list(field.metadata))
         text = _description(model, name, field, keys)
         rows.append(f"| `{name}` | {kind} | {_default(field)} | {text} |")

@@ -184,7 +184,7 @@ TrajectorySection = Annotated[
 
 class _DisturbanceBase(Section):
     amplitude: Scalars  # [V]
-    motors: Literal["all"] | list[str] = "all"  # joint names
+    motors: Literal["all"] | list[str] = "all"
 
 
 class PulseTrainSection(_DisturbanceBase):
