@@ -49,7 +49,7 @@ class PlantKernel(NamedTuple):
     """The plant and its checks for one run.
 
     Attributes:
-        tree, circuit: The plant's model (:attr:`voltarm.ElectricArm.kernel_model`).
+        tree, circuit: The plant's model (:attr:`voltarm.plants.CompiledArm.kernel_model`).
         v_max: Amplifier limits [V], (n,).
         lower, upper: Joint limits checked after every period (``∓inf`` when not checked).
         h: RK4 step [s]. substeps: RK4 steps per period.

@@ -1,7 +1,7 @@
 """The one classifier of Pinocchio joints: what each joint is, for every part of voltarm.
 
 The robot's joint table (:attr:`voltarm.Robot.joints`), the compiled kernels' model
-(:class:`voltarm.kernels.rigid_body.KinematicTree`) and the bench's MuJoCo model all ask
+(:class:`voltarm.kernels.tree.KinematicTree`) and the bench's MuJoCo model all ask
 :func:`classify_joint`, so a joint is the same kind everywhere; :func:`bounded_revolute` is the
 one conversion of a URDF ``continuous`` joint. Nothing else reads Pinocchio's joint names.
 
