@@ -12,10 +12,11 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 
 from voltarm.config.bounds import check_bounds
+from voltarm.config.config_paths import resolve_paths
+from voltarm.config.motors import file_as_base
 from voltarm.config.schema import ExperimentConfig
 from voltarm.control import ControllerParams, controller_spec
 from voltarm.errors import ConfigError
-from voltarm.paths import resolved
 from voltarm.safe_yaml import load_yaml
 from voltarm.validation import read_text
 
@@ -176,7 +177,7 @@ def _set_override(raw: dict[str, Any], assignment: str) -> None:
     if not parts:
         raise ConfigError(f"--set {assignment!r}: empty key")
     value = load_yaml(text, f"--set {key}: value {text[:40]!r}")
-    _motor_table_on_top(raw, parts)
+    file_as_base(raw, parts)
     node: Any = raw
     for i, part in enumerate(parts[:-1]):
         if isinstance(node, list) and part.isdigit() and int(part) < len(node):
@@ -194,13 +195,6 @@ def _set_override(raw: dict[str, Any], assignment: str) -> None:
         node[last] = value
     else:
         raise ConfigError(f"--set {key}: {'.'.join(parts[:-1])} is not a section")
-
-
-def _motor_table_on_top(raw: dict[str, Any], parts: Sequence[str]) -> None:
-    """``motors.r=...`` when ``motors:`` names a file: the file becomes the base of a partial
-    table (:class:`~voltarm.config.schema.MotorTable`), so that the entry is set on top of it."""
-    if len(parts) > 1 and parts[0] == "motors" and isinstance(raw.get("motors"), str):
-        raw["motors"] = {"file": raw["motors"]}
 
 
 #: The keys of ``robot:`` that belong to one arm, dropped when ``--set`` switches the arm.
@@ -228,29 +222,6 @@ def _switch_robot(raw: dict[str, Any], overrides: Sequence[str]) -> None:
                 robot.pop(key, None)
 
 
-def _resolve(base: Path, value: Any) -> Any:
-    if isinstance(value, str) and value:
-        p = Path(value).expanduser()
-        return str(p if p.is_absolute() else resolved(base / p, "path"))
-    return value
-
-
-def _resolve_paths(raw: dict[str, Any], base: Path) -> None:
-    robot = raw.get("robot")
-    if isinstance(robot, dict):
-        if "urdf" in robot:
-            robot["urdf"] = _resolve(base, robot["urdf"])
-        if isinstance(robot.get("package_dirs"), list):
-            robot["package_dirs"] = [_resolve(base, p) for p in robot["package_dirs"]]
-    if isinstance(raw.get("motors"), str):
-        raw["motors"] = _resolve(base, raw["motors"])
-    elif isinstance(raw.get("motors"), dict) and isinstance(raw["motors"].get("file"), str):
-        raw["motors"]["file"] = _resolve(base, raw["motors"]["file"])
-    outputs = raw.get("outputs")
-    if isinstance(outputs, dict) and outputs.get("dir"):
-        outputs["dir"] = _resolve(base, outputs["dir"])
-
-
 def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
     """Set ``a.b.c`` in a nested mapping (creating sections), as ``--set`` does.
 
@@ -261,7 +232,7 @@ def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
     parts = [p for p in str(key).split(".") if p]
     if not parts:
         raise ConfigError(f"{key!r}: an empty key; give a dotted path such as controller.kp")
-    _motor_table_on_top(raw, parts)
+    file_as_base(raw, parts)
     for i, part in enumerate(parts[:-1]):
         if not isinstance(node, dict):
             raise ConfigError(f"{key}: {'.'.join(parts[:i])} is not a section")
@@ -299,7 +270,7 @@ def load_config(
         _set_override(raw, assignment)
     for key, value in (updates or {}).items():
         set_key(raw, key, value)
-    _resolve_paths(raw, path.resolve().parent)
+    resolve_paths(raw, ExperimentConfig, path.resolve().parent)
     try:
         config = ExperimentConfig.model_validate(raw)
     except ValidationError as exc:

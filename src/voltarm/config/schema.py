@@ -19,6 +19,7 @@ from pydantic import (
     model_validator,
 )
 
+from voltarm.uncertainty import DelayTicks, LinkMassScale, PayloadMass, Quantization, SensorNoise
 from voltarm.validation import StrictModel
 
 #: A random seed: numpy takes whole numbers in [0, 2^63).
@@ -26,6 +27,19 @@ Seed = Annotated[int, Field(ge=0, lt=2**63 - 10**6)]
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Scalars = float | list[float]
 PerJoint = float | list[float] | dict[str, float]
+
+
+class RelativeToConfig:
+    """The mark of a key that holds a file or folder: before validation the loader expands its
+    ``~`` and makes it absolute against the config file's folder
+    (:mod:`voltarm.config.config_paths` finds the marked keys)."""
+
+    def __repr__(self) -> str:
+        return "RelativeToConfig()"
+
+
+#: A path in a config file: ``~`` expanded, relative to the config file's folder.
+ConfigPath = Annotated[Path, RelativeToConfig()]
 
 
 class Section(StrictModel):
@@ -61,9 +75,9 @@ class InitialState(Section):
 class RobotSection(Section):
     """Which arm: a URDF file (relative to the config file) or an example-robot-data name."""
 
-    urdf: Path | None = None
+    urdf: ConfigPath | None = None
     name: str | None = None
-    package_dirs: list[Path] = []
+    package_dirs: list[ConfigPath] = []
     end_effector: str | None = None
     locked_joints: dict[str, float] = {}  # [rad, m]
     initial: InitialState = InitialState()
@@ -89,7 +103,7 @@ class MotorTable(Section):
     gears only, whether ``motors:`` named a file or was left out.
     """
 
-    file: Path | None = None
+    file: ConfigPath | None = None
     R: PerJoint | None = None  # [ohm]
     L: PerJoint | None = None  # [H]
     Kb: PerJoint | None = None  # [V s/rad]
@@ -170,7 +184,7 @@ TrajectorySection = Annotated[
 
 class _DisturbanceBase(Section):
     amplitude: Scalars  # [V]
-    motors: Literal["all"] | list[str] = "all"  # joint names
+    motors: Literal["all"] | list[str] = "all"
 
 
 class PulseTrainSection(_DisturbanceBase):
@@ -272,7 +286,7 @@ class OutputsSection(Section):
     """What a run writes. ``dir`` is relative to the config file (default: ``runs`` in the
     current directory)."""
 
-    dir: Path | None = None
+    dir: ConfigPath | None = None
     figures: bool = True
     playback: bool = True
     playback_fps: PositiveFloat = 30.0  # [frames/s]
@@ -281,20 +295,24 @@ class OutputsSection(Section):
     record_every: PositiveInt | Literal["auto"] = "auto"
 
 
+# The ranges of the uncertainty's keys are voltarm.uncertainty's types (stated once there, where
+# the functions a Python caller uses check them too).
+
+
 class SensorSection(Section):
     """What the controller measures: noise, encoder quantisation, delay of whole ticks."""
 
-    noise_q: NonNegativeFloat = 0.0  # [rad, m]
-    noise_qd: NonNegativeFloat = 0.0  # [rad/s, m/s]
-    quantization: NonNegativeFloat = 0.0  # [rad, m]
-    delay_ticks: Annotated[int, Field(ge=0)] = 0
+    noise_q: SensorNoise = 0.0  # [rad, m]
+    noise_qd: SensorNoise = 0.0  # [rad/s, m/s]
+    quantization: Quantization = 0.0  # [rad, m]
+    delay_ticks: DelayTicks = 0
 
 
 class UncertaintySection(Section):
     """How the plant differs from the controller's nominal model."""
 
-    payload_mass: NonNegativeFloat = 0.0  # [kg] at the task frame
-    link_mass_scale: PositiveFloat = 1.0
+    payload_mass: PayloadMass = 0.0  # [kg] at the task frame
+    link_mass_scale: LinkMassScale = 1.0
     motor_scale: dict[str, PositiveFloat] = {}  # parameter -> factor, e.g. {R: 1.2}
     viscous_friction: PerJoint = 0.0  # [N m s/rad, N s/m]
     coulomb_friction: PerJoint = 0.0  # [N m, N]
@@ -316,7 +334,7 @@ class ExperimentConfig(Section):
     description: str = ""
     seed: Seed = 0
     robot: RobotSection
-    motors: Path | MotorTable | None = None
+    motors: ConfigPath | MotorTable | None = None
     task: TaskSection = TaskSection()
     controller: ControllerSection = ControllerSection()
     trajectory: TrajectorySection
