@@ -119,9 +119,10 @@ def test_a_controller_in_one_file_runs_in_both_loops_with_the_same_record(
     assert np.max(np.abs(v)) == 5.0 and np.mean(np.abs(v) == 5.0) < 0.5
     # the run tracks: the same law unclipped is the task PD of the baselines
     assert np.max(np.linalg.norm(a["e"][-100:], axis=1)) < 0.05
-    # its types are this test's: the shared index of the compiled loop is left as it was
-    assert (_index().read_bytes() if _index().is_file() else b"") == index_before
-    assert b"ClippedPD" not in index_before
+    # its types are this test's: none of them enters the shared index of the compiled loop
+    # (which another process may extend meanwhile with the shipped controllers' types)
+    index_after = _index().read_bytes() if _index().is_file() else b""
+    assert b"ClippedPD" not in index_before and b"ClippedPD" not in index_after
 
 
 def test_a_controller_without_a_measured_law_needs_the_compiled_kinematics(
