@@ -222,6 +222,7 @@ def test_kill_9_mid_run_keeps_the_streamed_rows(
     assert load_run(folder)[1]["products"]["figures"] == "written"
 
 
+@pytest.mark.slow
 def test_kill_9_while_products_are_written_leaves_them_pending(tmp_path: Path) -> None:
     out = tmp_path / "runs"
     proc = subprocess.Popen(

@@ -135,6 +135,7 @@ CACHE_COMMANDS = ["run", "run", "check", "info", "compare", "sweep", "tune", "ex
                   "figures"]  # fmt: skip
 
 
+@pytest.mark.slow
 @FUZZ
 @given(entry=urdf_cache_entry(), shape=urdf_cache_shape(),
        command=st.sampled_from(CACHE_COMMANDS), negative_mass=st.booleans())  # fmt: skip

@@ -256,6 +256,7 @@ STUDY_CASES = [
 ]
 
 
+@pytest.mark.slow
 def test_hostile_configs_are_refused_in_one_line(tmp_path: Path) -> None:
     _write_inputs(tmp_path)
     results = run_cases(CONFIG_CASES, tmp_path)
@@ -265,6 +266,7 @@ def test_hostile_configs_are_refused_in_one_line(tmp_path: Path) -> None:
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 
 
+@pytest.mark.slow
 def test_hostile_studies_and_tune_options_are_refused_in_one_line(tmp_path: Path) -> None:
     _write_inputs(tmp_path)
     results = run_cases(STUDY_CASES, tmp_path)
@@ -334,6 +336,7 @@ def _damage(good: Path, root: Path) -> dict[str, Path]:
     return folders
 
 
+@pytest.mark.slow
 def test_damaged_run_folders_are_refused_by_play_and_export(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -61,6 +61,7 @@ def test_the_source_version_subfolder_applies_to_numba_cache_dir(tmp_path: Path)
     assert res.stderr == ""
 
 
+@pytest.mark.slow
 def test_damaged_cache_files_are_set_aside_with_one_warning(tmp_path: Path) -> None:
     env = {"NUMBA_CACHE_DIR": str(tmp_path)}
     used = Path(_compile(env).stdout.strip())
@@ -81,6 +82,7 @@ def test_damaged_cache_files_are_set_aside_with_one_warning(tmp_path: Path) -> N
     assert res.stderr == ""
 
 
+@pytest.mark.slow
 def test_a_cache_folder_in_a_file_means_compiling_in_memory(tmp_path: Path) -> None:
     before = _numba_files(SRC)
     blocker = tmp_path / "not-a-folder"
@@ -107,6 +109,7 @@ def _read_only(folder: Path) -> tuple[str, ...]:
     return prefix
 
 
+@pytest.mark.slow
 def test_a_read_only_cache_folder_means_compiling_in_memory(tmp_path: Path) -> None:
     before = _numba_files(SRC)
     cache = tmp_path / "cache"

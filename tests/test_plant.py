@@ -44,6 +44,7 @@ def _phi(t: float) -> np.ndarray:
     return np.array([0.5 * np.sin(7 * t), 0.0, -0.3])
 
 
+@pytest.mark.slow
 def test_power_balance_open_loop(scara_arm: ElectricArm) -> None:
     """v I = R I^2 + d/dt(L I^2/2) + d/dt(T + V) + B qd^2/r^2 + phi I, integrated over 2 s.
 

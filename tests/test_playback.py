@@ -76,6 +76,7 @@ def test_html_has_one_track_per_moving_link_with_the_frame_count(scara_run: Path
     assert len(pieces) == int(np.ceil((expected_frames - 1) / 3))
 
 
+@pytest.mark.slow
 def test_export_command_writes_the_chosen_frame_rate(scara_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "ten.html"
     res = _cli("export", str(scara_run), "--html", str(out), "--fps", "10")
@@ -123,6 +124,7 @@ def test_browser_draws_the_robot_where_it_stands(scara_run: Path) -> None:
     assert browser.color_near(img, np.array([30.0, 560.0]), ORANGE) == 0
 
 
+@pytest.mark.slow
 def test_browser_animation_moves_the_arm(scara_run: Path) -> None:
     result, info = _view(scara_run)
     early = browser.screenshot(scara_run / "playback.html", 300)
@@ -192,6 +194,7 @@ def test_non_uniformly_scaled_mesh_stays_rigidly_animated(tmp_path: Path) -> Non
     )
 
 
+@pytest.mark.slow
 def test_ur5_with_meshes_exports_and_draws(tmp_path: Path) -> None:
     robot = Robot.from_example_robot_data("ur5")
     t = np.arange(300) * 0.01
@@ -222,6 +225,7 @@ def test_ur5_with_meshes_exports_and_draws(tmp_path: Path) -> None:
     assert grey.sum() > 2000
 
 
+@pytest.mark.slow
 def test_play_refuses_a_folder_that_is_not_a_run(tmp_path: Path) -> None:
     res = _cli("play", str(tmp_path))
     assert res.returncode == 2 and "Traceback" not in res.stderr
@@ -263,6 +267,7 @@ def test_live_view_paces_the_compiled_run_on_a_meshcat_server() -> None:
         LiveView(exp.robot, desired, vis=live.vis, pace=-1.0)
 
 
+@pytest.mark.slow
 def test_run_with_live_view_from_the_command_line(tmp_path: Path) -> None:
     res = _cli(
         "run", str(CONFIGS / "scara_sim1.yaml"), "--set", "duration=0.5", "--live",

@@ -27,6 +27,7 @@ def _sweep_spec(tmp_path: Path, common: dict, grid: dict | None = None) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_sweep_resume_refuses_a_changed_experiment(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -115,6 +115,7 @@ def test_rerun_resumes_the_study_and_reruns_a_trial_left_running(
     assert min(float(r["value"]) for r in rows if r["value"]) <= float(rows[0]["value"])
 
 
+@pytest.mark.slow
 def test_a_different_problem_in_the_same_folder_is_refused(
     tuned: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
