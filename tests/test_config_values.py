@@ -64,3 +64,21 @@ def test_impossible_inertials_refused_with_the_link(
     with pytest.raises(MalformedURDFError, match=needle) as info:
         Robot.from_urdf(urdf, "tool0", {"joint4": 0.0})
     assert "link 'link" in str(info.value)
+
+
+def test_a_controller_type_given_with_set_replaces_the_section() -> None:
+    """``--set controller.type=task_pd`` on the paper's config: the fuzzy controller's keys
+    (alpha, membership, ...) go, as in a compare variant; keys of the same list stay."""
+    from voltarm.control.task_pd import TaskPDParams
+
+    loaded = load_config(SCARA, ["controller.type=task_pd"])
+    assert isinstance(loaded.controller, TaskPDParams)
+    assert loaded.raw["controller"] == {"type": "task_pd"}
+    assert loaded.controller.jacobian_scale == 1.0  # the file's 0.8 was the fuzzy section's
+    loaded = load_config(SCARA, ["controller.jacobian_scale=0.8", "controller.type=task_pd"])
+    assert loaded.raw["controller"] == {"type": "task_pd", "jacobian_scale": 0.8}
+    # the file's own type keeps the file's section
+    same = load_config(SCARA, ["controller.type=fuzzy_task_space"])
+    assert same.raw["controller"] == load_config(SCARA).raw["controller"] | {
+        "type": "fuzzy_task_space"
+    }

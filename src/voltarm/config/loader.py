@@ -14,7 +14,7 @@ from pydantic import BaseModel, ValidationError
 from voltarm.config.bounds import check_bounds
 from voltarm.config.config_paths import resolve_paths
 from voltarm.config.motors import file_as_base
-from voltarm.config.schema import ExperimentConfig
+from voltarm.config.schema import ControllerSection, ExperimentConfig
 from voltarm.control import ControllerParams, controller_spec
 from voltarm.errors import ConfigError
 from voltarm.safe_yaml import load_yaml
@@ -222,6 +222,23 @@ def _switch_robot(raw: dict[str, Any], overrides: Sequence[str]) -> None:
                 robot.pop(key, None)
 
 
+def _switch_controller(raw: dict[str, Any], overrides: Sequence[str]) -> None:
+    """``--set controller.type=NAME`` naming another controller than the file's replaces the
+    section, as a compare variant's ``controller: {type: NAME}`` does: the file's keys were its
+    own controller's. The ``controller.*`` keys of the same ``--set`` list are set on the new
+    section."""
+    section = raw.get("controller")
+    if not isinstance(section, dict):
+        return
+    values = [a.split("=", 1)[1] for a in overrides
+              if "=" in a and a.split("=", 1)[0].strip() == "controller.type"]  # fmt: skip
+    if not values:
+        return
+    named = load_yaml(values[-1], f"--set controller.type: value {values[-1][:40]!r}")
+    if named != section.get("type", ControllerSection.model_fields["type"].default):
+        raw["controller"] = {}
+
+
 def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
     """Set ``a.b.c`` in a nested mapping (creating sections), as ``--set`` does.
 
@@ -266,6 +283,7 @@ def load_config(
     if not isinstance(raw, dict):
         raise ConfigError(f"{path}: an experiment must be a mapping of sections")
     _switch_robot(raw, overrides)
+    _switch_controller(raw, overrides)
     for assignment in overrides:
         _set_override(raw, assignment)
     for key, value in (updates or {}).items():
