@@ -181,3 +181,23 @@ def test_compare_writes_the_table_and_overlays(tmp_path: Path) -> None:
     assert rows[-1] == "# 2 completed, 0 diverged, 0 failed"
     assert (folder / "figures" / "error_s1.png").is_file()
     assert (folder / "figures" / "voltage_s1.png").is_file()
+
+
+def test_a_table_marks_the_metrics_of_a_run_that_did_not_complete() -> None:
+    from voltarm.studies.table import EARLY_NOTE, markdown_table
+
+    done = {"scenario": "s1", "variant": "paper", "tracking_rms_m": 1.25e-5, "steps": 12000,
+            "ticks_planned": 12000, "status": "completed"}  # fmt: skip
+    stopped = {"scenario": "s1", "variant": "pd", "tracking_rms_m": 2.5e-3, "steps": 500,
+               "ticks_planned": 12000, "status": "failed",
+               "reason": "joint2 left its limits"}  # fmt: skip
+    table = markdown_table([done, stopped], ["scenario", "variant"])
+    lines = table.splitlines()
+    assert lines[0].endswith("| ran | status | reason |")
+    assert "| s1 | paper | 1.25e-05 |" in lines[2] and "| 100 % | completed |" in lines[2]
+    assert (
+        "| s1 | pd | (0.0025) |" in lines[3]
+        and "| 4.17 % (500 of 12000) | **failed** |" in lines[3]
+    )
+    assert table.rstrip().endswith(EARLY_NOTE)
+    assert EARLY_NOTE not in markdown_table([done], ["scenario", "variant"])

@@ -57,22 +57,46 @@ def _reason(row: dict[str, Any]) -> str:
     return text.replace("|", "/").replace("\n", " ")
 
 
+def _ran(row: dict[str, Any]) -> str:
+    """How much of its planned run a row simulated, e.g. ``100 %`` or ``4 % (502 of 12000)``."""
+    steps, planned = row.get("steps"), row.get("ticks_planned")
+    if not isinstance(steps, int | float) or not isinstance(planned, int | float) or planned <= 0:
+        return ""
+    share = 100.0 * float(steps) / float(planned)
+    if steps >= planned:
+        return "100 %"
+    return f"{share:.3g} % ({int(steps)} of {int(planned)})"
+
+
+#: Under a table with a run that did not complete: what its metrics in parentheses are.
+EARLY_NOTE = (
+    "Metrics in parentheses are of a run that did not complete: over the ticks it ran (the "
+    "`ran` column), not comparable with the completed runs'."
+)
+
+
 def markdown_table(rows: list[dict[str, Any]], keys: Sequence[str]) -> str:
-    """The rows as a markdown table: ``keys``, :data:`TABLE_METRICS`, the status (in bold when
-    not ``completed``) and its reason; then :func:`format_counts`."""
-    head = "| " + " | ".join([*keys, *TABLE_METRICS, "status", "reason"]) + " |"
-    sep = "|" + "|".join(["---"] * (len(keys) + len(TABLE_METRICS) + 2)) + "|"
-    lines = [head, sep]
+    """The rows as a markdown table: ``keys``, :data:`TABLE_METRICS`, how much of the run was
+    simulated (``ran``), the status (in bold when not ``completed``, its metrics then in
+    parentheses) and its reason; then :func:`format_counts` and, when a run did not complete,
+    :data:`EARLY_NOTE`."""
+    columns = [*keys, *TABLE_METRICS, "ran", "status", "reason"]
+    lines = ["| " + " | ".join(columns) + " |", "|" + "|".join(["---"] * len(columns)) + "|"]
+    early = False
     for row in rows:
+        status = str(row.get("status", "failed"))
         cells = [str(row.get(k, "")) for k in keys]
         for m in TABLE_METRICS:
             v = row.get(m)
-            cells.append(f"{v:.4g}" if isinstance(v, float) else ("" if v is None else str(v)))
-        status = str(row.get("status", "failed"))
+            text = f"{v:.4g}" if isinstance(v, float) else ("" if v is None else str(v))
+            cells.append(text if status == "completed" or not text else f"({text})")
+        early = early or (status != "completed" and any(c.startswith("(") for c in cells))
+        cells.append(_ran(row))
         cells.append(status if status == "completed" else f"**{status}**")
         cells.append(_reason(row))
         lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n\n" + format_counts(rows) + "\n"
+    note = "\n" + EARLY_NOTE + "\n" if early else ""
+    return "\n".join(lines) + "\n\n" + format_counts(rows) + "\n" + note
 
 
 def write_csv(
