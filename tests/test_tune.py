@@ -9,6 +9,7 @@ import math
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -287,3 +288,27 @@ def test_when_no_trial_completes_no_tuned_yaml_is_written(
     status = rows[0]["status"]
     assert f"no trial of 3 completed (3 {status}" in err or "no trial of 3 completed" in err
     assert "no tuned.yaml written" in err
+
+
+def test_the_search_figures_legend_hides_no_trial() -> None:
+    """A failed trial's penalty is the highest point of the search figure, at the upper right
+    where a legend inside the axes sat: no marker may lie under the legend."""
+    from voltarm.analysis.plots import search_figure
+
+    rows = [{"number": i, "value": 1e-4 * (1.0 + 0.1 * i), "status": "completed"}
+            for i in range(9)]  # fmt: skip
+    rows[0]["start"] = True
+    rows.append({"number": 9, "value": 1.0, "status": "failed"})  # the penalty, last
+    fig = search_figure(rows)
+    fig.draw_without_rendering()  # the layout, as savefig makes it
+    (ax,) = fig.axes
+    legend = fig.legends[0] if fig.legends else ax.get_legend()  # the figure's or the axes'
+    assert legend is not None
+    box = legend.get_window_extent()
+    xy = np.array([(r["number"], r["value"]) for r in rows], dtype=float)
+    points = ax.transData.transform(xy)
+    covered = [r["number"] for r, (x, y) in zip(rows, points, strict=True)
+               if box.x0 <= x <= box.x1 and box.y0 <= y <= box.y1]  # fmt: skip
+    assert covered == [], f"trials {covered} under the legend"
+    labels = [t.get_text() for t in legend.get_texts()]
+    assert "failed run (penalty)" in labels and "best so far" in labels

@@ -264,9 +264,15 @@ def plot_sweep(rows: list[dict[str, Any]], keys: list[str], folder: Path) -> lis
 
 
 def plot_search(rows: list[dict[str, Any]], path: Path, title: str = "Search") -> Path:
-    """The objective of every trial of a tuning (failed runs marked) and the best so far, on a
-    log scale; trials without a value (interrupted) are left out."""
+    """:func:`search_figure` written to ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
+    return _save(search_figure(rows, title), path)
+
+
+def search_figure(rows: list[dict[str, Any]], title: str = "Search") -> Figure:
+    """The objective of every trial of a tuning (failed runs marked) and the best so far, on a
+    log scale, the legend outside the axes (a failed run's penalty is the highest point, where
+    a legend inside would hide it); trials without a value (interrupted) are left out."""
     fig = Figure(figsize=(8, 4.2), layout="constrained")
     ax = fig.subplots()
     done = [r for r in rows if r.get("value") is not None]
@@ -291,6 +297,6 @@ def plot_search(rows: list[dict[str, Any]], path: Path, title: str = "Search") -
     ax.set_xlabel("trial")
     ax.set_ylabel("objective [m]")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(loc="upper right", fontsize=8)
+    fig.legend(loc="outside right upper", fontsize=8)
     ax.set_title(title)
-    return _save(fig, path)
+    return fig
