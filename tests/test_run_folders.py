@@ -35,7 +35,7 @@ def test_missing_mesh_refused_before_the_run(
                          "--set", f"robot.urdf={urdf}", "--set", "duration=0.05")  # fmt: skip
     one_line_error(rc, err, "gone.stl")
     assert "ticks" not in out  # refused before the simulation
-    assert not any((tmp_path / "o").iterdir())
+    assert not (tmp_path / "o").exists()  # nor an empty folder
 
 
 def test_failed_product_is_recorded_and_the_run_kept(
@@ -174,3 +174,25 @@ def test_run_folder_is_a_whole_record(tmp_path: Path, capsys: pytest.CaptureFixt
     rc, _out, err = main_of(capsys, "export", str(folder), "--html", str(tmp_path / "p.html"))
     assert rc == 0, err
     assert (tmp_path / "p.html").stat().st_size > 1000
+
+
+@pytest.mark.parametrize(
+    "assignment, needle",
+    [("robot.urdf=/no/such/arm.urdf", "URDF not found"),
+     ("integration.substeps=1", "unstable for this plant")],
+)  # fmt: skip
+def test_a_run_refused_after_loading_leaves_no_empty_out_folder(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], assignment: str, needle: str
+) -> None:
+    out = tmp_path / "runs"
+    sets = ["--set", assignment, "--set", "motors.L=1e-6"] if "substeps" in assignment else [
+        "--set", assignment]  # fmt: skip
+    rc, _, err = main_of(capsys, "run", str(SCARA), "--out", str(out), *FAST, *sets)
+    one_line_error(rc, err, needle)
+    assert not out.exists()
+    # below a file, the folder cannot be made: refused before the run, naming the file
+    (tmp_path / "afile").write_text("")
+    rc, out_text, err = main_of(capsys, "run", str(SCARA), "--out", str(tmp_path / "afile" / "x"),
+                                *FAST)  # fmt: skip
+    one_line_error(rc, err, "afile' is a file")
+    assert "ticks" not in out_text

@@ -32,8 +32,15 @@ from voltarm.validation import check_name
 RobotFiles = tuple[Path | None, Mapping[str, Any], tuple[Path, ...]]
 
 
-def check_parent(parent: str | Path, what: str = "--out") -> Path:
+def check_parent(parent: str | Path, what: str = "--out", create: bool = True) -> Path:
     """Make sure runs can be written in ``parent`` (created if needed), before any work.
+
+    Args:
+        parent: The folder that holds the runs.
+        what: How the messages name it.
+        create: False: a folder that does not exist yet is not made, only checked to be
+            creatable (its nearest existing parent a writable folder), so that a run refused
+            afterwards leaves no empty folder behind.
 
     Raises:
         RunDirectoryError: If it is a file, or cannot be created or written.
@@ -43,6 +50,14 @@ def check_parent(parent: str | Path, what: str = "--out") -> Path:
         raise RunDirectoryError(
             f"{what} {str(parent)!r} is a file, not a folder: give a folder to hold the runs"
         )
+    if not create and not parent.exists():
+        ancestor = next(p for p in parent.absolute().parents if p.exists())
+        problem = "a file" if not ancestor.is_dir() else "not writable"
+        if problem == "a file" or not os.access(ancestor, os.W_OK | os.X_OK):
+            raise RunDirectoryError(
+                f"{what} {str(parent)!r}: cannot create the folder: {str(ancestor)!r} is {problem}"
+            )
+        return parent
     try:
         parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -86,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
     loaded = load_config(args.config, args.set)
     cfg = loaded.config
     check_name(loaded.name, "run name")
-    parent = check_parent(Path(args.out) if args.out else (cfg.outputs.dir or Path("runs")))
+    out = Path(args.out) if args.out else (cfg.outputs.dir or Path("runs"))
+    parent = check_parent(out, create=False)  # made with the run's folder: none if refused
     exp = Experiment.build(loaded)
     plan = exp.record_plan()  # a record too large is refused now
     playback = cfg.outputs.playback and not args.no_playback
