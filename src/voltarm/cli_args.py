@@ -23,6 +23,8 @@ EXIT_INTERRUPTED = 130
 
 #: Seeds of the TPE sampler are below this (numpy's RandomState takes 32-bit seeds).
 SEED_END = 2**32
+#: Trials the tuner asks of its sampler at a time, by default (``voltarm tune --batch``).
+TUNE_BATCH = 4
 
 #: The ``--host`` help of the commands that start a meshcat server.
 HOST_HELP = (

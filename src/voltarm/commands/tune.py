@@ -8,7 +8,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from voltarm.cli_args import EXIT_DIVERGED, add_set, count, non_negative_number, seed_number
+from voltarm.cli_args import (
+    EXIT_DIVERGED,
+    TUNE_BATCH,
+    add_set,
+    count,
+    non_negative_number,
+    seed_number,
+)
 
 
 def add_parser(sub: Any) -> None:
@@ -45,6 +52,11 @@ def add_parser(sub: Any) -> None:
         help="m/rad of orientation error added for pose tasks (default: 1)",
     )  # fmt: skip
     p.add_argument("--seed", type=seed_number, default=0, help="seed of the TPE sampler")
+    p.add_argument(
+        "--batch", type=count, default=TUNE_BATCH,
+        help=f"trials asked at a time, run in parallel and told in the order asked (default: "
+        f"{TUNE_BATCH}); the same --seed and --batch give the same trials on any number of workers",
+    )  # fmt: skip
     p.add_argument("--name", help="folder name (default: the experiment's name)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -63,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
         args.config, Path(args.out), args.trials, params=args.param, overrides=args.set,
         scenarios=args.scenario, name=args.name, workers=args.workers, scheduler=args.scheduler,
         seed=args.seed, objective=objective, progress=not args.quiet, log=print,
+        batch=args.batch,
     )  # fmt: skip
     print(format_result(result))
     print(f"tune folder: {result.folder}")

@@ -1,9 +1,14 @@
-"""The tuner's trials, asked and told on Dask: up to one trial per worker in flight, each trial
-all its scenarios at once (:func:`voltarm.studies.runner.run_jobs`).
+"""The tuner's trials, asked and told on Dask in batches, each trial all its scenarios at once
+(:func:`voltarm.studies.runner.run_jobs`).
 
-A trial is asked of the study only when one has finished and been told, so with one worker the
-search is reproducible; with several, which trials are finished when the next is asked depends
-on timing (the sampler's constant liar accounts for those in flight).
+The study is asked :data:`BATCH` trials (``batch``) at a time; the batch's trials run in
+parallel on however many workers there are, and are told in the order they were asked (each as
+soon as it and the trials asked before it have finished), before the next batch is asked. So the
+sampler's history at every ask (the trials told, and those of its own batch asked before it,
+which the sampler's constant liar counts as running) is the same whatever the number of workers
+and the order in which runs finish: the same seed and batch give the same trials and the same
+best trial on one worker or many. The batch size, not the workers, sets the search: a batch
+smaller than the workers leaves some idle.
 """
 
 from __future__ import annotations
@@ -11,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Iterator, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
+from voltarm.cli_args import TUNE_BATCH
 from voltarm.studies.runner import Job, on_cluster, run_jobs, worker_threads
 from voltarm.studies.tune_journal import finished
 from voltarm.studies.tune_objective import Objective
@@ -21,6 +27,8 @@ if TYPE_CHECKING:
 
 #: What a trial's job is known by: the Optuna trial and its config values.
 Asked = tuple["optuna.Trial", dict[str, float]]
+#: Trials asked of the study at a time, by default.
+BATCH = TUNE_BATCH
 
 
 def run_trials(
@@ -33,9 +41,11 @@ def run_trials(
     workers: int | None,
     scheduler: str | None,
     progress: bool,
+    batch: int = BATCH,
 ) -> None:
-    """Ask, run on Dask and tell until the study has ``trials`` finished trials, keeping up to
-    one trial per worker in flight (all its scenarios at once)."""
+    """Ask, run on Dask and tell until the study has ``trials`` finished trials, ``batch``
+    trials asked at a time and told in the order they were asked (all of a trial's scenarios
+    run at once, up to one trial per worker in flight)."""
     from tqdm import tqdm
 
     done = finished(study)
@@ -45,11 +55,29 @@ def run_trials(
     with on_cluster(config, first, scheduler, workers, log=tqdm.write) as client:
         parallel = workers or worker_threads(client)
         bar = tqdm(total=trials, initial=done, unit="trial", desc="tune", disable=not progress)
-        jobs = _ask(study, specs, scenarios, trials - done)
-        for (trial, values), results in run_jobs(client, config, jobs, parallel):
-            tell(study, trial, values, results, objective)
-            bar.update(1)
+        remaining = trials - done
+        while remaining > 0:
+            asked = list(_ask(study, specs, scenarios, min(batch, remaining)))
+            remaining -= len(asked)
+            for (trial, values), results in _in_order(client, config, asked, parallel):
+                tell(study, trial, values, results, objective)
+                bar.update(1)
         bar.close()
+
+
+def _in_order(
+    client: Any, config: str, asked: Sequence[Job[Asked]], parallel: int
+) -> Iterator[tuple[Asked, dict[str, dict[str, Any]]]]:
+    """The results of a batch's trials, run with up to ``parallel`` in flight, yielded in the
+    order they were asked: each as soon as it and every trial before it have finished."""
+    jobs = ((index, runs) for index, (_, runs) in enumerate(asked))
+    ready: dict[int, dict[str, dict[str, Any]]] = {}
+    following = 0
+    for index, results in run_jobs(client, config, jobs, parallel):
+        ready[index] = results
+        while following in ready:
+            yield asked[following][0], ready.pop(following)
+            following += 1
 
 
 def _ask(
@@ -58,8 +86,8 @@ def _ask(
     scenarios: Mapping[str, Mapping[str, Any]],
     count: int,
 ) -> Iterator[Job[Asked]]:
-    """``count`` trials asked of the study one by one, as they are taken: each with its runs,
-    one per scenario (the scenario's updates, then the trial's values)."""
+    """``count`` trials asked of the study one by one, each with its runs, one per scenario (the
+    scenario's updates, then the trial's values)."""
     for _ in range(count):
         trial = study.ask()
         values = {spec.key: spec.suggest(trial) for spec in specs}

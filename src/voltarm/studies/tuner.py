@@ -7,7 +7,9 @@ What it searches (:mod:`voltarm.studies.tune_space`): by default the controller'
 trial is never worse than the starting config. The sampler is Optuna's TPE with a seed (``seed``
 plus the number of trials already in the study, so a resumed study does not repeat its first
 samples; multivariate, so that it models kp and kd together; the first 10 trials after the start
-are random), driven ask-and-tell from this process (:mod:`voltarm.studies.tune_trials`).
+are random), driven ask-and-tell from this process in batches of ``batch`` trials (default 4)
+told in the order they were asked (:mod:`voltarm.studies.tune_trials`): the same seed and batch
+give the same trials and the same best trial with any number of workers.
 
 How a trial is scored: :mod:`voltarm.studies.tune_objective`. Robust tuning: with scenarios
 (``--scenario 'uncertainty.payload_mass=1.0,...'``, repeatable, or a YAML file of
@@ -56,7 +58,7 @@ from voltarm.studies.tune_objective import Objective
 from voltarm.studies.tune_outputs import TuneResult, write_outputs
 from voltarm.studies.tune_scenarios import parse_scenarios
 from voltarm.studies.tune_space import ParamSpec, check_params, default_params
-from voltarm.studies.tune_trials import run_trials
+from voltarm.studies.tune_trials import BATCH, run_trials
 
 START = "start.yaml"
 
@@ -78,6 +80,7 @@ def tune(
     objective: Objective = DEFAULT_OBJECTIVE,
     progress: bool = True,
     log: Callable[[str], None] | None = None,
+    batch: int = BATCH,
 ) -> TuneResult:
     """Tune (or resume tuning) an experiment's gains; write ``tuned.yaml``, ``trials.csv`` and
     ``figures/search.png`` in ``<out>/<name>``.
@@ -98,6 +101,9 @@ def tune(
         objective: How trials are scored.
         progress: Show a progress bar.
         log: Called with a line of progress information (e.g. ``print``).
+        batch: Trials asked of the sampler at a time, run in parallel and told in the order
+            they were asked before the next are asked; it, not ``workers``, shapes the search
+            (a batch smaller than the workers leaves some idle).
 
     Raises:
         ConfigError: On an invalid config, parameter spec or scenario.
@@ -107,7 +113,7 @@ def tune(
     from voltarm.studies.folder import open_study_folder
     from voltarm.validation import check_name
 
-    check_options(trials, workers, seed, objective)
+    check_options(trials, workers, seed, objective, batch)
     loaded = load_config(config, overrides)
     specs = [ParamSpec.parse(p) for p in params] if params else default_params(loaded)
     start = check_params(loaded, specs)
@@ -134,13 +140,16 @@ def tune(
         runs = f"{len(scen)} run{'s' if len(scen) > 1 else ''} each"
         log(f"tune {folder}: {done} trials done, {max(trials - done, 0)} to run ({runs})")
     run_trials(study, str(start_file.resolve()), specs, scen, objective, trials, workers,
-               scheduler, progress)  # fmt: skip
+               scheduler, progress, batch)  # fmt: skip
     rows, best = write_outputs(folder, study, loaded, specs, list(scen), objective)
     return TuneResult(folder, list(specs), scen, start, rows, best, objective)
 
 
-def check_options(trials: int, workers: int | None, seed: int, objective: Objective) -> None:
-    """Refuse options the tuner cannot use: fewer than one trial or worker, an aggregate other
+def check_options(
+    trials: int, workers: int | None, seed: int, objective: Objective, batch: int = BATCH
+) -> None:
+    """Refuse options the tuner cannot use: fewer than one trial, worker or trial per batch, an
+    aggregate other
     than ``worst`` and ``mean``, a seed the sampler cannot take, and objective weights that are
     not finite and >= 0 (``--saturation-weight nan`` scored every trial as the penalty and wrote
     a ``tuned.yaml`` anyway).
@@ -152,6 +161,8 @@ def check_options(trials: int, workers: int | None, seed: int, objective: Object
         raise ConfigError(f"--trials must be at least 1 (got {trials})")
     if workers is not None and workers < 1:
         raise ConfigError(f"--workers must be at least 1 (got {workers})")
+    if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
+        raise ConfigError(f"--batch must be a whole number of at least 1 (got {batch!r})")
     if objective.aggregate not in ("worst", "mean"):
         raise ConfigError(f"aggregate {objective.aggregate!r}: valid are 'worst' and 'mean'")
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < SEED_END:
