@@ -88,6 +88,7 @@ def test_export_targets_and_fps(tmp_path: Path, capsys: pytest.CaptureFixture[st
     [
         (["sweep", "S", "--workers", "0"], "at least 1"),
         (["sweep", "S", "--workers", "-1"], "at least 1"),
+        (["tune", "C", "--trials", "1", "--batch", "0"], "at least 1"),
         (["sweep", "S", "--limit", "-1"], "at least 0"),
         (["play", "R", "--loops", "-1"], "at least 0"),
         (["run", "C", "--live-fps", "0"], "> 0"),

@@ -9,6 +9,7 @@ from typing import Any
 import pytest
 
 from conftest import CONFIGS
+from voltarm.errors import ConfigError
 from voltarm.studies.tune_journal import STARTUP_TRIALS
 from voltarm.tune import tune
 
@@ -38,3 +39,12 @@ def test_the_same_seed_gives_the_same_trials_and_best_on_one_and_two_workers(
     assert best_two["number"] == best_one["number"]
     assert best_two["value"] == best_one["value"]
     assert [best_two[k] for k in KEYS] == [best_one[k] for k in KEYS]
+
+
+@pytest.mark.parametrize("batch", [0, -2, 1.5, True])
+def test_a_batch_that_is_not_a_whole_number_of_at_least_one_is_refused(
+    batch: Any, tmp_path: Path
+) -> None:
+    with pytest.raises(ConfigError, match=r"--batch must be a whole number of at least 1"):
+        tune(SIM1, tmp_path, 2, overrides=SHORT, workers=1, batch=batch, progress=False)
+    assert not list(tmp_path.iterdir())  # refused before anything was written
