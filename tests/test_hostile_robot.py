@@ -109,7 +109,7 @@ def test_an_arm_with_every_joint_locked_is_refused_not_a_segfault(tmp_path: Path
         env={**os.environ, "PYTHONPATH": str(ROOT / "src")},
     )  # fmt: skip
     _one_line(res.returncode, res.stderr, "leaves no active joint: every movable joint is locked")
-    assert not list((tmp_path / "o").iterdir())  # no run folder
+    assert not (tmp_path / "o").exists()  # no run folder, nor an empty --out
 
 
 def test_every_command_refuses_an_arm_with_no_active_joint(
