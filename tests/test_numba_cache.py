@@ -123,3 +123,31 @@ def test_a_read_only_cache_folder_means_compiling_in_memory(tmp_path: Path) -> N
     assert "compiling the kernels in memory" in lines[0]
     assert not _numba_files(cache)
     assert _numba_files(SRC) == before  # numba did not fall back to kernels/__pycache__
+
+
+LOAD_THEN_COMPILE = (
+    "import sys\n"
+    "import numpy as np\n"
+    "from voltarm.kernels.amplifier import amplifier_into, amplify\n"
+    "out = np.zeros(2)\n"
+    "assert amplifier_into(np.array([1.0, 9.0]), np.array([5.0, 5.0]), out)\n"
+    "assert list(out) == [1.0, 5.0]\n"
+    "print(amplifier_into.stats.cache_hits.total(), 'numba.np.linalg' in sys.modules)\n"
+    "assert list(amplify(np.array([-7.0, 2.0]), np.array([5.0, 5.0]))) == [-5.0, 2.0]\n"
+    "print(amplify.stats.cache_misses.total(), 'numba.np.linalg' in sys.modules)\n"
+)
+
+
+def test_a_cached_kernel_loads_without_numbas_compiler_registries(tmp_path: Path) -> None:
+    # numba's own load refreshes its target context first, importing the implementation of
+    # everything it can compile (numba.np.linalg and the rest, 0.2 s); loading machine code
+    # needs none of it, and a compilation later in the same process still refreshes it
+    env = {"NUMBA_CACHE_DIR": str(tmp_path)}
+    _compile(env)
+    res = subprocess.run([sys.executable, "-c", LOAD_THEN_COMPILE], capture_output=True,
+                         text=True, env=_env(env), timeout=300)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    loaded, compiled = res.stdout.splitlines()
+    assert loaded == "1 False"  # read from the cache, registries not imported
+    assert compiled == "1 True"  # compiled (not cached yet): numba refreshed them itself
+    assert res.stderr == ""

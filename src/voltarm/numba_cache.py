@@ -15,7 +15,10 @@ from other sources is never loaded. :func:`install` makes numba's dispatchers of
 - a kernel compiled for types that are not voltarm's own (a controller defined in a script, a
   notebook or a test, whose kernel tuples another process cannot import) is compiled for this
   process only: written into the shared index, its types would make the index unreadable
-  everywhere else.
+  everywhere else;
+- a cached kernel is read back without numba's refresh of its compiler (which imports the
+  implementation of everything numba can compile, 0.2 s of a warm run); a compilation still
+  refreshes it.
 
 This relies on numba's caching classes (``numba.core.caching``), stable from numba 0.59 to 0.68.
 """
@@ -108,7 +111,7 @@ class _KernelCache(caching.FunctionCache):
 
     def load_overload(self, sig: Any, target_context: Any) -> Any:
         try:
-            return super().load_overload(sig, target_context)
+            return self._load_compiled(sig, target_context)
         except Exception as exc:  # unpickling garbage raises assorted types
             self._set_aside()
             reason = ascii(str(exc).splitlines()[0][:100]) if str(exc) else "''"
@@ -118,6 +121,20 @@ class _KernelCache(caching.FunctionCache):
                 f"(first: {type(exc).__name__}: {reason}); compiling those kernels again",
             )
             return None
+
+    def _load_compiled(self, sig: Any, target_context: Any) -> Any:
+        """numba's ``load_overload`` without its refresh of the target context.
+
+        That refresh imports and registers the implementation of everything numba can compile
+        (about 0.2 s of CPU, a fifth of a warm run), which only a compilation needs (numba's
+        compiler refreshes the context itself before it compiles). Machine code read back
+        needs numba's runtime (the ``NRT_*`` symbols it calls), started here.
+        """
+        from numba.core.runtime import rtsys
+
+        rtsys.initialize(target_context)
+        with self._guard_against_spurious_io_errors():
+            return self._load_overload(sig, target_context)
 
     def save_overload(self, sig: Any, data: Any) -> None:
         if not _importable_anywhere(sig):
