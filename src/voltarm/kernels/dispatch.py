@@ -16,8 +16,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numba import njit
-from numba.extending import overload
+from numba import njit, types
+from numba.extending import intrinsic
 
 from voltarm.kernels.tree import Tree
 
@@ -39,23 +39,35 @@ def register_tick(params_type: type, tick: Any) -> None:
     TICKS[params_type] = tick
 
 
-def controller_tick(k, x, X_d, V_d, A_d, tree, params, state, log):  # type: ignore[no-untyped-def]
-    """The tick registered for the type of ``params`` (compiled code only)."""
-    raise NotImplementedError("controller_tick is called from compiled code")
+def _controller_tick(typingctx, k, x, X_d, V_d, A_d, tree, params, state, log):  # type: ignore[no-untyped-def]
+    """The tick registered for the type of ``params``, called from compiled code as
+    ``controller_tick(k, x, X_d, V_d, A_d, tree, params, state, log)``.
 
-
-# Not cached: the implementation closes over the registered tick, a numba function whose
-# pickle differs between processes. It is a call and nothing more; the ticks and the kernels
-# that call controller_tick (the closed loop, tick_once) are cached.
-@overload(controller_tick, jit_options={"error_model": "numpy"})
-def _controller_tick(k, x, X_d, V_d, A_d, tree, params, state, log):  # type: ignore[no-untyped-def]
+    A direct call of the tick's dispatcher, resolved at compile time: the tick is compiled (or
+    loaded from the cache) as a kernel of its own and linked into the caller, like any kernel
+    a kernel calls. (A jitted function in between, as ``numba.extending.overload`` makes,
+    would be one library more whose optimisation and machine code repeat the whole tick's:
+    1.3 s of a first run.)
+    """
     cls = getattr(params, "instance_class", None)
     tick = TICKS.get(cls) if isinstance(cls, type) else None
     if tick is None:
         return None
-    return lambda k, x, X_d, V_d, A_d, tree, params, state, log: tick(
-        k, x, X_d, V_d, A_d, tree, params, state, log
-    )
+    callee = types.Dispatcher(tick)
+    args = tuple(types.unliteral(a) for a in (k, x, X_d, V_d, A_d, tree, params, state, log))
+    sig = typingctx.resolve_function_type(callee, args, {})
+    if sig is None:
+        return None
+
+    def codegen(context: Any, builder: Any, signature: Any, llargs: Any) -> Any:
+        return context.get_function(callee, sig)(builder, llargs)
+
+    return sig, codegen
+
+
+#: :func:`_controller_tick` for compiled code: ``controller_tick(k, x, X_d, V_d, A_d, tree,
+#: params, state, log)`` calls the tick registered for the type of ``params``.
+controller_tick: Any = intrinsic(_controller_tick)
 
 
 @njit(cache=True, error_model="numpy")
