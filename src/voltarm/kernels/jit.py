@@ -19,7 +19,10 @@ _NO_REFCOUNT = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
 #: The decorator of a kernel that allocates nothing (cached, numpy's error model).
 no_alloc = njit(cache=True, error_model="numpy", **_NO_REFCOUNT)  # type: ignore[call-overload]
 #: :data:`no_alloc`, inlined into its caller at numba's level: for the passes of one algorithm
-#: written as functions of their own (the ABA's three), which then compile as one function.
+#: written as functions of their own (the ABA's three), which then compile as one function, and
+#: for the layers between a kernel and its callers (the plant's derivative and RK4 in the
+#: sampling period): each kernel compiled apart is a library whose optimisation and machine
+#: code repeat those of everything it calls (compiling the derivative alone: 5.8 -> 4.9 s).
 no_alloc_inline = njit(  # type: ignore[call-overload]
     cache=True, error_model="numpy", inline="always", **_NO_REFCOUNT
 )

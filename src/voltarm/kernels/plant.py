@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from voltarm.kernels.amplifier import amplifier_into
-from voltarm.kernels.jit import no_alloc
+from voltarm.kernels.jit import no_alloc, no_alloc_inline
 from voltarm.kernels.rigid_body import Workspace, aba_into, workspace
 from voltarm.kernels.tree import Tree
 from voltarm.status import Status
@@ -53,7 +53,7 @@ class Drive(NamedTuple):
     fc: np.ndarray
 
 
-@no_alloc
+@no_alloc_inline
 def electric_derivative_into(
     x: np.ndarray, u: np.ndarray, tree: Tree, drive: Drive, ws: Workspace, out: np.ndarray
 ) -> None:  # pragma: no cover - compiled
@@ -89,7 +89,7 @@ def electric_derivative(
     return out
 
 
-@no_alloc
+@no_alloc_inline
 def rk4_into(
     y: np.ndarray,
     u: np.ndarray,
