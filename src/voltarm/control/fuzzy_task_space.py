@@ -240,7 +240,9 @@ class FuzzyTaskSpaceLog(NamedTuple):
     sigma_min: np.ndarray
 
 
-@njit(cache=True, error_model="numpy")
+# inlined into fuzzy_tick (numba IR): compiled apart, it is a library whose optimisation and
+# machine code fuzzy_tick's repeats (0.8 s of a first run)
+@njit(cache=True, error_model="numpy", inline="always")
 def fuzzy_law(
     k: int, x: np.ndarray, J: np.ndarray, A_d: np.ndarray, prm: FuzzyTaskSpaceKernelParams,
     st: FuzzyTaskSpaceState, log: FuzzyTaskSpaceLog,

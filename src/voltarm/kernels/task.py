@@ -275,7 +275,7 @@ def transpose_apply(A: np.ndarray, B: np.ndarray) -> np.ndarray:  # pragma: no c
     return C
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def inverse_apply(
     Jh: np.ndarray, rhs: np.ndarray, exact: bool, damping: float
 ) -> np.ndarray:  # pragma: no cover - compiled
@@ -288,7 +288,10 @@ def inverse_apply(
 # A kernel called from another kernel with a constant argument (``True``, ``0``) is compiled
 # once per constant (numba types it as a literal): the calls below pass variables, not
 # constants, so that each kernel is compiled once (it saves about a second of the first run).
-@njit(cache=True, error_model="numpy")
+# inverse_apply and damped_apply are inlined into the laws that call them (numba IR): they only
+# pick and chain the kernels below, and compiled apart each would be a library whose
+# optimisation and machine code repeat those of the kernels it calls.
+@njit(cache=True, error_model="numpy", inline="always")
 def damped_apply(
     Jh: np.ndarray, rhs: np.ndarray, damping: float
 ) -> np.ndarray:  # pragma: no cover - compiled
