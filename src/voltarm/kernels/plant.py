@@ -76,16 +76,21 @@ def electric_derivative_into(
 
 @njit(cache=True, error_model="numpy")
 def electric_derivative(
-    x: np.ndarray, u: np.ndarray, tree: tuple, drive: tuple
+    x: np.ndarray, u: np.ndarray, tree: tuple, drive: tuple, ws: tuple
 ) -> np.ndarray:  # pragma: no cover - compiled
     """``xdot`` of the electric arm for the circuit input ``u = v - phi`` (docs/model.md).
 
     The entry points called from Python (this one, :func:`rk4`, :func:`advance_period`) take
     the :class:`Tree` and the :class:`Drive` as plain tuples:
-    numba types a named tuple argument in Python, at about 0.4 us per field and call.
+    numba types a named tuple argument in Python, at about 0.4 us per field and call. This one
+    also takes the :class:`~voltarm.kernels.rigid_body.Workspace` (a tuple of
+    :func:`~voltarm.kernels.rigid_body.new_workspace`), allocated in Python: a run calls it
+    (for its step size) before the compiled loop, which allocates nothing, so that the compiled
+    allocator :func:`~voltarm.kernels.rigid_body.workspace` is not compiled for it (0.9 s of a
+    first run).
     """
     out = np.empty(x.shape[0])
-    electric_derivative_into(x, u, Tree(*tree), Drive(*drive), workspace(u.shape[0]), out)
+    electric_derivative_into(x, u, Tree(*tree), Drive(*drive), Workspace(*ws), out)
     return out
 
 

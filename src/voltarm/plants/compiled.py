@@ -15,6 +15,7 @@ import pinocchio as pin
 
 from voltarm.actuators import MotorBank
 from voltarm.kernels.plant import Drive, advance_period, electric_derivative, rk4
+from voltarm.kernels.rigid_body import new_workspace
 from voltarm.kernels.tree import KinematicTree, Tree
 from voltarm.plants.arm import ElectricArm
 from voltarm.robot import Robot
@@ -61,8 +62,9 @@ class CompiledArm(ElectricArm, backend="compiled"):
     def derivative(self, x: FloatArray, v: FloatArray, phi: FloatArray) -> FloatArray:
         """State derivative ``xdot = [qd, qdd, dI/dt]`` (:meth:`ElectricArm.derivative`)."""
         return electric_derivative(
-            np.asarray(x, dtype=float), np.asarray(v - phi, dtype=float), *self._tuples
-        )
+            np.asarray(x, dtype=float), np.asarray(v - phi, dtype=float), *self._tuples,
+            tuple(new_workspace(self.n)),
+        )  # fmt: skip
 
     def _rk4(self, x: FloatArray, u: FloatArray, h: float, substeps: int) -> FloatArray:
         return rk4(x, np.asarray(u, dtype=float), h, substeps, *self._tuples)
