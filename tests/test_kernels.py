@@ -111,3 +111,14 @@ def test_aba_on_a_branched_tree_with_every_joint_kind() -> None:
         q, qd, tau = rng.normal(size=(3, model.nv))
         expected = pin.aba(model, data, q, qd, tau)
         np.testing.assert_allclose(aba(q, qd, tau, tree), expected, rtol=1e-10, atol=1e-10)
+
+
+def test_a_kernel_for_compiled_callers_only_refuses_a_call_from_python() -> None:
+    # compiled without numba's wrapper for Python (voltarm.kernels.jit.inner): called from
+    # Python anyway, numba would jump into the wrapper that is not there
+    from voltarm.kernels.spatial import placement_into
+    from voltarm.kernels.task import solve
+
+    for kernel in (placement_into, solve):
+        with pytest.raises(TypeError, match="is called from compiled code only"):
+            kernel(np.eye(2), np.ones((2, 1)))

@@ -27,6 +27,7 @@ from voltarm.control.common import FloatArray, TaskController, TaskLog, TaskStat
 from voltarm.errors import ConfigError
 from voltarm.kernels.dispatch import register_tick
 from voltarm.kernels.dynamics import bias_acceleration, rnea
+from voltarm.kernels.jit import inner
 from voltarm.kernels.task import TaskLaw, inverse_apply
 from voltarm.kernels.tree import Tree
 
@@ -100,7 +101,7 @@ def computed_voltage_law(
     st.warm[0] = 1.0
 
 
-@njit(cache=True, error_model="numpy")
+@inner
 def computed_voltage_tick(
     k: int, x: np.ndarray, X_d: np.ndarray, V_d: np.ndarray, A_d: np.ndarray, tree: Tree,
     prm: ComputedVoltageKernelParams, st: ComputedVoltageState, log: TaskLog,

@@ -50,6 +50,7 @@ from voltarm.control.fuzzy import (
 )
 from voltarm.errors import ConfigError
 from voltarm.kernels.dispatch import register_tick
+from voltarm.kernels.jit import inner
 from voltarm.kernels.task import TaskLaw, damped_apply, inverse_apply
 from voltarm.kernels.tree import Tree
 from voltarm.robot import Robot, Task
@@ -315,7 +316,7 @@ def fuzzy_law(
         adapt(st.ybar, weights, log.s[k], log.v_cmd[k], prm.alpha, prm.v_limit, prm.anti_windup)
 
 
-@njit(cache=True, error_model="numpy")
+@inner
 def fuzzy_tick(
     k: int, x: np.ndarray, X_d: np.ndarray, V_d: np.ndarray, A_d: np.ndarray, tree: Tree,
     prm: FuzzyTaskSpaceKernelParams, st: FuzzyTaskSpaceState, log: FuzzyTaskSpaceLog,

@@ -25,6 +25,7 @@ from pydantic import Field, PositiveFloat
 from voltarm.control.base import ControllerParams, register
 from voltarm.control.common import FloatArray, TaskController, TaskLog, TaskState, measure_into
 from voltarm.kernels.dispatch import register_tick
+from voltarm.kernels.jit import inner
 from voltarm.kernels.rigid_body import frame_kinematics
 from voltarm.kernels.task import TaskKernel, TaskLaw, damped_apply, inverse_apply
 from voltarm.kernels.tree import Tree
@@ -86,7 +87,7 @@ def _position_jacobian(
     return pf, J
 
 
-@njit(cache=True, error_model="numpy")
+@inner
 def joint_pid_tick(
     k: int, x: np.ndarray, X_d: np.ndarray, V_d: np.ndarray, A_d: np.ndarray, tree: Tree,
     prm: JointPIDKernelParams, st: JointPIDState, log: TaskLog,

@@ -24,6 +24,7 @@ from pydantic import Field, PositiveFloat
 from voltarm.control.base import ControllerParams, register
 from voltarm.control.common import FloatArray, TaskController, TaskLog, TaskState, measure_into
 from voltarm.kernels.dispatch import register_tick
+from voltarm.kernels.jit import inner
 from voltarm.kernels.task import TaskLaw, inverse_apply, scaled
 from voltarm.kernels.tree import Tree
 
@@ -67,7 +68,7 @@ def sliding_mode_law(
         log.v_cmd[k, i] = sol[i, 0] + prm.bound * sw
 
 
-@njit(cache=True, error_model="numpy")
+@inner
 def sliding_mode_tick(
     k: int, x: np.ndarray, X_d: np.ndarray, V_d: np.ndarray, A_d: np.ndarray, tree: Tree,
     prm: SlidingModeKernelParams, st: TaskState, log: TaskLog,

@@ -17,6 +17,7 @@ from pydantic import Field, PositiveFloat
 from voltarm.control.base import ControllerParams, register
 from voltarm.control.common import FloatArray, TaskController, TaskLog, TaskState, measure_into
 from voltarm.kernels.dispatch import register_tick
+from voltarm.kernels.jit import inner
 from voltarm.kernels.task import TaskLaw, inverse_apply, scaled
 from voltarm.kernels.tree import Tree
 
@@ -53,7 +54,7 @@ def task_pd_law(
         log.v_cmd[k, i] = sol[i, 0]
 
 
-@njit(cache=True, error_model="numpy")
+@inner
 def task_pd_tick(
     k: int, x: np.ndarray, X_d: np.ndarray, V_d: np.ndarray, A_d: np.ndarray, tree: Tree,
     prm: TaskPDKernelParams, st: TaskState, log: TaskLog,

@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from voltarm.kernels.amplifier import amplifier_into
-from voltarm.kernels.jit import no_alloc, no_alloc_inline
+from voltarm.kernels.jit import no_alloc_inline, no_alloc_inner
 from voltarm.kernels.rigid_body import Workspace, aba_into, workspace
 from voltarm.kernels.tree import Tree
 from voltarm.status import Status
@@ -135,7 +135,7 @@ def rk4(
     return y
 
 
-@no_alloc
+@no_alloc_inner
 def advance_period_into(
     y: np.ndarray,
     v: np.ndarray,

@@ -25,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from voltarm.kernels.jit import no_alloc, no_alloc_inline
+from voltarm.kernels.jit import no_alloc_inline, no_alloc_inner
 from voltarm.kernels.spatial import (
     force_to_parent_add,
     inertia_to_parent_add,
@@ -193,7 +193,7 @@ def _accelerations_into(tree: Tree, ws: Workspace, out: np.ndarray) -> None:  # 
         acc[i, off + 2] += axis[i, 2] * qdd
 
 
-@no_alloc
+@no_alloc_inner
 def aba_into(
     x: np.ndarray, tau: np.ndarray, tree: Tree, ws: Workspace, out: np.ndarray
 ) -> None:  # pragma: no cover - compiled

@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from voltarm.kernels.jit import no_alloc
+from voltarm.kernels.jit import no_alloc_inner
 from voltarm.kernels.tree import REVOLUTE, Tree
 
 
-@no_alloc
+@no_alloc_inner
 def placement_into(
     i: int, q: float, tree: Tree, R: np.ndarray, p: np.ndarray
 ) -> None:  # pragma: no cover - compiled
@@ -41,7 +41,7 @@ def placement_into(
             )
 
 
-@no_alloc
+@no_alloc_inner
 def motion_to_child(
     R: np.ndarray, p: np.ndarray, i: int, m: np.ndarray, j: int, out: np.ndarray, o: int
 ) -> None:  # pragma: no cover - compiled
@@ -57,7 +57,7 @@ def motion_to_child(
         out[o, 3 + a] = R[i, 0, a] * t0 + R[i, 1, a] * t1 + R[i, 2, a] * t2
 
 
-@no_alloc
+@no_alloc_inner
 def force_to_parent_add(
     R: np.ndarray, p: np.ndarray, i: int, f: np.ndarray, out: np.ndarray, j: int
 ) -> None:  # pragma: no cover - compiled
@@ -77,7 +77,7 @@ def force_to_parent_add(
     out[j, 5] += g2
 
 
-@no_alloc
+@no_alloc_inner
 def _sandwich(
     R: np.ndarray, i: int, M: np.ndarray, r0: int, c0: int
 ) -> tuple[float, float, float, float, float, float, float, float, float]:  # pragma: no cover
@@ -112,7 +112,7 @@ def _sandwich(
     )
 
 
-@no_alloc
+@no_alloc_inner
 def inertia_to_parent_add(
     R: np.ndarray, p: np.ndarray, i: int, Ia: np.ndarray, out: np.ndarray, j: int
 ) -> None:  # pragma: no cover - compiled

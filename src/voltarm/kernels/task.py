@@ -18,6 +18,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from voltarm.kernels.jit import inner
 from voltarm.kernels.rigid_body import frame_kinematics
 from voltarm.kernels.tree import Tree
 
@@ -64,7 +65,7 @@ class TaskLaw(NamedTuple):
     damping: float
 
 
-@njit(cache=True, error_model="numpy")
+@inner
 def _theta_axis(i0: int, val: float, R: np.ndarray) -> tuple[float, np.ndarray]:  # pragma: no cover
     """Pinocchio's ``internal::compute_theta_axis`` (the log near a half turn)."""
     i1 = (i0 + 1) % 3
@@ -129,7 +130,7 @@ def log3(R_in: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@inner
 def measure_task(
     k: int, x: np.ndarray, X_d: np.ndarray, V_d: np.ndarray, A_d: np.ndarray, tree: Tree,
     task: TaskKernel, v_prev: np.ndarray, first: bool, J: np.ndarray, e: np.ndarray,
@@ -203,7 +204,7 @@ def task_signals(
             X[j, a] = pf[a]
 
 
-@njit(cache=True, error_model="numpy")
+@inner
 def solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
     """``A^-1 B`` by Gaussian elimination with partial pivoting (small square A)."""
     n = A.shape[0]
@@ -240,7 +241,7 @@ def solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:  # pragma: no cover - com
     return X
 
 
-@njit(cache=True, error_model="numpy")
+@inner
 def gram(A: np.ndarray, rows: bool, damping2: float) -> np.ndarray:  # pragma: no cover
     """``A A^T + damping2 I`` (rows) or ``A^T A + damping2 I``, with plain loops."""
     m, n = A.shape
@@ -261,7 +262,7 @@ def gram(A: np.ndarray, rows: bool, damping2: float) -> np.ndarray:  # pragma: n
     return G
 
 
-@njit(cache=True, error_model="numpy")
+@inner
 def transpose_apply(A: np.ndarray, B: np.ndarray) -> np.ndarray:  # pragma: no cover
     """``A^T B`` with plain loops."""
     m, n = A.shape
