@@ -144,3 +144,23 @@ def test_a_local_study_compiles_the_kernels_once_before_its_workers(
     voltarm.warmup.compile_before_workers(
         str(CONFIGS / "scara_sim1.yaml"), {"controller.kp": -1.0}, log=lines.append
     )
+
+
+@pytest.mark.parametrize("mine", [None, "2"])
+def test_the_command_line_runs_openblas_on_one_thread_unless_the_user_chose(
+    mine: str | None,
+) -> None:
+    # set before numpy is imported, so that numpy's and scipy's OpenBLAS start one thread
+    code = (
+        "import os, sys, voltarm.cli\n"
+        "assert 'numpy' not in sys.modules\n"
+        "try:\n"
+        "    voltarm.cli.main(['--help'])\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "print(os.environ.get('OPENBLAS_NUM_THREADS'))\n"
+    )
+    env = {k: v for k, v in _env().items() if k != "OPENBLAS_NUM_THREADS"}
+    if mine is not None:
+        env["OPENBLAS_NUM_THREADS"] = mine
+    assert _python(code, env).strip().splitlines()[-1] == (mine or "1")

@@ -48,9 +48,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Set for the command's process (and the workers it starts) unless the user set them: OpenBLAS
+#: (numpy's and scipy's) on one thread. voltarm's matrices are small; with a second thread,
+#: OpenBLAS wakes it for the larger products (the path's size, the check) and it then
+#: busy-waits: 0.5 s of CPU in a run of 1.3 s, taken from whatever else the machine runs.
+#: The results are the same to the bit.
+BLAS_THREADS = {"OPENBLAS_NUM_THREADS": "1"}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``voltarm`` console script."""
+    import os
+
     from voltarm.interrupts import install
+
+    for name, value in BLAS_THREADS.items():  # before numpy is imported
+        os.environ.setdefault(name, value)
 
     parser = build_parser()
     args = parser.parse_args(argv)
