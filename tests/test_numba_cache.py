@@ -138,6 +138,7 @@ LOAD_THEN_COMPILE = (
 )
 
 
+@pytest.mark.slow
 def test_a_cached_kernel_loads_without_numbas_compiler_registries(tmp_path: Path) -> None:
     # numba's own load refreshes its target context first, importing the implementation of
     # everything it can compile (numba.np.linalg and the rest, 0.2 s); loading machine code
