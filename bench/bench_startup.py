@@ -2,7 +2,8 @@
 without and with figures and playback, ``voltarm --help``, ``import voltarm.cli``, a sweep's
 workers, and the test suite.
 
-Every command runs in a fresh process, from a temporary folder, as a user would type it. The
+Every command runs in a fresh process, from a temporary folder, as a user would type it
+(``voltarm`` as ``python -m voltarm.cli``, the measured checkout's own entry point). The
 first run gets empty caches (numba's ``NUMBA_CACHE_DIR`` and voltarm's URDF cache point at new
 temporary folders; numba honours ``NUMBA_CACHE_DIR`` whatever voltarm's version, so a checkout
 from before the change is measured the same way). Medians of ``--repeat`` runs; the machine's
@@ -159,8 +160,10 @@ def phases(run: list[str], env: dict[str, str], cwd: Path, repeat: int) -> dict[
 
 
 def _voltarm() -> list[str]:
-    script = Path(sys.executable).parent / "voltarm"
-    return [str(script)] if script.is_file() else [sys.executable, "-m", "voltarm.cli"]
+    """``voltarm`` as ``python -m voltarm.cli``: what the console script runs, from the
+    measured checkout (an environment's ``voltarm`` script names the entry point of the
+    checkout it was installed from)."""
+    return [sys.executable, "-m", "voltarm.cli"]
 
 
 def _sweep_stats(folder: Path) -> dict[str, float]:

@@ -164,3 +164,25 @@ def test_the_command_line_runs_openblas_on_one_thread_unless_the_user_chose(
     if mine is not None:
         env["OPENBLAS_NUM_THREADS"] = mine
     assert _python(code, env).strip().splitlines()[-1] == (mine or "1")
+
+
+@pytest.mark.slow
+def test_the_console_script_ends_at_once_with_the_runs_status_and_all_its_output(
+    tmp_path: Path,
+) -> None:
+    # console() skips Python's teardown of the modules, not the output, the exit handlers or
+    # the status
+    def voltarm(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-m", "voltarm.cli", *args], capture_output=True,
+                              text=True, env=_env(), timeout=300)  # fmt: skip
+
+    run = ("run", str(CONFIGS / "scara_sim1.yaml"), "--out", str(tmp_path), "--quiet",
+           "--no-figures", "--no-playback")  # fmt: skip
+    done = voltarm(*run, "--set", "duration=0.05")
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert "status:     completed" in lines and lines[-1].startswith("run folder: ")
+    folder = Path(lines[-1].removeprefix("run folder: "))
+    assert {p.name for p in folder.iterdir()} >= {"results.npz", "summary.json", "config.yaml"}
+    refused = voltarm(*run, "--set", "controller.kp=-1")
+    assert refused.returncode == 2 and refused.stderr.startswith("voltarm: error: ")

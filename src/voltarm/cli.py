@@ -84,5 +84,32 @@ def main(argv: Sequence[str] | None = None) -> int:
         restore()
 
 
+def console() -> None:
+    """The ``voltarm`` console script (and ``python -m voltarm.cli``): :func:`main` in a
+    process of its own, which then ends at once.
+
+    The output is flushed and the exit handlers run (the live view's server is stopped there,
+    temporary folders removed, logs flushed); then, unless a thread is still working, the
+    process ends without Python's teardown of its modules, object by object (numba's compiled
+    code, Pinocchio, numpy, scipy): 0.2 s of a warm run of 1.5 s, which frees only memory the
+    ending process gives back anyway.
+    """
+    import atexit
+    import os
+    import threading
+
+    status = main()
+    others = [t for t in threading.enumerate() if t is not threading.main_thread()]
+    if any(not t.daemon for t in others):
+        sys.exit(status)  # Python joins them first
+    atexit._run_exitfuncs()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except OSError:  # a closed pipe: Python's own exit says so
+        sys.exit(status)
+    os._exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()
