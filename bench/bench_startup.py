@@ -14,7 +14,9 @@ load average is printed with them, since shared machines make single timings noi
     python bench/bench_startup.py --compare before.json after.json       # the table
 
 ``bench/results/startup_{before,after}.json`` are issue 14's measurements (before: the
-checkout at 3f89613; after: this branch), on a 2-core machine shared with other jobs.
+checkout at 3f89613; after: this branch), on a 2-core machine shared with other jobs;
+``bench/results/startup_issue19.json`` issue 19's (before: 7bf9de6, after: its start-up
+branch, measured in turn; ``--compare`` prints them).
     python bench/bench_startup.py --tests="-q -n auto"                   # also the test suite
 
 Each command's CPU time (user + system, of the command and its children) is kept beside its wall
