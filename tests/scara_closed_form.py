@@ -29,21 +29,37 @@ def jacobian(q: np.ndarray) -> np.ndarray:
     )
 
 
-def mass_matrix(q: np.ndarray) -> np.ndarray:
+def jacobian_rate_times(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """``Jdot(q, qd) qd``, the tool's acceleration at ``qdd = 0`` [m/s^2]."""
+    q1, q2, _ = q
+    w1, w12 = qd[0], qd[0] + qd[1]
+    return np.array(
+        [
+            -A1 * np.cos(q1) * w1**2 - A2 * np.cos(q1 + q2) * w12**2,
+            -A1 * np.sin(q1) * w1**2 - A2 * np.sin(q1 + q2) * w12**2,
+            0.0,
+        ]
+    )
+
+
+# m3: the quill's mass, and a point mass on the quill's axis (a payload at the tool) adds to it
+
+
+def mass_matrix(q: np.ndarray, m3: float = M3) -> np.ndarray:
     c2 = np.cos(q[1])
-    d11 = (M1 / 3 + M2 + M3) * A1**2 + (M2 + 2 * M3) * A1 * A2 * c2 + (M2 / 3 + M3) * A2**2
-    d12 = (M2 / 3 + M3) * A2**2 + (M2 / 2 + M3) * A1 * A2 * c2
-    d22 = (M2 / 3 + M3) * A2**2
-    return np.array([[d11, d12, 0.0], [d12, d22, 0.0], [0.0, 0.0, M3]])
+    d11 = (M1 / 3 + M2 + m3) * A1**2 + (M2 + 2 * m3) * A1 * A2 * c2 + (M2 / 3 + m3) * A2**2
+    d12 = (M2 / 3 + m3) * A2**2 + (M2 / 2 + m3) * A1 * A2 * c2
+    d22 = (M2 / 3 + m3) * A2**2
+    return np.array([[d11, d12, 0.0], [d12, d22, 0.0], [0.0, 0.0, m3]])
 
 
-def coriolis(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    h = (M2 / 2 + M3) * A1 * A2 * np.sin(q[1])
+def coriolis(q: np.ndarray, qd: np.ndarray, m3: float = M3) -> np.ndarray:
+    h = (M2 / 2 + m3) * A1 * A2 * np.sin(q[1])
     return np.array([-h * (2 * qd[0] * qd[1] + qd[1] ** 2), h * qd[0] ** 2, 0.0])
 
 
-def gravity(q: np.ndarray) -> np.ndarray:
-    return np.array([0.0, 0.0, -M3 * GRAV])
+def gravity(q: np.ndarray, m3: float = M3) -> np.ndarray:
+    return np.array([0.0, 0.0, -m3 * GRAV])
 
 
 def random_state(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

@@ -45,7 +45,11 @@ def test_voltage_is_held_over_each_sampling_period() -> None:
         arm, exp.controller, exp.trajectory, exp.disturbances,
         duration=0.05, sampling_period=1e-3, substeps=4, x0=exp.x0,
     )  # fmt: skip
-    inputs = np.array(arm.inputs).reshape(50, 16, 3)  # 4 RK4 steps x 4 stages per tick
+    # 4 RK4 steps x 4 stages per tick; then, after the segment, the record's psi evaluates
+    # the plant's derivative once per tick, at the tick's state and voltage (voltarm.sim.lumped)
+    assert len(arm.inputs) == 50 * 16 + 50
+    np.testing.assert_array_equal(np.array(arm.inputs[50 * 16 :]), res["v"] - res["phi"])
+    inputs = np.array(arm.inputs[: 50 * 16]).reshape(50, 16, 3)
     for k in range(50):
         assert np.all(inputs[k] == inputs[k, 0]), f"input varies within period {k}"
         np.testing.assert_array_equal(inputs[k, 0], res["v"][k] - res["phi"][k])

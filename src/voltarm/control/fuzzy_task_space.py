@@ -51,6 +51,8 @@ from voltarm.control.fuzzy import (
 from voltarm.errors import ConfigError
 from voltarm.kernels.dispatch import register_tick
 from voltarm.kernels.jit import inner
+from voltarm.kernels.lumped import LumpedLaw
+from voltarm.kernels.models import kernel_tree
 from voltarm.kernels.task import TaskLaw, damped_apply, inverse_apply
 from voltarm.kernels.tree import Tree
 from voltarm.robot import Robot, Task
@@ -428,6 +430,16 @@ class FuzzyTaskSpaceController(TaskController):
         )
         state = FuzzyTaskSpaceState(self._task_state, np.ones(1), est.ybar, np.zeros(n))
         return prm, state
+
+    def lumped_law(self) -> LumpedLaw | None:
+        """The known terms of the law's voltage, ``Sigma Jh^+ A`` and the null-space posture,
+        for the record's lumped uncertainty ``psi`` (:mod:`voltarm.sim.lumped`), or None for
+        joints the kernels do not know."""
+        tree = self._tree if self._tree is not None else kernel_tree(self.robot)
+        if tree is None:
+            return None
+        prm, st = self._kernel_params, self._kernel_state
+        return LumpedLaw(tree, prm.law, prm.vscale, prm.k_null, prm.d_null, st.q_null)
 
     def _record_shapes(self) -> dict[str, tuple[int, ...]]:
         n, m = self.n, self.m

@@ -31,6 +31,7 @@ from voltarm.errors import RunInterruptedError, SimulationError
 from voltarm.kernels import loop as compiled_loop
 from voltarm.plants import CompiledPlant, Plant
 from voltarm.sim.controller import Controller
+from voltarm.sim.lumped import lumped_truth
 from voltarm.sim.recorder import Recorder
 from voltarm.sim.result import SimResult
 from voltarm.sim.ticks import (
@@ -138,7 +139,8 @@ def _driver(
     cursor: Cursor, compiled: bool,
 ) -> PythonTicks | CompiledTicks:  # fmt: skip
     """The compiled loop when the plant and the controller offer it, else the Python loop (and,
-    behind a sensor, the record's true task signals beside the controller's)."""
+    behind a sensor, the record's true task signals beside the controller's; for a controller
+    with an estimator of the lumped uncertainty, that uncertainty, ``psi``)."""
     measure = None if sensor is None or sensor.ideal else sensor.measure
     kernel = None
     if compiled and isinstance(plant, CompiledPlant):
@@ -150,6 +152,9 @@ def _driver(
         and all(k in controller.telemetry for k in MEASURED)
     ):
         rec.measure_truth(task, T)
+    lumped = lumped_truth(plant, controller)
+    if lumped is not None:
+        rec.measure_lumped(lumped)
     if kernel is not None:
         assert isinstance(plant, CompiledPlant)
         state_log = (rec.logs["q"], rec.logs["qd"], rec.logs["I"], rec.logs["v"])

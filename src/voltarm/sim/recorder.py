@@ -7,7 +7,9 @@ per-tick arrays that hold one segment; after the segment, :meth:`Recorder.keep` 
 :class:`~voltarm.sim.result.SimResult`. Memory is the record's plus one segment's, whatever the
 duration. With a sensor between plant and controller (:meth:`Recorder.measure_truth`), the
 controller's view of ``X, e, ed, edd`` is kept as ``*_measured`` and the record's own are the
-plant's (:mod:`voltarm.sim.truth`).
+plant's (:mod:`voltarm.sim.truth`). For a controller with an estimator of the lumped
+uncertainty (:meth:`Recorder.measure_lumped`), the record has that uncertainty, ``psi``, from
+the plant's true state (:mod:`voltarm.sim.lumped`).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from voltarm.sim.lumped import PSI, LumpedTruth
 from voltarm.sim.result import SimResult
 from voltarm.sim.truth import MEASURED, TaskTruth
 
@@ -28,10 +31,10 @@ PLANT_SIGNALS = ("q", "qd", "I", "v_cmd", "v")
 PATH_SIGNALS = ("X_d", "V_d", "A_d", "phi")
 
 
-def record_row_bytes(n: int, telemetry: dict[str, FloatArray]) -> int:
-    """Bytes of one recorded row: t, X_d, V_d, A_d, phi, q, qd, I, v_cmd, v and the
-    controller's telemetry."""
-    floats = 1 + 9 + 6 * n + sum(int(np.size(a)) for a in telemetry.values())
+def record_row_bytes(n: int, telemetry: dict[str, FloatArray], lumped: bool = False) -> int:
+    """Bytes of one recorded row: t, X_d, V_d, A_d, phi, q, qd, I, v_cmd, v, the
+    controller's telemetry and (``lumped``) ``psi``."""
+    floats = 1 + 9 + 6 * n + n * lumped + sum(int(np.size(a)) for a in telemetry.values())
     return 8 * floats
 
 
@@ -68,6 +71,7 @@ class Recorder:
         }  # fmt: skip
         self.segment: dict[str, FloatArray] = {**self.logs, **self.tel_logs}
         self.truth: TaskTruth | None = None
+        self.lumped: LumpedTruth | None = None
 
     @property
     def telemetry_pairs(self) -> list[tuple[FloatArray, FloatArray]]:
@@ -83,6 +87,12 @@ class Recorder:
             self.segment[f"{name}_measured"] = self.segment.pop(name)
             self.segment[name] = np.empty_like(self.tel_logs[name])
             self.kept[name] = np.empty_like(self.kept[f"{name}_measured"])
+
+    def measure_lumped(self, lumped: LumpedTruth) -> None:
+        """Record ``psi``, the lumped uncertainty of the plant's true state, beside the
+        controller's telemetry (:mod:`voltarm.sim.lumped`)."""
+        self.lumped = lumped
+        self.kept[PSI] = np.empty((self.kept["q"].shape[0], lumped.n))
 
     def start_segment(self, path: dict[str, FloatArray]) -> None:
         """The segment's :data:`PATH_SIGNALS`, one row per tick."""
@@ -101,6 +111,11 @@ class Recorder:
         dest = (k0 + rows) // r
         for name, arr in seg.items():
             self.kept[name][dest] = arr[rows]
+        if self.lumped is not None:  # of the rows kept only: psi at a tick needs that tick
+            logs = self.logs
+            self.kept[PSI][dest] = self.lumped.fill(logs["q"][rows], logs["qd"][rows],
+                                                    logs["I"][rows], logs["v"][rows],
+                                                    seg["phi"][rows])  # fmt: skip
 
     def kept_rows(self, k0: int, k1: int) -> tuple[int, dict[str, FloatArray]]:
         """The first row of the record kept from ticks ``k0 .. k1 - 1`` and those rows of every

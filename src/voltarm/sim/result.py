@@ -42,6 +42,7 @@ SIGNAL_UNITS: dict[str, str] = {
     "phi": "V",
     "s": "-",
     "f": "V",
+    "psi": "V",  # the lumped uncertainty f estimates, of the plant's true state
     "ybar": "V",
 }
 
