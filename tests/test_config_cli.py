@@ -122,12 +122,10 @@ def test_run_writes_a_new_folder_each_time(tmp_path: Path) -> None:
     run = next(p for p in folders if (p / "figures").is_dir())
     names = {p.name for p in (run / "figures").iterdir()}
     assert names == {
-        "voltages.png",
-        "path_xy.png",
-        "z.png",
-        "consequents.png",
-        "tracking_error.png",
-    }
+        f"{name}.png"
+        for name in ("voltages", "currents", "joints", "path_xy", "z", "tracking_error",
+                     "task_error", "consequents", "estimator")
+    }  # fmt: skip
     summary = json.loads((run / "summary.json").read_text())
     for key in (
         "tracking_rms_m", "tracking_rms_last_half_m", "tracking_max_last_half_m",

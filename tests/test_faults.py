@@ -244,12 +244,12 @@ def test_kill_9_while_products_are_written_leaves_them_pending(tmp_path: Path) -
         assert state in ("pending", "written")
         assert (folder / name).exists() == (state == "written"), (name, state)
     if (folder / "figures").exists():
-        assert len(list((folder / "figures").iterdir())) == 5
+        assert len(list((folder / "figures").iterdir())) == 9
     assert main(["figures", str(folder)]) == 0
     assert main(["export", str(folder), "--html", str(folder / "playback.html")]) == 0
     states = load_run(folder)[1]["products"]
     assert states == {"figures": "written", "playback.html": "written"}
-    assert len(list((folder / "figures").iterdir())) == 5
+    assert len(list((folder / "figures").iterdir())) == 9
     assert not [p for p in folder.iterdir() if p.name.startswith(".")]
 
 
@@ -263,7 +263,7 @@ def test_figures_command_writes_the_figures_of_a_run_without(
     (folder,) = _folders(out)
     assert not (folder / "figures").exists() and "products" not in load_run(folder)[1]
     assert main(["figures", str(folder)]) == 0
-    assert "wrote 5 figures" in capsys.readouterr().out
+    assert "wrote 9 figures (png)" in capsys.readouterr().out
     assert load_run(folder)[1]["products"] == {"figures": "written"}
     before = {p.name: p.stat().st_size for p in (folder / "figures").iterdir()}
     assert main(["figures", str(folder)]) == 0  # again: replaced whole

@@ -179,6 +179,8 @@ def test_compare_writes_the_table_and_overlays(tmp_path: Path) -> None:
     rows = (folder / "table.csv").read_text().splitlines()
     assert rows[0].startswith("scenario,variant,tracking_rms_m") and len(rows) == 4
     assert rows[-1] == "# 2 completed, 0 diverged, 0 failed"
+    tex = (folder / "table.tex").read_text()  # the same rows for a paper (tests/test_figures)
+    assert "s1 & paper &" in tex and "s1 & pd &" in tex and "\\bottomrule" in tex
     assert (folder / "figures" / "error_s1.png").is_file()
     assert (folder / "figures" / "voltage_s1.png").is_file()
 

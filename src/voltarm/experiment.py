@@ -309,7 +309,8 @@ class Experiment:
             ConfigError: If the record kept would exceed :data:`RECORD_MAX_BYTES`.
         """
         every = self.loaded.config.outputs.record_every
-        full = self.ticks * record_row_bytes(self.robot.nv, self.controller.telemetry)
+        lumped = callable(getattr(self.controller, "lumped_law", None))  # psi recorded too
+        full = self.ticks * record_row_bytes(self.robot.nv, self.controller.telemetry, lumped)
         r = max(1, -(-full // RECORD_BUDGET_BYTES)) if every == "auto" else int(every)
         kept = -(-self.ticks // r) * (full // max(1, self.ticks))
         if kept > RECORD_MAX_BYTES:
@@ -343,6 +344,7 @@ class Experiment:
             "locked_joints": self.robot.locked_joints,
             "seed": cfg.seed,
             "task": {"type": self.task.kind, "axes": self.task.axes, "labels": self.task.labels},
+            "joint_units": ["m" if j.kind == "prismatic" else "rad" for j in self.robot.joints],
             "monitor": {
                 key: getattr(cfg.monitor, key)
                 for key in (

@@ -266,9 +266,10 @@ def _write_products(exp: Any, done: _Run) -> None:
     if FIGURES in done.products:
 
         def figures(path: Path) -> None:
-            from voltarm.analysis.plots import write_figures  # matplotlib: 0.4 s to import
+            from voltarm.analysis.figures import write_figures  # matplotlib: 0.4 s to import
+            from voltarm.commands.figures import style_of
 
-            write_figures(result, path)
+            write_figures(result, path, style_of(exp.loaded.config.outputs))
 
         products[FIGURES] = figures
     if PLAYBACK in done.products:

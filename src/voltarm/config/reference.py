@@ -117,6 +117,11 @@ NOTES: dict[str, str] = {
     "monitor.stability_check": "What `voltarm run` does with a loop predicted unstable.",
     "outputs.dir": "Directory of the runs, relative to the config file.",
     "outputs.figures": "Write the figures.",
+    "outputs.figure_format": "File format of the figures: `png`, `pdf` or `svg`, or a list of "
+    "them (each figure once per format).",
+    "outputs.figure_titles": "`plain`: what each figure shows; `run`: and the run's name; "
+    "`none`: no titles.",
+    "outputs.error_axis": "Vertical axis of the error figures (in mm): `linear` or `log`.",
     "outputs.playback": "Write the 3-D playback (HTML).",
     "controller.membership.center": "`c`: N at `-c`, P at `+c`, in the input's unit.",
     "controller.membership.width": "`sigma`, the Gaussian width, in the input's unit.",

@@ -282,17 +282,44 @@ class MonitorSection(Section):
     stability_check: Literal["warn", "strict", "off"] = "warn"
 
 
+FigureFormat = Literal["png", "pdf", "svg"]
+
+
 class OutputsSection(Section):
     """What a run writes. ``dir`` is relative to the config file (default: ``runs`` in the
-    current directory)."""
+    current directory).
+
+    The figures are written in ``figure_format`` (one, or a list: each figure once per format;
+    PDF and SVG are vector figures for a paper). ``figure_titles``: ``plain`` titles say what
+    a figure shows, ``run`` adds the run's name, ``none`` leaves them out (a paper's caption
+    says it). Errors are drawn in millimetres, on a linear axis unless ``error_axis: log``.
+    ``voltarm figures RUN_DIR`` redraws them from a run folder, with these keys of its
+    ``config.yaml`` unless its options say otherwise.
+    """
 
     dir: ConfigPath | None = None
     figures: bool = True
+    figure_format: FigureFormat | Annotated[list[FigureFormat], Field(min_length=1)] = "png"
+    figure_titles: Literal["plain", "run", "none"] = "plain"
+    error_axis: Literal["linear", "log"] = "linear"
     playback: bool = True
     playback_fps: PositiveFloat = 30.0  # [frames/s]
     #: Keep every this many-th tick in results.npz; ``auto``: every tick while the record stays
     #: under 128 MB, else the smallest step that keeps it there (a warning says so).
     record_every: PositiveInt | Literal["auto"] = "auto"
+
+    @model_validator(mode="after")
+    def _formats_once(self) -> OutputsSection:
+        if isinstance(self.figure_format, list) and len(set(self.figure_format)) != len(
+            self.figure_format
+        ):
+            raise ValueError(f"figure_format: a format listed twice in {self.figure_format}")
+        return self
+
+    def figure_formats(self) -> tuple[str, ...]:
+        """``figure_format`` as a tuple of formats."""
+        fmt = self.figure_format
+        return (fmt,) if isinstance(fmt, str) else tuple(fmt)
 
 
 # The ranges of the uncertainty's keys are voltarm.uncertainty's types (stated once there, where

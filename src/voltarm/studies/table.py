@@ -1,5 +1,6 @@
 """The rows of a study: the metrics its tables show, how many runs completed, diverged and
-failed, and the tables themselves (``table.md``, ``table.csv``)."""
+failed, and the tables themselves (``table.md``, ``table.csv``, and ``table.tex`` for a paper:
+LaTeX with booktabs' rules, errors in mm)."""
 
 from __future__ import annotations
 
@@ -99,6 +100,60 @@ def markdown_table(rows: list[dict[str, Any]], keys: Sequence[str]) -> str:
     return "\n".join(lines) + "\n\n" + format_counts(rows) + "\n" + note
 
 
+#: The LaTeX table's header and unit of each metric of :data:`TABLE_METRICS`, and the factor
+#: from the metric's unit to the table's.
+LATEX_METRICS: dict[str, tuple[str, str, float]] = {
+    "tracking_rms_m": ("RMS error", "mm", 1e3),
+    "tracking_rms_last_half_m": ("RMS error, 2nd half", "mm", 1e3),
+    "tracking_max_last_half_m": ("max error, 2nd half", "mm", 1e3),
+    "voltage_max_abs_v": ("max $|v|$", "V", 1.0),
+    "saturation_fraction": ("saturated", r"\%", 100.0),
+    "energy_j": ("energy", "J", 1.0),
+}
+_LATEX_SPECIAL = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
+                  "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}",
+                  "^": r"\textasciicircum{}"}  # fmt: skip
+
+
+def latex_escape(text: str) -> str:
+    """``text`` with LaTeX's special characters escaped (``task_pd`` -> ``task\\_pd``)."""
+    return "".join(_LATEX_SPECIAL.get(c, c) for c in text)
+
+
+def _latex_number(value: float) -> str:
+    text = f"{value:.4g}"
+    if "e" not in text:
+        return text
+    mantissa, exponent = text.split("e")
+    return f"${mantissa}\\times 10^{{{int(exponent)}}}$"
+
+
+def latex_table(rows: list[dict[str, Any]], keys: Sequence[str]) -> str:
+    """The rows as a LaTeX ``tabular`` with booktabs' rules (``\\usepackage{booktabs}``): the
+    ``keys``, the metrics of :data:`LATEX_METRICS` in the table's units, how much of the run
+    was simulated and the status, one row per run; as in :func:`markdown_table`, a run that did
+    not complete has its status in bold and its metrics in parentheses. The counts follow as
+    a comment."""
+    metrics = [f"{name} [{unit}]" for name, unit, _ in LATEX_METRICS.values()]
+    heads = [latex_escape(k) for k in keys] + metrics + ["ran", "status"]
+    spec = "l" * len(keys) + "r" * (len(LATEX_METRICS) + 1) + "l"
+    lines = [f"\\begin{{tabular}}{{{spec}}}", "\\toprule", " & ".join(heads) + r" \\",
+             "\\midrule"]  # fmt: skip
+    for row in rows:
+        status = str(row.get("status", "failed"))
+        cells = [latex_escape(str(row.get(k, ""))) for k in keys]
+        for metric, (_, _, factor) in LATEX_METRICS.items():
+            v = row.get(metric)
+            text = _latex_number(v * factor) if isinstance(v, int | float) else ""
+            cells.append(text if status == "completed" or not text else f"({text})")
+        cells.append(latex_escape(_ran(row)))
+        cells.append(latex_escape(status) if status == "completed" else
+                     f"\\textbf{{{latex_escape(status)}}}")  # fmt: skip
+        lines.append(" & ".join(cells) + r" \\")
+    lines += ["\\bottomrule", "\\end{tabular}", f"% {format_counts(rows)}"]
+    return "\n".join(lines) + "\n"
+
+
 def write_csv(
     path: Path, rows: Sequence[Mapping[str, Any]], columns: Sequence[str], footer: str = ""
 ) -> None:
@@ -112,10 +167,11 @@ def write_csv(
 
 
 def write_tables(folder: Path, rows: list[dict[str, Any]], keys: Sequence[str]) -> None:
-    """``table.md`` (:func:`markdown_table`) and ``table.csv`` (every metric of
-    :data:`METRIC_KEYS`, the status, its reason and the error; the counts in a last comment
-    line) of a comparison or a sweep."""
+    """``table.md`` (:func:`markdown_table`), ``table.tex`` (:func:`latex_table`) and
+    ``table.csv`` (every metric of :data:`METRIC_KEYS`, the status, its reason and the error;
+    the counts in a last comment line) of a comparison or a sweep."""
     (folder / "table.md").write_text(markdown_table(rows, keys))
+    (folder / "table.tex").write_text(latex_table(rows, keys))
     c = status_counts(rows)
     counts = f"# {c['completed']} completed, {c['diverged']} diverged, {c['failed']} failed\n"
     columns = [*keys, *METRIC_KEYS, "status", "reason", "error"]
