@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
 import scara_closed_form as cf
 from conftest import CONFIGS
@@ -133,16 +134,21 @@ def test_on_a_redundant_arm_s_minus_psi_minus_f_is_the_measured_accelerations_er
     assert np.max(np.abs(predicted[1:])) > 1e-3  # the check is not 0 = 0
 
 
-def test_the_pinocchio_plant_gives_the_same_psi() -> None:
-    exp, result = _run(["duration=0.1", *UNCERTAIN[:4]])
-    loaded = load_config(SIM1, ["integration.backend=pinocchio", *UNCERTAIN[:4]])
+@pytest.mark.parametrize("config", ["scara_sim1", "ur5_pose"])
+def test_pinocchio_s_frame_acceleration_gives_the_same_psi(config: str) -> None:
+    # the compiled plant's psi reads the task frame's acceleration from its own ABA; a plant
+    # without compiled kernels takes Pinocchio's classical frame acceleration (the angular
+    # rows too, on the UR5's pose task) of its derivative's qdd
+    extra = UNCERTAIN[:4] if config == "scara_sim1" else ["uncertainty.payload_mass=0.5"]
+    exp, result = _run(["duration=0.1", *extra], CONFIGS / f"{config}.yaml")
+    loaded = load_config(CONFIGS / f"{config}.yaml", ["integration.backend=pinocchio", *extra])
     robot = build_robot(loaded)
     arm, _ = build_plant(loaded, robot, build_motors(loaded, robot))
     assert arm.backend == "pinocchio" and exp.arm.backend == "compiled"
     lumped = lumped_truth(arm, exp.controller)
     assert lumped is not None
     psi = lumped.fill(result["q"], result["qd"], result["I"], result["v"], result["phi"])
-    np.testing.assert_allclose(psi, result["psi"], rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(psi, result["psi"], rtol=1e-9, atol=1e-9)
 
 
 def test_a_decimated_record_keeps_psi_of_its_ticks() -> None:

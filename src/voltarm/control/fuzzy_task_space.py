@@ -438,8 +438,9 @@ class FuzzyTaskSpaceController(TaskController):
         tree = self._tree if self._tree is not None else kernel_tree(self.robot)
         if tree is None:
             return None
-        prm, st = self._kernel_params, self._kernel_state
-        return LumpedLaw(tree, prm.law, prm.vscale, prm.k_null, prm.d_null, st.q_null)
+        prm, law = self._kernel_params, self._kernel_params.law
+        return LumpedLaw(tree, law.task, law.scale, law.exact, law.damping, prm.vscale,
+                         prm.k_null, prm.d_null, self._kernel_state.q_null)  # fmt: skip
 
     def _record_shapes(self) -> dict[str, tuple[int, ...]]:
         n, m = self.n, self.m

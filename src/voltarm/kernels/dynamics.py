@@ -1,7 +1,6 @@
 """Inverse dynamics for the compiled laws (numba): the recursive Newton-Euler algorithm
 ``tau = (D(q) + diag(armature)) qdd + C(q, qd) qd + G(q)`` and the task point's bias
-acceleration ``Jdot(q, qd) qd`` (the classical acceleration at qdd = 0, world frame) and its
-acceleration with any qdd (:func:`point_acceleration`), on the
+acceleration ``Jdot(q, qd) qd`` (the classical acceleration at qdd = 0, world frame), on the
 kernels' rigid-body model (:class:`voltarm.kernels.tree.Tree`, spatial vectors
 ``[angular, linear]`` in the joint frames, as the articulated-body algorithm there)."""
 
@@ -91,19 +90,16 @@ def rnea(
 
 
 @njit(cache=True, error_model="numpy")
-def point_acceleration(
-    q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, frame_joint: int, frame_pos: np.ndarray,
-    tree: Tree,
-) -> np.ndarray:  # fmt: skip  # pragma: no cover - compiled
-    """``J(q) qdd + Jdot(q, qd) qd`` of a frame at ``frame_pos`` on ``frame_joint``, (6,),
-    world frame, without gravity: the classical acceleration of the point [m/s^2] (the time
-    derivative of its world velocity), then the angular acceleration of the body [rad/s^2]
-    (the rows of Pinocchio's ``LOCAL_WORLD_ALIGNED`` frame Jacobian)."""
-    out = np.zeros(6)
+def bias_acceleration(
+    q: np.ndarray, qd: np.ndarray, frame_joint: int, frame_pos: np.ndarray, tree: Tree
+) -> np.ndarray:  # pragma: no cover - compiled
+    """``Jdot(q, qd) qd`` of a frame at ``frame_pos`` on ``frame_joint`` [m/s^2], (3,), world
+    frame: the classical acceleration of the point at qdd = 0, without gravity."""
+    out = np.zeros(3)
     if frame_joint < 0:
         return out
     n = q.shape[0]
-    R, _, v, a = _forward(q, qd, qdd, False, tree)
+    R, _, v, a = _forward(q, qd, np.zeros(n), False, tree)
     f = frame_joint
     x0, x1, x2 = frame_pos[0], frame_pos[1], frame_pos[2]
     w0, w1, w2 = v[f, 0], v[f, 1], v[f, 2]
@@ -131,15 +127,4 @@ def point_acceleration(
         Rw = Rn
     for r in range(3):
         out[r] = Rw[r, 0] * al0 + Rw[r, 1] * al1 + Rw[r, 2] * al2
-        out[3 + r] = Rw[r, 0] * b0 + Rw[r, 1] * b1 + Rw[r, 2] * b2
     return out
-
-
-@njit(cache=True, error_model="numpy")
-def bias_acceleration(
-    q: np.ndarray, qd: np.ndarray, frame_joint: int, frame_pos: np.ndarray, tree: Tree
-) -> np.ndarray:  # pragma: no cover - compiled
-    """``Jdot(q, qd) qd`` of a frame at ``frame_pos`` on ``frame_joint`` [m/s^2], (3,), world
-    frame: the classical acceleration of the point at qdd = 0, without gravity
-    (:func:`point_acceleration`'s linear rows)."""
-    return point_acceleration(q, qd, np.zeros(q.shape[0]), frame_joint, frame_pos, tree)[:3].copy()
