@@ -10,6 +10,7 @@ import io
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -61,8 +62,8 @@ def test_each_format_is_a_valid_file_of_its_kind(sim1: SimResult, tmp_path: Path
         FigureStyle(formats=("jpg",))
 
 
-def _axes(fig: object) -> list:  # type: ignore[type-arg]
-    return list(fig.axes)  # type: ignore[attr-defined]
+def _axes(fig: Any) -> list[Any]:
+    return list(fig.axes)
 
 
 def test_the_error_axes_are_in_mm_and_linear_by_default(sim1: SimResult) -> None:
@@ -164,7 +165,7 @@ def test_the_figure_keys_are_checked() -> None:
 
 # --- the tables of a study -------------------------------------------------------------------
 
-ROWS = [
+ROWS: list[dict[str, Any]] = [
     {"scenario": "sim_1", "variant": "fuzzy_task_space", "tracking_rms_m": 2.5e-4,
      "tracking_rms_last_half_m": 1.62e-4, "tracking_max_last_half_m": 1.97e-4,
      "voltage_max_abs_v": 26.4, "saturation_fraction": 0.0, "energy_j": 12.5, "steps": 12000,
@@ -214,7 +215,7 @@ def test_the_csv_and_the_markdown_hold_the_same_rows(tmp_path: Path) -> None:
     assert len(parsed) == len(md) == len(ROWS)
     for row, cells, source in zip(parsed, md, ROWS, strict=True):
         assert [row[k] for k in KEYS] == cells[: len(KEYS)]
-        assert row["status"] == source["status"] and source["status"] in cells[-2]
+        assert row["status"] == source["status"] and str(source["status"]) in cells[-2]
         for j, metric in enumerate(("tracking_rms_m", "tracking_rms_last_half_m")):
             shown = float(cells[len(KEYS) + j].strip("()"))
             assert float(row[metric]) == pytest.approx(shown, rel=1e-3)
