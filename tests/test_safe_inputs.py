@@ -66,6 +66,10 @@ def test_yaml_within_the_limits_reads_as_pyyaml_does() -> None:
         ("{1: a, 0x1: b}", "duplicate key 1"),
         ("a: &a [1, *a]", "contains it"),
         ("a: [1, 2", "not valid YAML"),
+        # characters the reader refuses as the loader is made (found by the fuzzer: a raw
+        # yaml.ReaderError before), named with their place
+        ("name: sim1\x00\n", "unacceptable character #x0000: special characters are not allowed"),
+        ("a: 1\nb: \x07\n", "#x0007: special characters are not allowed at character 9"),
     ],
 )
 def test_yaml_beyond_the_limits_is_refused_in_one_line(text: str, needle: str) -> None:

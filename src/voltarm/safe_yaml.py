@@ -164,6 +164,8 @@ class LimitedLoader(yaml.SafeLoader):
 def _where(exc: yaml.YAMLError) -> str:
     mark = getattr(exc, "mark", None) or getattr(exc, "problem_mark", None)
     if mark is None:
+        if isinstance(exc, yaml.reader.ReaderError):  # a character the reader refuses
+            return f" at character {exc.position + 1}"
         return ""
     return f" at line {mark.line + 1}, column {mark.column + 1}"
 
@@ -197,7 +199,10 @@ def load_yaml(
         raise error(
             f"{source}: {len(text)} characters, more than the {MAX_BYTES} voltarm reads as YAML"
         )
-    loader = LimitedLoader(text)
+    try:  # the reader refuses unprintable characters (a NUL, say) as the loader is made
+        loader = LimitedLoader(text)
+    except yaml.YAMLError as exc:
+        raise error(f"{source}: not valid YAML: {yaml_reason(exc)}") from None
     try:
         return loader.get_single_data()
     except _Refused as exc:
