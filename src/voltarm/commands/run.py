@@ -157,16 +157,16 @@ class _ProgressBar:
     compiled), so that its rate and remaining time are the simulation's."""
 
     def __init__(self, name: str, quiet: bool) -> None:
-        from tqdm import tqdm
-
-        self._tqdm, self._name, self._quiet = tqdm, name, quiet
+        self._name, self._quiet = name, quiet
         self._bar: Any = None
 
     def __call__(self, done: int, total: int) -> None:
         if self._bar is None:
-            self._bar = self._tqdm(total=total, initial=done, unit="tick", desc=self._name,
-                                   leave=False, file=sys.stderr, disable=self._quiet,
-                                   mininterval=0.5)  # fmt: skip
+            from voltarm.progress import progress_bar  # a bar on a terminal, lines in a log
+
+            self._bar = progress_bar(total=total, initial=done, unit="tick", desc=self._name,
+                                     leave=False, file=sys.stderr, disable=self._quiet,
+                                     mininterval=0.5)  # fmt: skip
         self._bar.update(done - self._bar.n)
 
     def close(self) -> None:

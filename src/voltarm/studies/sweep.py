@@ -168,9 +168,11 @@ def _run_missing(
     """Run the points of ``todo`` on Dask, writing each point's record as it finishes."""
     from tqdm import tqdm
 
+    from voltarm.progress import progress_bar
+
     first = next(todo)
     with on_cluster(config, {**common, **first}, scheduler, workers, log=tqdm.write) as client:
-        bar = tqdm(unit="run", **bar_options)
+        bar = progress_bar(unit="run", **bar_options)
         jobs = ((p, {"": {**common, **p}}) for p in itertools.chain([first], todo))
         window = WINDOW_PER_WORKER * worker_threads(client)
         for point, runs in run_jobs(client, config, jobs, window):

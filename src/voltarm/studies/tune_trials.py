@@ -48,13 +48,16 @@ def run_trials(
     run at once, up to one trial per worker in flight)."""
     from tqdm import tqdm
 
+    from voltarm.progress import progress_bar
+
     done = finished(study)
     if done >= trials:
         return
     first = dict(next(iter(scenarios.values()), {}))
     with on_cluster(config, first, scheduler, workers, log=tqdm.write) as client:
         parallel = workers or worker_threads(client)
-        bar = tqdm(total=trials, initial=done, unit="trial", desc="tune", disable=not progress)
+        bar = progress_bar(total=trials, initial=done, unit="trial", desc="tune",
+                           disable=not progress)  # fmt: skip
         remaining = trials - done
         while remaining > 0:
             asked = list(_ask(study, specs, scenarios, min(batch, remaining)))
