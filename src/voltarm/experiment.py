@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -265,6 +266,17 @@ class Experiment:
         if self.step is not None and self.step.auto:
             cfg["integration"]["substeps"] = self.step.substeps
         return dict(cfg)
+
+    def robot_files(self) -> tuple[Path | None, dict[str, Any], tuple[Path, ...]]:
+        """What a run folder's ``robot/`` keeps: the URDF when it is the user's (not an arm of
+        example-robot-data), the motor table as a ``motors.yaml`` mapping, the mesh folders;
+        the ``robot`` argument of :func:`voltarm.runs.write_run`."""
+        from voltarm.actuators.dc_motor import PARAMETERS
+
+        urdf = None if self.loaded.config.robot.name is not None else Path(self.robot.urdf_path)
+        table = {p: np.asarray(getattr(self.motors, p)).tolist() for p in PARAMETERS}
+        table["joints"] = list(self.motors.joint_names)
+        return urdf, table, tuple(Path(d) for d in self.robot.package_dirs)
 
     @staticmethod
     def _initial_configuration(

@@ -212,10 +212,10 @@ def _simulate(exp: Any, args: argparse.Namespace, parent: Path, extras: dict[str
         )
     progress = _ProgressBar(loaded.name, args.quiet)
     live = _live_view(exp, args) if args.live else None
-    robot_files = (_user_urdf(exp), _motor_table(exp.motors), tuple(exp.robot.package_dirs))
     error: SimulationError | None = None
-    with guarded() as guard, RunRecord(parent, loaded.name, exp.resolved_config(), robot_files,
-                                       extras, wanted) as record:  # fmt: skip
+    config, robot_files = exp.resolved_config(), exp.robot_files()
+    with guarded() as guard, RunRecord(parent, loaded.name, config, robot_files, extras,
+                                       wanted) as record:  # fmt: skip
         stream = record.stream(on_last=guard.hold)
         try:
             result = exp.run(
@@ -238,22 +238,6 @@ def _simulate(exp: Any, args: argparse.Namespace, parent: Path, extras: dict[str
             record.products.remove(PLAYBACK)
         folder = record.finish(result, metrics, error is not None)
     return _Run(result, metrics, folder, record.products, error, stream.failed)
-
-
-def _motor_table(motors: Any) -> dict[str, Any]:
-    """A motor bank as the mapping of a ``motors.yaml``."""
-    import numpy as np
-
-    from voltarm.actuators.dc_motor import PARAMETERS
-
-    return {p: np.asarray(getattr(motors, p)).tolist() for p in PARAMETERS} | {
-        "joints": list(motors.joint_names)
-    }
-
-
-def _user_urdf(exp: Any) -> Path | None:
-    """The experiment's URDF when it is the user's (not an arm of example-robot-data)."""
-    return None if exp.loaded.config.robot.name is not None else Path(exp.robot.urdf_path)
 
 
 def _write_products(exp: Any, done: _Run) -> None:
