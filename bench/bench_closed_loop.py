@@ -255,7 +255,7 @@ def shipped_cases() -> list[tuple[str, str, dict[str, Any]]]:
     configs = ROOT / "configs"
     cases: list[tuple[str, str, dict[str, Any]]] = [
         (p.stem, p.name, {}) for p in sorted(configs.glob("*.yaml"))
-        if p.name not in ("compare_scara.yaml", "sweep_scara_jacobian.yaml")
+        if not p.stem.startswith(("compare_", "sweep_"))  # the study specs
     ]  # fmt: skip
     spec: CompareSpec = read_spec(configs / "compare_scara.yaml", CompareSpec)
     for scen_name, scen in spec.scenarios.items():

@@ -175,6 +175,8 @@ def test_every_shipped_study_runs_a_short_horizon(spec: Path, tmp_path: Path) ->
         scenario["config"] = str(CONFIGS / scenario["config"])
     if "config" in raw:
         raw["config"] = str(CONFIGS / raw["config"])
+    if "samples" in raw:  # a Monte Carlo study: a few of its samples
+        raw["samples"]["n"] = 2
     short = tmp_path / spec.name
     short.write_text(yaml.safe_dump(raw))
     command = spec.stem.split("_")[0]

@@ -173,7 +173,7 @@ def _shipped() -> list[tuple[str | Path, dict[str, Any]]]:
     """Every shipped configuration, and every scenario x variant of the compare study."""
     cases: list[tuple[str | Path, dict[str, Any]]] = [
         (p.name, {}) for p in sorted(CONFIGS.glob("*.yaml"))
-        if p.name not in ("compare_scara.yaml", "sweep_scara_jacobian.yaml")
+        if not p.stem.startswith(("compare_", "sweep_"))  # the study specs
     ]  # fmt: skip
     spec: CompareSpec = read_spec(CONFIGS / "compare_scara.yaml", CompareSpec)
     for scen in spec.scenarios.values():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import types
 import typing
 from collections.abc import Sequence
@@ -256,7 +257,9 @@ def set_key(raw: dict[str, Any], key: str, value: Any) -> None:
         node = node.setdefault(part, {})
     if not isinstance(node, dict):
         raise ConfigError(f"{key}: {'.'.join(parts[:-1])} is not a section")
-    node[parts[-1]] = value
+    # a copy: a later key of the same updates (controller.kp after controller: {...}) must not
+    # write into the caller's mapping (a study's variant, reused for every point)
+    node[parts[-1]] = copy.deepcopy(value)
 
 
 def load_config(

@@ -98,3 +98,53 @@ class RandomPoints(Sequence[dict[str, Any]]):
 def grid_size(grid: Mapping[str, Sequence[Any]]) -> int:
     """The number of points of a grid (the product of its lists' lengths)."""
     return math.prod(len(v) for v in grid.values())
+
+
+class ProductPoints(Sequence[dict[str, Any]]):
+    """Every combination of a point of each part, merged into one ``{key: value}``.
+
+    The first part varies slowest (a Monte Carlo study's samples go first, so that a study
+    stopped half-way has run every variant on the same first samples); the merged point takes
+    the parts' keys in the order of ``columns`` (indices into ``parts``; default: theirs).
+
+    Args:
+        parts: Sequences of points (each non-empty).
+        columns: The order of the parts in a merged point.
+    """
+
+    def __init__(
+        self, parts: Sequence[Sequence[dict[str, Any]]], columns: Sequence[int] | None = None
+    ) -> None:
+        self.parts = list(parts)
+        self.columns = list(range(len(parts))) if columns is None else list(columns)
+        self._len = math.prod(len(p) for p in self.parts)
+
+    def __len__(self) -> int:
+        return self._len
+
+    @overload
+    def __getitem__(self, index: int) -> dict[str, Any]: ...
+
+    @overload
+    def __getitem__(self, index: slice) -> list[dict[str, Any]]: ...
+
+    def __getitem__(self, index: int | slice) -> dict[str, Any] | list[dict[str, Any]]:
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(self._len))]
+        if index < 0:
+            index += self._len
+        if not 0 <= index < self._len:
+            raise IndexError(f"point {index} of {self._len}")
+        chosen: list[dict[str, Any]] = []
+        for part in reversed(self.parts):  # the last part varies fastest
+            index, digit = divmod(index, len(part))
+            chosen.append(part[digit])
+        chosen.reverse()
+        out: dict[str, Any] = {}
+        for c in self.columns:
+            out.update(chosen[c])
+        return out
+
+    def __iter__(self) -> Iterator[dict[str, Any]]:
+        for i in range(self._len):
+            yield self[i]

@@ -24,20 +24,39 @@ Sweep::
       controller.jacobian_scale: [0.4, 0.8, 1.2, 1.6]
       controller.alpha: [0.0, 0.285]
     # ... or: random: {samples: 20, seed: 0, ranges: {controller.alpha: [0.0, 0.5]}}
+
+Monte Carlo (a sweep with ``samples:``, beside or instead of a grid; ``variants:`` as in a
+comparison, each run on the same drawn samples)::
+
+    name: montecarlo_scara
+    config: scara_sim1.yaml
+    variants: {paper: {}, task_pd: {controller: {type: task_pd, jacobian_scale: 0.8}}}
+    samples:
+      n: 256                         # samples per variant (and grid point)
+      seed: 0
+      method: sobol                  # or random (numpy's Generator)
+      keys:                          # key -> one distribution
+        uncertainty.payload_mass: {uniform: [0.0, 2.0]}        # [lo, hi]
+        uncertainty.link_mass_scale: {normal: [1.0, 0.1]}      # [mean, sd]
+        uncertainty.motor_scale.R: {loguniform: [0.8, 1.25]}   # [lo, hi], 0 < lo
+        controller.premise: {choice: [auto, joint]}            # equally likely
+    success: {metric: tracking_max_last_half_m, below: 1.0e-3} # and status completed
 """
 
 from __future__ import annotations
 
 import json
+import math
 from collections import Counter
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar
 
 from pydantic import Field, ValidationError, field_validator, model_validator
 
 from voltarm.errors import ConfigError
 from voltarm.safe_yaml import load_yaml
 from voltarm.studies.points import MAX_POINTS, grid_size
+from voltarm.studies.samples import DISTRIBUTIONS, SAMPLE, Method
 from voltarm.validation import StrictModel, check_name, read_text
 
 
@@ -96,14 +115,135 @@ class RandomSample(_Spec):
         return self
 
 
+def _finite(value: Any) -> bool:
+    return (isinstance(value, int | float) and not isinstance(value, bool)
+            and math.isfinite(value))  # fmt: skip
+
+
+def _distribution(raw: Any) -> tuple[str, tuple[Any, ...]]:
+    """``(kind, args)`` of one key's ``{kind: args}``; a ValueError says what is wrong."""
+    valid = "; ".join(f"{k}: {v}" for k, v in DISTRIBUTIONS.items())
+    if not isinstance(raw, dict) or len(raw) != 1:
+        raise ValueError(f"give one distribution, e.g. {{uniform: [0.0, 2.0]}} ({valid})")
+    ((kind, args),) = raw.items()
+    if kind not in DISTRIBUTIONS:
+        raise ValueError(f"unknown distribution {kind!r}; valid: {', '.join(DISTRIBUTIONS)}")
+    if not isinstance(args, list | tuple):
+        raise ValueError(f"{kind}: give {DISTRIBUTIONS[kind]} (got {args!r})")
+    if kind == "choice":
+        if not args:
+            raise ValueError("choice: no values: give a list of at least one value")
+        counts = Counter(json.dumps(v, sort_keys=True, default=str) for v in args)
+        twice = sorted(t for t, c in counts.items() if c > 1)
+        if twice:
+            raise ValueError(f"choice: value {twice[0]} appears more than once")
+        return kind, tuple(args)
+    if len(args) != 2 or not all(_finite(a) for a in args):
+        raise ValueError(f"{kind}: give two finite numbers, {DISTRIBUTIONS[kind]} (got {args!r})")
+    a, b = float(args[0]), float(args[1])
+    if kind == "normal" and not b > 0:
+        raise ValueError(f"normal: [mean, sd] needs sd > 0 (got sd = {b:g})")
+    if kind in ("uniform", "loguniform") and not a < b:
+        raise ValueError(f"{kind}: [lo, hi] needs lo < hi (got [{a:g}, {b:g}])")
+    if kind == "loguniform" and not a > 0:
+        raise ValueError(f"loguniform: [lo, hi] needs 0 < lo (got lo = {a:g})")
+    return kind, (a, b)
+
+
+class Distribution(_Spec):
+    """One key's distribution, written ``{kind: args}`` (see :data:`DISTRIBUTIONS`)."""
+
+    kind: Literal["uniform", "normal", "loguniform", "choice"]
+    args: tuple[Any, ...]
+
+    @model_validator(mode="before")
+    @classmethod
+    def _parse(cls, raw: Any) -> Any:
+        if isinstance(raw, Distribution):
+            return raw
+        kind, args = _distribution(raw)
+        return {"kind": kind, "args": args}
+
+    def representative(self) -> list[tuple[Any, str]]:
+        """The values a study checks before it draws, each with what it is: the middle and
+        bounds of a uniform or log-uniform, a normal's mean, every value of a choice."""
+        if self.kind == "choice":
+            return [(v, "a value of its choice") for v in self.args]
+        a, b = self.args
+        if self.kind == "normal":
+            return [(a, "its mean")]
+        middle = (a + b) / 2 if self.kind == "uniform" else math.sqrt(a * b)
+        return [(middle, "its middle"), (a, "its low bound"), (b, "its high bound")]
+
+
+class SampleSpec(_Spec):
+    """``n`` samples of ``keys``' distributions, seeded (a Monte Carlo study)."""
+
+    n: int = Field(ge=1, le=MAX_POINTS)
+    seed: int = Field(default=0, ge=0, lt=2**63)
+    method: Method = "random"
+    keys: dict[str, Distribution]
+
+    @model_validator(mode="after")
+    def _keys(self) -> SampleSpec:
+        if not self.keys:
+            raise ValueError("keys: give at least one key and its distribution")
+        return self
+
+    def distributions(self) -> dict[str, tuple[str, tuple[Any, ...]]]:
+        """Key -> ``(kind, args)``, for :class:`~voltarm.studies.samples.SamplePoints`."""
+        return {k: (d.kind, d.args) for k, d in self.keys.items()}
+
+
+class Success(_Spec):
+    """What a successful sample is: status ``completed`` and ``metric`` below (or above) a
+    bound."""
+
+    metric: str
+    below: float | None = None
+    above: float | None = None
+
+    @model_validator(mode="after")
+    def _bound(self) -> Success:
+        from voltarm.analysis.metrics import METRICS
+
+        if self.metric not in METRICS:
+            raise ValueError(f"metric: unknown metric {self.metric!r}; valid: {', '.join(METRICS)}")
+        if (self.below is None) == (self.above is None):
+            raise ValueError("give one bound: below: VALUE or above: VALUE")
+        return self
+
+    def holds(self, row: dict[str, Any]) -> bool:
+        """Whether a study's row is a success."""
+        value: Any = row.get(self.metric)
+        if row.get("status") != "completed" or not _finite(value):
+            return False
+        if self.below is not None:
+            return bool(value < self.below)
+        return bool(self.above is not None and value > self.above)
+
+    def text(self) -> str:
+        """``tracking_max_last_half_m < 0.001``."""
+        op, bound = ("<", self.below) if self.below is not None else (">", self.above)
+        return f"status completed and {self.metric} {op} {bound:g}"
+
+
+#: The columns a study adds to its points: a variant's name and a sample's index.
+VARIANT = "variant"
+RESERVED = (VARIANT, SAMPLE)
+
+
 class SweepSpec(_Spec):
-    """A grid or a random sample over config keys of one experiment."""
+    """A grid, a random sample or a Monte Carlo study over config keys of one experiment."""
 
     name: str
     config: Path
     common: dict[str, Any] = {}
+    variants: dict[str, dict[str, Any]] = {}
     grid: dict[str, list[Any]] = {}
     random: RandomSample | None = None
+    samples: SampleSpec | None = None
+    success: Success | None = None
 
     @model_validator(mode="after")
     def _grid(self) -> SweepSpec:
@@ -121,6 +261,35 @@ class SweepSpec(_Spec):
                 f"grid: {lengths} = {size:.3g} points, more than the {MAX_POINTS} a sweep may "
                 "have (each point is a run and a file); sweep fewer values, or sample the "
                 "space with random: {samples: N, ranges: ...}"
+            )
+        return self._study()
+
+    def _study(self) -> SweepSpec:
+        for name in self.variants:
+            check_name(name, "variant name")
+        if self.samples is None:
+            if self.success is not None:
+                raise ValueError("success: a success criterion needs samples: {n: N, keys: ...}")
+            if self.variants:
+                raise ValueError("variants: a sweep's variants need samples: (a grid may vary "
+                                 "the controller section itself)")  # fmt: skip
+            return self
+        if self.random is not None:
+            raise ValueError("a sweep has either random or samples, not both")
+        keys = [*self.samples.keys, *self.grid]
+        for key in keys:
+            if key in RESERVED:
+                raise ValueError(f"samples.keys.{key}: {key!r} names a column of the study; "
+                                 "it is no config key")  # fmt: skip
+        both = sorted(set(self.samples.keys) & set(self.grid))
+        if both:
+            raise ValueError(f"samples.keys.{both[0]}: also a grid key; give it in one of them")
+        size = self.samples.n * max(1, len(self.variants)) * grid_size(self.grid)
+        if size > MAX_POINTS:
+            raise ValueError(
+                f"samples: {self.samples.n} samples x {max(1, len(self.variants))} variants x "
+                f"{grid_size(self.grid)} grid points = {size:.3g} runs, more than the "
+                f"{MAX_POINTS} a study may have"
             )
         return self
 

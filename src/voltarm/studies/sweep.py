@@ -1,10 +1,16 @@
-"""``voltarm sweep``: a grid or a seeded random sample over any config keys of one experiment,
-run in parallel on Dask distributed and resumed where it stopped.
+"""``voltarm sweep``: a grid, a seeded random sample or a Monte Carlo study over any config
+keys of one experiment, run in parallel on Dask distributed and resumed where it stopped.
 
 The sweep's folder is ``<out>/<name>`` (:mod:`voltarm.studies.sweep_folder`): each point's
 record is written as soon as it finishes, so a resumed sweep runs only the points not yet
 there. When every point is done, the table and the figures of each metric against the swept
-keys are (re)written.
+keys are (re)written; a Monte Carlo study (``samples:``) writes ``study.json`` and its
+figures instead of those (:mod:`voltarm.studies.montecarlo`).
+
+A Monte Carlo study is a sweep, not a command of its own: its samples are points like a grid's,
+so it runs on the same local or Dask cluster, is resumed the same way (a point's id hashes its
+drawn values, and the draw is prefix-stable: a larger ``n`` keeps the points run), and keeps the
+same folder, tables and failure handling.
 """
 
 from __future__ import annotations
@@ -17,9 +23,10 @@ from typing import Any
 
 from voltarm.errors import ConfigError, VoltarmError
 from voltarm.paths import resolved
-from voltarm.studies.points import GridPoints, RandomPoints
+from voltarm.studies.points import GridPoints, ProductPoints, RandomPoints
 from voltarm.studies.runner import on_cluster, run_jobs, worker_threads
-from voltarm.studies.spec import SweepSpec, read_spec
+from voltarm.studies.samples import SamplePoints
+from voltarm.studies.spec import RESERVED, VARIANT, SweepSpec, read_spec
 from voltarm.studies.sweep_folder import (
     IDENTITY,
     POINTS,
@@ -79,8 +86,9 @@ def sweep(
     if not config.is_file():
         raise ConfigError(f"{spec_path}: config: file not found: {str(config)!r}")
     points = sweep_points(spec)
-    check_base(str(config), spec.name, spec.common, points)
-    ids = PointIds(spec, config)
+    check_base(str(config), spec.name, spec.common, point_updates(spec, points[0]))
+    _check_samples(str(config), spec, spec_path, warn)
+    ids = PointIds(spec, config, (lambda p: own_updates(spec, p)) if spec.samples else None)
     folder = _open_folder(out, spec, spec_path, ids.identity, config)
     points_dir = folder / POINTS
     done = {pid for pid, rec in read_points(points_dir, warn)
@@ -91,7 +99,7 @@ def sweep(
     if count:
         bar = dict(total=len(points), initial=len(points) - count, desc=spec.name,
                    disable=not progress)  # fmt: skip
-        _run_missing(str(config), spec.common, todo, ids, points_dir, scheduler, workers, bar)
+        _run_missing(str(config), spec, todo, ids, points_dir, scheduler, workers, bar)
     records = dict(read_points(points_dir, warn))
     rows = [
         {**p, **{k: v for k, v in records[ids(p)].items() if k != "point"}}
@@ -99,15 +107,27 @@ def sweep(
         if ids(p) in records
     ]
     if len(rows) == len(points):
-        _write_results(folder, rows, list(points[0]), warn)
+        _write_results(folder, spec, rows, list(points[0]), warn)
     return StudyResult(folder, rows)
 
 
 def sweep_points(spec: SweepSpec) -> Sequence[dict[str, Any]]:
     """The points of a sweep, as a lazy sequence (:mod:`voltarm.studies.points`): every grid
-    combination, or the seeded random sample."""
+    combination, the seeded random sample, or a Monte Carlo study's samples times its variants
+    times its grid (``{"variant": name, grid key: value, ..., "sample": i, drawn key: value}``,
+    the samples varying slowest)."""
     if spec.random is not None and spec.grid:
         raise ConfigError("a sweep has either grid or random, not both")
+    if spec.samples is not None:
+        s = spec.samples
+        parts: list[Sequence[dict[str, Any]]] = [
+            SamplePoints(s.n, s.seed, s.method, s.distributions())
+        ]
+        if spec.variants:
+            parts.append([{VARIANT: name} for name in spec.variants])
+        if spec.grid:
+            parts.append(GridPoints(spec.grid))
+        return ProductPoints(parts, columns=[*range(1, len(parts)), 0])
     if spec.random is not None:
         return RandomPoints(spec.random.samples, spec.random.seed, spec.random.ranges)
     if not spec.grid:
@@ -115,13 +135,42 @@ def sweep_points(spec: SweepSpec) -> Sequence[dict[str, Any]]:
     return GridPoints(spec.grid)
 
 
-def check_base(
-    config: str, name: str, common: Mapping[str, Any], points: Sequence[Mapping[str, Any]]
+def own_updates(spec: SweepSpec, point: Mapping[str, Any]) -> dict[str, Any]:
+    """A point's updates beyond ``common``: its values, after (in a Monte Carlo study) its
+    variant's updates and without the ``variant`` and ``sample`` columns."""
+    if spec.samples is None:
+        return dict(point)
+    own = {k: v for k, v in point.items() if k not in RESERVED}
+    return {**spec.variants.get(point.get(VARIANT, ""), {}), **own}
+
+
+def point_updates(spec: SweepSpec, point: Mapping[str, Any]) -> dict[str, Any]:
+    """The config updates of a point: the spec's ``common``, then :func:`own_updates`."""
+    return {**spec.common, **own_updates(spec, point)}
+
+
+def _check_samples(
+    config: str, spec: SweepSpec, spec_path: Path, warn: Callable[[str], None]
 ) -> None:
+    """A Monte Carlo study's drawn keys checked (:mod:`voltarm.studies.sample_keys`); a
+    warning for a Sobol' sample of an ``n`` that is not a power of two."""
+    from voltarm.studies.sample_keys import check_sampled_keys
+
+    if spec.samples is None:
+        return
+    check_sampled_keys(config, spec, spec_path)
+    n = spec.samples.n
+    if spec.samples.method == "sobol" and n & (n - 1):
+        low, high = 1 << (n.bit_length() - 1), 1 << n.bit_length()
+        warn(f"voltarm: warning: {spec_path}: samples.n: a Sobol' sample is balanced at a power "
+             f"of two; {n} is not (e.g. {low} or {high})")  # fmt: skip
+
+
+def check_base(config: str, name: str, common: Mapping[str, Any], first: Mapping[str, Any]) -> None:
     """Refuse, before any folder or cluster, a sweep whose every point would fail the same way:
     its base config, with ``common``, does not build, and does not with the first point's
-    values either (which may be what the base lacks); as ``compare`` refuses an invalid
-    variant (such a sweep exited 0 with every point failed).
+    updates ``first`` either (which may be what the base lacks); as ``compare`` refuses an
+    invalid variant (such a sweep exited 0 with every point failed).
 
     Raises:
         ConfigError: With the base config's error.
@@ -135,7 +184,7 @@ def check_base(
     except VoltarmError as exc:
         error = exc
     try:
-        Experiment.build(load_config(config, updates={**common, **points[0]}))
+        Experiment.build(load_config(config, updates=dict(first)))
     except VoltarmError:
         raise ConfigError(f"sweep {name}: every point would fail: {error}") from error
 
@@ -157,7 +206,7 @@ def _open_folder(
 
 def _run_missing(
     config: str,
-    common: Mapping[str, Any],
+    spec: SweepSpec,
     todo: Iterator[dict[str, Any]],
     ids: PointIds,
     points_dir: Path,
@@ -169,9 +218,10 @@ def _run_missing(
     from tqdm import tqdm
 
     first = next(todo)
-    with on_cluster(config, {**common, **first}, scheduler, workers, log=tqdm.write) as client:
+    updates = point_updates(spec, first)
+    with on_cluster(config, updates, scheduler, workers, log=tqdm.write) as client:
         bar = tqdm(unit="run", **bar_options)
-        jobs = ((p, {"": {**common, **p}}) for p in itertools.chain([first], todo))
+        jobs = ((p, {"": point_updates(spec, p)}) for p in itertools.chain([first], todo))
         window = WINDOW_PER_WORKER * worker_threads(client)
         for point, runs in run_jobs(client, config, jobs, window):
             write_point(points_dir, ids(point), {"point": point, **runs[""]})
@@ -180,13 +230,23 @@ def _run_missing(
 
 
 def _write_results(
-    folder: Path, rows: list[dict[str, Any]], keys: list[str], warn: Callable[[str], None]
+    folder: Path,
+    spec: SweepSpec,
+    rows: list[dict[str, Any]],
+    keys: list[str],
+    warn: Callable[[str], None],
 ) -> None:
     """The tables, and the figures of each metric against the swept keys (optional: a failure
-    is a warning, the tables are kept)."""
+    is a warning, the tables are kept); a Monte Carlo study's ``study.json`` and figures
+    instead of the latter."""
     from voltarm.analysis.plots import plot_sweep
 
     write_tables(folder, rows, keys)
+    if spec.samples is not None:
+        from voltarm.studies.montecarlo import write_study
+
+        write_study(folder, spec, rows, warn)
+        return
     try:
         plot = plottable(rows, keys)  # a key of lists or words is no axis
         if plot is not None:

@@ -49,15 +49,34 @@ def sweep_identity(spec: SweepSpec, config: Path) -> str:
 
 class PointIds:
     """The id of every point of a sweep (:func:`point_id` of its values, the sweep's identity
-    and the files its own values name)."""
+    and the files its own values name). A point of a Monte Carlo study with variants hashes its
+    variant's updates too, so that a changed variant runs again.
 
-    def __init__(self, spec: SweepSpec, config: Path) -> None:
+    Args:
+        spec: The sweep's spec.
+        config: The base config file.
+        updates: A point's updates beyond ``common`` (default: the point itself).
+    """
+
+    def __init__(
+        self,
+        spec: SweepSpec,
+        config: Path,
+        updates: Callable[[Mapping[str, Any]], Mapping[str, Any]] | None = None,
+    ) -> None:
         self.identity = sweep_identity(spec, config)
         self._files = PointFiles(config, spec.common)
+        self._updates = updates
+        self._variants = spec.variants
 
     def __call__(self, point: Mapping[str, Any]) -> str:
         """The point's id."""
-        return point_id(point, self.identity + self._files(point))
+        own = point if self._updates is None else self._updates(point)
+        extra = ""
+        if self._variants and "variant" in point:
+            updates = self._variants.get(str(point["variant"]), {})
+            extra = json.dumps(updates, sort_keys=True, default=str)
+        return point_id(point, self.identity + self._files(own) + extra)
 
 
 def check_identity(folder: Path, spec: SweepSpec, identity: str, config: Path) -> None:
