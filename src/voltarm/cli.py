@@ -23,6 +23,7 @@ from voltarm.commands import (
     figures,
     info,
     play,
+    plot,
     recover,
     robots,
     run,
@@ -33,7 +34,21 @@ from voltarm.commands import (
 from voltarm.errors import UnstableLoopError, VoltarmError
 
 #: The sub-commands, in the order ``voltarm --help`` lists them.
-COMMANDS = (info, compare, sweep, tune, robots, run, figures, recover, warmup, check, play, export)
+COMMANDS = (
+    info,
+    compare,
+    sweep,
+    tune,
+    robots,
+    run,
+    figures,
+    plot,
+    recover,
+    warmup,
+    check,
+    play,
+    export,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from voltarm.errors import ConfigError, VoltarmError
+from voltarm.studies.point_records import thinned
 from voltarm.studies.spec import CompareSpec, read_spec
 from voltarm.studies.table import StudyResult, write_tables
 
@@ -45,7 +46,8 @@ def compare(
         (folder / "spec.yaml").write_text(spec_path.read_text())
         for scen_name, by_variant in results.items():
             for var_name, result in by_variant.items():
-                result.save(folder / f"{scen_name}__{var_name}.npz")
+                kept = result if spec.record_every == 1 else thinned(result, spec.record_every)
+                kept.save(folder / f"{scen_name}__{var_name}.npz")
 
     folder = write_folder(out, spec.name, fill)
     _figures(folder, rows, results, progress)

@@ -108,12 +108,13 @@ def _badness(row: Mapping[str, Any], success: Success | None, metric: str) -> tu
 def worst_samples(
     rows: Sequence[Mapping[str, Any]], drawn: Sequence[str], success: Success | None, metric: str
 ) -> list[dict[str, Any]]:
-    """The :data:`WORST` worst rows: their sample index, drawn values, status, metric and
-    reason."""
+    """The :data:`WORST` worst rows: their sample index, point id (its record is
+    ``points/<id>.npz``, for ``voltarm plot``), drawn values, status, metric and reason."""
     ranked = sorted(rows, key=lambda r: _badness(r, success, metric))[:WORST]
     return [
         {
             SAMPLE: r.get(SAMPLE),
+            "id": r.get("id"),
             "values": {k: r.get(k) for k in drawn},
             "status": r.get("status", "failed"),
             metric: r.get(metric),

@@ -24,32 +24,48 @@ Tag = TypeVar("Tag")
 Job = tuple[Tag, Mapping[str, Mapping[str, Any]]]
 
 
-def run_point(config: str, updates: Mapping[str, Any]) -> dict[str, Any]:
+#: The key of :func:`run_point`'s answer that holds the run's thinned record (not a metric).
+RECORD = "record"
+
+
+def run_point(config: str, updates: Mapping[str, Any], record_every: int = 0) -> dict[str, Any]:
     """Build and run one experiment; return its metrics, or the error it raised.
 
     Never raises for a run's own failure: a study records it and goes on. Runs without
     numpy's floating-point warnings, as the command line does (:func:`quiet_numerics`): a
     Dask worker would print them, two lines each, for every point that overflows.
+
+    Args:
+        config: The experiment file.
+        updates: Its dotted-key updates.
+        record_every: With ``k > 0``, the answer's :data:`RECORD` is the run's record (also of
+            a run that stopped early) at every k-th tick, at most
+            :data:`~voltarm.studies.point_records.MAX_ROWS` rows
+            (:func:`~voltarm.studies.point_records.thinned`); the metrics are of the full
+            record all the same.
     """
     from voltarm.capture import quiet_numerics
 
     with quiet_numerics():
-        return _run_point(config, updates)
+        return _run_point(config, updates, record_every)
 
 
-def _run_point(config: str, updates: Mapping[str, Any]) -> dict[str, Any]:
+def _run_point(config: str, updates: Mapping[str, Any], record_every: int) -> dict[str, Any]:
     from voltarm.analysis import summary
     from voltarm.config import load_config
     from voltarm.errors import SimulationError
     from voltarm.experiment import Experiment
+    from voltarm.studies.point_records import thinned
 
     started = time.time()
+    result = None
     try:
         exp = Experiment.build(load_config(config, updates=dict(updates)))
         try:
             result = exp.run()
             metrics = summary(result)
         except SimulationError as exc:
+            result = exc.result
             metrics = summary(exc.result) if exc.result is not None else {}
             metrics.update(status="failed", error=str(exc))
     except VoltarmError as exc:
@@ -58,6 +74,8 @@ def _run_point(config: str, updates: Mapping[str, Any]) -> dict[str, Any]:
         metrics = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
     metrics["started"] = started
     metrics["pid"] = os.getpid()
+    if record_every > 0 and result is not None and len(result) > 0:
+        metrics[RECORD] = thinned(result, record_every)
     return metrics
 
 
@@ -88,12 +106,13 @@ def worker_threads(client: Any) -> int:
 
 
 def run_jobs(
-    client: Any, config: str, jobs: Iterator[Job[Tag]], in_flight: int
+    client: Any, config: str, jobs: Iterator[Job[Tag]], in_flight: int, record_every: int = 0
 ) -> Iterator[tuple[Tag, dict[str, dict[str, Any]]]]:
-    """Run each job's runs, ``run_point(config, updates)`` as a Dask task each, with at most
-    ``in_flight`` jobs submitted at a time; yield ``(tag, {name: metrics})`` as each job's runs
-    have all finished, in the order of its runs. A lost worker is recorded as the run's
-    failure. The next job is taken from ``jobs`` after the caller has taken a finished one."""
+    """Run each job's runs, ``run_point(config, updates, record_every)`` as a Dask task each,
+    with at most ``in_flight`` jobs submitted at a time; yield ``(tag, {name: metrics})`` as
+    each job's runs have all finished, in the order of its runs. A lost worker is recorded as
+    the run's failure. The next job is taken from ``jobs`` after the caller has taken a
+    finished one."""
     from dask.distributed import as_completed
 
     queue = as_completed()
@@ -108,7 +127,7 @@ def run_jobs(
         tag, runs = job
         number = next(started)
         for name, updates in runs.items():
-            future = client.submit(run_point, config, dict(updates), pure=False)
+            future = client.submit(run_point, config, dict(updates), record_every, pure=False)
             owner[future.key] = (number, name)
             queue.add(future)
         pending[number] = (tag, list(runs), {})

@@ -14,6 +14,7 @@ Compare::
     variants:                        # name -> updates applied on top of the scenario
       paper: {}
       task_pd: {controller: {type: task_pd, jacobian_scale: 0.8}}
+    record_every: 1                  # each run's record: every tick it recorded (the default)
 
 Sweep::
 
@@ -24,6 +25,7 @@ Sweep::
       controller.jacobian_scale: [0.4, 0.8, 1.2, 1.6]
       controller.alpha: [0.0, 0.285]
     # ... or: random: {samples: 20, seed: 0, ranges: {controller.alpha: [0.0, 0.5]}}
+    record_every: 50                 # each point's signals at every 50th tick (0: none)
 
 Monte Carlo (a sweep with ``samples:``, beside or instead of a grid; ``variants:`` as in a
 comparison, each run on the same drawn samples)::
@@ -55,6 +57,7 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 
 from voltarm.errors import ConfigError
 from voltarm.safe_yaml import load_yaml
+from voltarm.studies.point_records import DEFAULT_EVERY
 from voltarm.studies.points import MAX_POINTS, grid_size
 from voltarm.studies.samples import DISTRIBUTIONS, SAMPLE, Method
 from voltarm.validation import StrictModel, check_name, read_text
@@ -86,6 +89,8 @@ class CompareSpec(_Spec):
     scenarios: dict[str, Scenario]
     common: dict[str, Any] = {}
     variants: dict[str, dict[str, Any]]
+    #: Each run's record keeps every this many-th tick (1: every tick the run recorded).
+    record_every: int = Field(default=1, ge=1)
 
     @model_validator(mode="after")
     def _some(self) -> CompareSpec:
@@ -244,6 +249,9 @@ class SweepSpec(_Spec):
     random: RandomSample | None = None
     samples: SampleSpec | None = None
     success: Success | None = None
+    #: Each point keeps its signals at every this many-th tick (0: no record), at most
+    #: :data:`~voltarm.studies.point_records.MAX_ROWS` rows.
+    record_every: int = Field(default=DEFAULT_EVERY, ge=0)
 
     @model_validator(mode="after")
     def _grid(self) -> SweepSpec:

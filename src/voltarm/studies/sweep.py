@@ -23,8 +23,9 @@ from typing import Any
 
 from voltarm.errors import ConfigError, VoltarmError
 from voltarm.paths import resolved
+from voltarm.studies.point_records import write_record
 from voltarm.studies.points import GridPoints, ProductPoints, RandomPoints
-from voltarm.studies.runner import on_cluster, run_jobs, worker_threads
+from voltarm.studies.runner import RECORD, on_cluster, run_jobs, worker_threads
 from voltarm.studies.samples import SamplePoints
 from voltarm.studies.spec import RESERVED, VARIANT, SweepSpec, read_spec
 from voltarm.studies.sweep_folder import (
@@ -102,9 +103,9 @@ def sweep(
         _run_missing(str(config), spec, todo, ids, points_dir, scheduler, workers, bar)
     records = dict(read_points(points_dir, warn))
     rows = [
-        {**p, **{k: v for k, v in records[ids(p)].items() if k != "point"}}
-        for p in points
-        if ids(p) in records
+        {**p, **{k: v for k, v in records[pid].items() if k != "point"}, "id": pid}
+        for p, pid in ((p, ids(p)) for p in points)
+        if pid in records
     ]
     if len(rows) == len(points):
         _write_results(folder, spec, rows, list(points[0]), warn)
@@ -223,8 +224,12 @@ def _run_missing(
         bar = tqdm(unit="run", **bar_options)
         jobs = ((p, {"": point_updates(spec, p)}) for p in itertools.chain([first], todo))
         window = WINDOW_PER_WORKER * worker_threads(client)
-        for point, runs in run_jobs(client, config, jobs, window):
-            write_point(points_dir, ids(point), {"point": point, **runs[""]})
+        for point, runs in run_jobs(client, config, jobs, window, spec.record_every):
+            pid, metrics = ids(point), runs[""]
+            record = metrics.pop(RECORD, None)
+            if record is not None:  # before the point's metrics, which mark it done
+                write_record(points_dir, pid, record)
+            write_point(points_dir, pid, {"point": point, **metrics})
             bar.update(1)
         bar.close()
 
