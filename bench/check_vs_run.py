@@ -15,7 +15,8 @@ Prints the table of verdict (rows) against outcome (columns) and every exit-0 ve
 (``stable``, ``marginal``) followed by a failed or diverged run, with its YAML; writes every
 setup, its YAML, the check's findings and the run's metrics to ``--json``.
 
-Run: ``PYTHONPATH=src python bench/check_vs_run.py --seed 2612 --n 60 --workers 2``.
+Run: ``PYTHONPATH=src python bench/check_vs_run.py --seed 2612 --n 240 --workers 2`` (the
+record in ``bench/results/check_vs_run.json``: 240 setups, 6 s each, 28 min on 2 shared cores).
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ CHECK_KEYS = ("verdict", "reason", "findings", "notes", "not_modelled",
               "spectral_radius_adaptive_worst", "first_tick_voltage_ratio",
               "rehearsal_saturation", "premise_margin", "phase_lag_rad",
               "null_space_limit_margin")  # fmt: skip
+CHECK_KEPT = tuple(k for k in CHECK_KEYS if k not in ("notes", "not_modelled"))
 
 
 def _absolute_path(traj: dict[str, Any], offset: np.ndarray) -> dict[str, Any]:
@@ -163,6 +165,18 @@ def run_setup(spec: dict[str, Any], duration: float, timeout: float) -> dict[str
     return rec
 
 
+def kept(rec: dict[str, Any]) -> dict[str, Any]:
+    """What the JSON keeps of a record: not the drawn choices (``draw_setup(seed, index)``
+    gives them again), the check's notes and what it does not model, nor the gains beyond kp,
+    kd and alpha (``voltarm check`` on the YAML prints them all)."""
+    out = {k: v for k, v in rec.items() if k != "spec"}
+    if "check" in out:
+        out["check"] = {k: v for k, v in out["check"].items() if k in CHECK_KEPT}
+    if out.get("gains"):
+        out["gains"] = {k: out["gains"][k] for k in ("kp", "kd", "alpha") if k in out["gains"]}
+    return out
+
+
 def table(records: list[dict[str, Any]]) -> str:
     """Verdict (rows) against outcome (columns), counts, in markdown."""
     outcomes = list(OUTCOMES) + sorted({r["outcome"] for r in records} - set(OUTCOMES))
@@ -228,11 +242,12 @@ def _write(args: argparse.Namespace, records: list[dict[str, Any]], wall: float)
         "workers": args.workers, "voltarm_commit": _commit(),
         "host": f"{platform.node()}, {os.cpu_count()} CPUs", "wall_time_s": round(wall, 1),
         "table": table(records), "misses": [r["index"] for r in misses(records)],
-        "records": records,
     }  # fmt: skip
+    head = json.dumps(doc, indent=1)[:-2]  # without the closing "\n}": one record a line
+    body = ",\n".join(json.dumps(kept(r)) for r in records)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     tmp = args.json.with_suffix(".json.part")
-    tmp.write_text(json.dumps(doc, indent=1) + "\n")
+    tmp.write_text(f'{head},\n "records": [\n{body}\n ]\n}}\n')
     tmp.replace(args.json)
 
 
