@@ -3,7 +3,7 @@
 # link masses, the kinematic error of the controller's Jacobian (Jh = s J, the paper's s = 0.8
 # at the middle) and every motor parameter, run for the paper's controller and for task-space
 # PD (the same law without the estimator, as in compare_scara.yaml) on the same samples.
-#   voltarm sweep configs/montecarlo_scara.yaml [--workers 2] [--scheduler ADDRESS]
+#   voltarm sweep configs/sweep_montecarlo_scara.yaml [--workers 2] [--scheduler ADDRESS]
 # Writes <out>/montecarlo_scara/study.json (success_probability, success_ci95 per variant,
 # percentiles, worst samples), success_cdf.png and success_scatter.png beside table.md.
 name: montecarlo_scara

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from voltarm.config import load_config
 from voltarm.config.reference import COMMAND, NOTES, render
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,6 +40,42 @@ def test_config_reference_matches_the_schema() -> None:
         f"docs/config.md differs from the schema; rewrite it with `{COMMAND}` "
         "(from the repository root, PYTHONPATH=src) and commit it"
     )
+
+
+def test_studies_reference_matches_the_specs_and_the_parser() -> None:
+    from voltarm.studies_reference import COMMAND as STUDIES_COMMAND
+    from voltarm.studies_reference import render as render_studies
+
+    committed = (ROOT / "docs" / "studies.md").read_text(encoding="utf-8")
+    assert committed == render_studies(), (
+        f"docs/studies.md differs from the specs or the parser; rewrite it with "
+        f"`{STUDIES_COMMAND}` (from the repository root, PYTHONPATH=src) and commit it"
+    )
+
+
+def test_the_studies_pages_examples_are_valid_specs(tmp_path: Path) -> None:
+    import yaml
+
+    from voltarm.studies.spec import CompareSpec, SweepSpec, read_spec
+    from voltarm.studies.tune_scenarios import parse_scenarios
+
+    page = (ROOT / "docs" / "studies.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"^```yaml\n(.*?)^```", page, re.MULTILINE | re.DOTALL)
+    for name in ("scara_sim1.yaml", "scara_sim2.yaml"):  # the paths they name
+        (tmp_path / name).write_text((ROOT / "configs" / name).read_text())
+    for i, text in enumerate(blocks[:3]):
+        spec = tmp_path / f"spec{i}.yaml"
+        spec.write_text(text)
+        if i == 0:
+            read_spec(spec, CompareSpec)
+        else:
+            read_spec(spec, SweepSpec)
+    scenarios = tmp_path / "scenarios.yaml"
+    scenarios.write_text(blocks[3])
+    parsed = parse_scenarios([str(scenarios)])
+    assert set(parsed) == set(yaml.safe_load(blocks[3]))
+    for updates in parsed.values():  # each scenario is a valid experiment
+        load_config(ROOT / "configs" / "scara_sim1.yaml", updates=updates)
 
 
 def test_no_key_in_the_reference_takes_a_top_level_key_s_description() -> None:

@@ -16,7 +16,7 @@ def add_parser(sub: Any) -> None:
         "sweep", help="a grid, random or Monte Carlo study over config keys, on Dask"
     )
     p.add_argument("spec", help="sweep spec YAML (see configs/sweep_scara_jacobian.yaml, "
-                   "configs/montecarlo_scara.yaml)")  # fmt: skip
+                   "configs/sweep_montecarlo_scara.yaml)")  # fmt: skip
     p.add_argument("--out", default="runs", help="parent folder of the sweep's folder")
     p.add_argument("--scheduler", help="address of an existing Dask scheduler")
     p.add_argument("--workers", type=count, help="local worker processes (default: cores)")

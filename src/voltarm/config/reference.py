@@ -385,6 +385,12 @@ def _section(model: type[BaseModel], path: str, level: int, variant: str | None 
             yield from _section(sub, sub_path, level + 1 if path else 2, sub_variant)
 
 
+def model_section(model: type[BaseModel], path: str, level: int) -> Iterator[str]:
+    """A model's key table and those of its nested models, headed ``path``, as this page renders
+    a section of the experiment (for other generated pages: ``docs/studies.md``)."""
+    yield from _section(model, path, level)
+
+
 def _nested(model: type[BaseModel], path: str, prefix: str, level: int) -> Iterator[str]:
     """A controller's parameter model and its nested models (one section per model)."""
     yield from _table(model, prefix, None)

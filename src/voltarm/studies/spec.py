@@ -78,19 +78,19 @@ class _Spec(StrictModel):
 class Scenario(_Spec):
     """One scenario: an experiment file and updates of its keys."""
 
-    config: Path
-    set: dict[str, Any] = {}
+    config: Path  # the experiment YAML, relative to the spec file
+    set: dict[str, Any] = {}  # dotted key -> value, applied to the experiment
 
 
 class CompareSpec(_Spec):
     """Variants (controllers or settings) on scenarios; every pair is one run."""
 
-    name: str
-    scenarios: dict[str, Scenario]
-    common: dict[str, Any] = {}
-    variants: dict[str, dict[str, Any]]
+    name: str  # the study's name: its folder is <out>/<name>_<date-time>
+    scenarios: dict[str, Scenario]  # name -> an experiment and its updates
+    common: dict[str, Any] = {}  # dotted key -> value, applied to every run
+    variants: dict[str, dict[str, Any]]  # name -> updates on top of each scenario
     #: Each run's record keeps every this many-th tick (1: every tick the run recorded).
-    record_every: int = Field(default=1, ge=1)
+    record_every: int = Field(default=1, ge=1)  # each run's record: every this many-th tick
 
     @model_validator(mode="after")
     def _some(self) -> CompareSpec:
@@ -106,9 +106,9 @@ class CompareSpec(_Spec):
 class RandomSample(_Spec):
     """A seeded uniform sample of ``samples`` points in the given ranges."""
 
-    samples: int = Field(gt=0, le=MAX_POINTS)
-    seed: int = Field(default=0, ge=0, lt=2**63)
-    ranges: dict[str, tuple[float, float]]
+    samples: int = Field(gt=0, le=MAX_POINTS)  # points drawn
+    seed: int = Field(default=0, ge=0, lt=2**63)  # numpy's Generator's seed
+    ranges: dict[str, tuple[float, float]]  # dotted key -> [low, high], drawn uniformly
 
     @model_validator(mode="after")
     def _ranges(self) -> RandomSample:
@@ -158,8 +158,8 @@ def _distribution(raw: Any) -> tuple[str, tuple[Any, ...]]:
 class Distribution(_Spec):
     """One key's distribution, written ``{kind: args}`` (see :data:`DISTRIBUTIONS`)."""
 
-    kind: Literal["uniform", "normal", "loguniform", "choice"]
-    args: tuple[Any, ...]
+    kind: Literal["uniform", "normal", "loguniform", "choice"]  # the key of {kind: args}
+    args: tuple[Any, ...]  # its value: the arguments listed below
 
     @model_validator(mode="before")
     @classmethod
@@ -184,10 +184,10 @@ class Distribution(_Spec):
 class SampleSpec(_Spec):
     """``n`` samples of ``keys``' distributions, seeded (a Monte Carlo study)."""
 
-    n: int = Field(ge=1, le=MAX_POINTS)
-    seed: int = Field(default=0, ge=0, lt=2**63)
-    method: Method = "random"
-    keys: dict[str, Distribution]
+    n: int = Field(ge=1, le=MAX_POINTS)  # samples per variant (and grid point)
+    seed: int = Field(default=0, ge=0, lt=2**63)  # the draw's seed
+    method: Method = "random"  # numpy's Generator, or scipy's scrambled Sobol' sequence
+    keys: dict[str, Distribution]  # dotted key -> one distribution, {kind: args}
 
     @model_validator(mode="after")
     def _keys(self) -> SampleSpec:
@@ -204,9 +204,9 @@ class Success(_Spec):
     """What a successful sample is: status ``completed`` and ``metric`` below (or above) a
     bound."""
 
-    metric: str
-    below: float | None = None
-    above: float | None = None
+    metric: str  # a metric of summary.json, e.g. tracking_max_last_half_m
+    below: float | None = None  # success: the metric below this
+    above: float | None = None  # or above this (give one of the two)
 
     @model_validator(mode="after")
     def _bound(self) -> Success:
@@ -241,17 +241,17 @@ RESERVED = (VARIANT, SAMPLE)
 class SweepSpec(_Spec):
     """A grid, a random sample or a Monte Carlo study over config keys of one experiment."""
 
-    name: str
-    config: Path
-    common: dict[str, Any] = {}
-    variants: dict[str, dict[str, Any]] = {}
-    grid: dict[str, list[Any]] = {}
-    random: RandomSample | None = None
-    samples: SampleSpec | None = None
-    success: Success | None = None
+    name: str  # the study's name: its folder is <out>/<name>
+    config: Path  # the experiment YAML, relative to the spec file
+    common: dict[str, Any] = {}  # dotted key -> value, applied to every point
+    variants: dict[str, dict[str, Any]] = {}  # with samples: name -> updates, on the same samples
+    grid: dict[str, list[Any]] = {}  # dotted key -> values: every combination is a point
+    random: RandomSample | None = None  # or a seeded uniform sample
+    samples: SampleSpec | None = None  # a Monte Carlo study's draws
+    success: Success | None = None  # with samples: what a successful sample is
     #: Each point keeps its signals at every this many-th tick (0: no record), at most
     #: :data:`~voltarm.studies.point_records.MAX_ROWS` rows.
-    record_every: int = Field(default=DEFAULT_EVERY, ge=0)
+    record_every: int = Field(default=DEFAULT_EVERY, ge=0)  # each point's record (0: none)
 
     @model_validator(mode="after")
     def _grid(self) -> SweepSpec:
