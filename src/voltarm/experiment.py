@@ -21,6 +21,7 @@ from voltarm.builders import (
 from voltarm.config import LoadedConfig
 from voltarm.control import Controller, ControllerSetting, make_controller
 from voltarm.control.design import AutoGains
+from voltarm.control.design.baseline import BaselineGains
 from voltarm.disturbances import Disturbance
 from voltarm.errors import ConfigError, InverseKinematicsError, TrajectoryError
 from voltarm.plants import LIMIT_TOLERANCE, ElectricArm
@@ -117,7 +118,7 @@ class _Start:
     trajectory: Trajectory
     path_check: PathCheck | None
     params: Any
-    auto: AutoGains | None
+    auto: AutoGains | BaselineGains | None
     motion: PostureCheck | None
 
 
@@ -205,7 +206,7 @@ class Experiment:
     path_check: PathCheck | None = None
     sensor: Sensor | None = None
     controller_params: Any = None
-    auto: AutoGains | None = None
+    auto: AutoGains | BaselineGains | None = None
     step: StepChoice | None = None
     null_space_motion: PostureCheck | None = None
 

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from voltarm.analysis.assess import CheckInputs, SensorModel, StabilityReport, assess
+from voltarm.analysis.law_loop import LawModel
 from voltarm.analysis.loop_model import LoopGains
 from voltarm.analysis.rehearsal import rehearse
 from voltarm.control.fuzzy_task_space import FuzzyTaskSpaceController
@@ -25,12 +26,13 @@ FloatArray = np.ndarray
 
 
 def check(exp: Any) -> StabilityReport | None:
-    """The check before the run (``voltarm check``, :mod:`voltarm.analysis.assess`) for the
-    paper's controller: the linearised loop at the start and along the path with the
-    sensor's delay, a rehearsal of the first second on the nominal model, the premise the
-    estimator learns there, noise, the null space, the integrator; None for a controller
-    the check does not cover."""
-    if not isinstance(exp.controller, FuzzyTaskSpaceController):
+    """The check before the run (``voltarm check``, :mod:`voltarm.analysis.assess`): the
+    linearised loop at the start and along the path with the sensor's delay, a rehearsal of
+    the first second on the nominal model, the premise the paper's estimator learns there,
+    noise, the null space, the integrator. A baseline brings its own linear law (its
+    controller's ``loop_law``); None for a controller with neither."""
+    fuzzy = isinstance(exp.controller, FuzzyTaskSpaceController)
+    if not fuzzy and not hasattr(exp.controller, "loop_law"):
         return None
     cfg = exp.loaded.config
     T = cfg.sampling_period
@@ -42,7 +44,8 @@ def check(exp: Any) -> StabilityReport | None:
             qs.append(exp.path_check.q[i])
             times.append(float(exp.path_check.times[i]))
     s = cfg.uncertainty.sensor
-    gains = LoopGains.of(exp.controller, delay=s.delay_ticks)
+    law = None if fuzzy else exp.controller.loop_law(s.delay_ticks)
+    gains = LoopGains.of(exp.controller, delay=s.delay_ticks) if fuzzy else None
     nominal = electric_arm(exp.robot, exp.motors, backend=cfg.integration.backend)
     tau_e = np.asarray(exp.motors.L) / np.asarray(exp.motors.R)
     nominal_step = choose_step(nominal, exp.x0, T, None, exp.robot.joint_names, tau_e)
@@ -51,34 +54,40 @@ def check(exp: Any) -> StabilityReport | None:
         max(exp.substeps, nominal_step.substeps), cfg.duration, s.delay_ticks,
         cfg.monitor.settle_time,
     )  # fmt: skip
-    ns = exp.controller.params.null_space
+    ns = getattr(exp.controller.params, "null_space", None)
+    posture = None if ns is None or ns.posture is None else np.asarray(ns.posture, dtype=float)
     inputs = CheckInputs(
         robot=exp.robot, motors=exp.motors, task=exp.task, T=T, gains=gains,
         configurations=qs, times=times, auto=exp.auto is not None,
         sensor=SensorModel(s.noise_q, s.noise_qd, s.quantization, s.delay_ticks),
         duration=cfg.duration, rehearsal=rehearsal,
-        rule_bits=exp.controller.estimator.rule_bits, tau_e=tau_e,
-        trajectory=exp.trajectory,
-        posture=None if ns.posture is None else np.asarray(ns.posture, dtype=float),
+        rule_bits=exp.controller.estimator.rule_bits if fuzzy else np.zeros((0, 3)),
+        tau_e=tau_e, trajectory=exp.trajectory, posture=posture,
         check_limits=cfg.monitor.joint_limits,
         null_space_motion=exp.null_space_motion,
         integrator=None if exp.step is None else (exp.step.describe(), exp.step.as_dict()),
-        not_modelled=not_modelled(exp, rehearsal.horizon),
-        saturation_max=cfg.monitor.saturation_max,
+        not_modelled=not_modelled(exp, rehearsal.horizon, law),
+        saturation_max=cfg.monitor.saturation_max, law=law,
     )  # fmt: skip
     return assess(inputs)
 
 
-def not_modelled(exp: Any, horizon: float) -> tuple[str, ...]:
-    """What this experiment has that the check does not model."""
+def not_modelled(exp: Any, horizon: float, law: LawModel | None = None) -> tuple[str, ...]:
+    """What this experiment has that the check does not model (``law``: a baseline's)."""
     cfg = exp.loaded.config
     unc = cfg.uncertainty
     out = [
         "the motion's Coriolis and back-EMF terms (the loop is linearised at rest at each "
         "configuration)",
         f"saturation and the estimator's learning after the first {horizon:g} s (beyond the "
-        "drift a noisy sensor drives)",
+        "drift a noisy sensor drives)"
+        if law is None
+        else f"saturation after the first {horizon:g} s",
+        *(() if law is None else law.not_modelled),
     ]
+    if law is not None and exp.task.m < exp.robot.nv and law.ideal is not None:
+        out.append("the null-space motion beyond the law's ideal closed loop (the current in "
+                   "steady state, the nominal model)")  # fmt: skip
     plant = []
     if unc.payload_mass > 0:
         plant.append(f"a payload of {unc.payload_mass:g} kg")

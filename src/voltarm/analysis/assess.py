@@ -16,6 +16,10 @@ The parts, each a model of something a run has:
 - **the integrator**: the RK4 step against the plant's fastest mode
   (:mod:`voltarm.sim.step_size`).
 
+A baseline (no estimator) brings its own linear law (:class:`~voltarm.analysis.law_loop.LawModel`,
+:mod:`voltarm.analysis.law_loop`) for the loop and its ideal closed loop for the null space;
+the rehearsal is the same, the premise's parts do not apply.
+
 Each gives findings of a level; the verdict is the worst: ``unstable`` (exit 3 of ``voltarm
 check``), ``at risk``, ``marginal``, ``stable``. Every report ends with what it does not model
 for this configuration (:attr:`StabilityReport.not_modelled`).
@@ -30,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from voltarm.actuators import MotorBank
+from voltarm.analysis.law_loop import LawModel, check_law_at
 from voltarm.analysis.loop_model import LoopGains, LoopModel, linearise_plant
 from voltarm.analysis.premise import (
     PREMISE_MARGIN,
@@ -89,6 +94,7 @@ class StabilityReport:
     notes: tuple[str, ...] = field(default=())
     not_modelled: tuple[str, ...] = field(default=())
     figures: dict[str, Any] = field(default_factory=dict)
+    estimator: bool = True
 
     @property
     def rho_frozen(self) -> float:
@@ -125,6 +131,7 @@ class StabilityReport:
         return {
             "verdict": self.verdict,
             "reason": self.reason,
+            **({} if self.estimator else {"estimator": False}),
             "spectral_radius_frozen": _finite(self.rho_frozen),
             "spectral_radius_adaptive": _finite(self.rho),
             "spectral_radius_adaptive_worst": _finite(self.rho_worst),
@@ -161,15 +168,18 @@ class StabilityReport:
                     f"{j.name[:21]:<22}{j.rho:>10.6f}{1e3 * j.tau_v:>12.3g}{j.ratio:>10.3g}  {note}"
                 )
         lines.append("")
-        head = f"{'configuration':<22}{'rho frozen':>12}{'adaptive':>12}{'(w2 = 1)':>12}"
+        if self.estimator:
+            head = f"{'configuration':<22}{'rho frozen':>12}{'adaptive':>12}{'(w2 = 1)':>12}"
+        else:  # a baseline: its law's one radius
+            head = f"{'configuration':<22}{'rho':>12}"
         lines.append(head + f"{'holding / v_max':>17}")
         for c in self.checks:
             where = "start" if c.time is None else f"path t = {c.time:.3g} s"
             share = float(np.max(np.abs(c.holding) / c.v_max))
-            lines.append(
-                f"{where:<22}{c.rho_frozen:>12.6f}{c.rho:>12.6f}{c.rho_worst:>12.6f}"
-                f"{100 * share:>16.0f}%"
-            )
+            radii = f"{c.rho_frozen:>12.6f}"
+            if self.estimator:
+                radii += f"{c.rho:>12.6f}{c.rho_worst:>12.6f}"
+            lines.append(f"{where:<22}{radii}{100 * share:>16.0f}%")
         if self.notes:
             lines.append("")
             lines.extend(self.notes)
@@ -222,7 +232,8 @@ class CheckInputs:
 
     Attributes:
         robot, motors: The controller's nominal model. task: The tracked coordinates.
-        T: Sampling period [s]. gains: The law's numbers (with the sensor's delay).
+        T: Sampling period [s]. gains: The paper's law's numbers (with the sensor's delay);
+            None for a baseline, whose law is ``law``.
         configurations, times: Where to linearise (the start first, time None).
         auto: The gains come from ``gains: auto``.
         sensor: The sensor. duration: The run's duration [s].
@@ -236,13 +247,14 @@ class CheckInputs:
         integrator: ``voltarm.sim.step_size.StepChoice.describe()`` and its ``as_dict()``.
         not_modelled: What the configuration has that no part models (from the experiment).
         saturation_max: ``monitor.saturation_max``.
+        law: A baseline's law as the check models it (None: the paper's controller).
     """
 
     robot: Robot
     motors: MotorBank
     task: Task
     T: float
-    gains: LoopGains
+    gains: LoopGains | None
     configurations: Sequence[FloatArray]
     times: Sequence[float | None]
     auto: bool
@@ -258,24 +270,36 @@ class CheckInputs:
     integrator: tuple[str, dict[str, Any]] | None = None
     not_modelled: tuple[str, ...] = ()
     saturation_max: float = 0.2
+    law: LawModel | None = None
+
+    @property
+    def delay(self) -> int:
+        """The sensor's delay [ticks]."""
+        return self.law.delay if self.law is not None else self._gains.delay
+
+    @property
+    def _gains(self) -> LoopGains:
+        """The paper's law's numbers (refused for a baseline)."""
+        if self.gains is None:
+            raise TypeError("CheckInputs.gains: a baseline's check has no estimator's gains")
+        return self.gains
 
 
 def _phase_note(inp: CheckInputs, figures: dict[str, Any]) -> str:
     """The phase the unmodelled delays cost at the velocity loop's crossover kd."""
-    g, T = inp.gains, inp.T
+    kd = inp.law.crossover if inp.law is not None else inp._gains.kd
+    d, T = inp.delay, inp.T
     tau = float(np.max(inp.tau_e))
-    hold, delay = g.kd * T / 2.0, g.kd * g.delay * T
-    total = g.kd * (T / 2.0 + tau + g.delay * T)
-    figures["phase_lag_rad"] = {"hold": hold, "armature": g.kd * tau, "sensor_delay": delay,
+    hold, delay = kd * T / 2.0, kd * d * T
+    total = kd * (T / 2.0 + tau + d * T)
+    figures["phase_lag_rad"] = {"hold": hold, "armature": kd * tau, "sensor_delay": delay,
                                 "total": total}  # fmt: skip
     text = (
-        f"phase at the crossover kd = {g.kd:.4g} 1/s: {hold:.3g} rad of zero-order hold, "
-        f"{g.kd * tau:.3g} rad of armature lag (L/R = {1e3 * tau:.3g} ms)"
+        f"phase at the crossover kd = {kd:.4g} 1/s: {hold:.3g} rad of zero-order hold, "
+        f"{kd * tau:.3g} rad of armature lag (L/R = {1e3 * tau:.3g} ms)"
     )
-    if g.delay:
-        text += (
-            f", {delay:.3g} rad ({np.degrees(delay):.0f} deg) of the sensor's {g.delay}-tick delay"
-        )
+    if d:
+        text += f", {delay:.3g} rad ({np.degrees(delay):.0f} deg) of the sensor's {d}-tick delay"
     return text + f"; {total:.3g} rad in all"
 
 
@@ -321,7 +345,7 @@ def _premise_part(
 ) -> list[Finding]:
     """The loop with the learned premise feedback: its margin, and when drift closes it."""
     out: list[Finding] = []
-    if reh.consequents_end is None:
+    if reh.consequents_end is None or inp.gains is None:
         return out
     g, T = inp.gains, inp.T
     c, w = np.array(g.centers), np.array(g.widths)
@@ -405,8 +429,13 @@ def _posture_findings(inp: CheckInputs, figures: dict[str, Any], notes: list[str
 
     q0 = np.asarray(inp.configurations[0], dtype=float)
     res = inp.null_space_motion
-    if res is None:
-        res = ideal_motion(inp.robot, inp.motors, inp.task, inp.trajectory, inp.gains, q0,
+    if res is None and inp.law is not None:
+        if inp.law.ideal is None:
+            return []
+        res = ideal_motion(inp.robot, inp.motors, inp.task, inp.trajectory, inp.law.ideal, q0,
+                           inp.duration, inp.posture, mode=inp.law.ideal_mode)  # fmt: skip
+    elif res is None:
+        res = ideal_motion(inp.robot, inp.motors, inp.task, inp.trajectory, inp._gains, q0,
                            inp.duration, inp.posture)  # fmt: skip
     figures["null_space_limit_margin"] = res.margin
     where = (
@@ -430,37 +459,63 @@ def _posture_findings(inp: CheckInputs, figures: dict[str, Any], notes: list[str
     return []
 
 
-def assess(inp: CheckInputs) -> StabilityReport:
-    """The check (see the module docstring)."""
-    checks = tuple(
-        check_at(inp.robot, inp.motors, inp.task, inp.T, q, inp.gains, t)
+def _loop_checks(inp: CheckInputs) -> tuple[LoopCheck, ...]:
+    """The linearised loop at each configuration (the paper's law's, or the baseline's)."""
+    if inp.law is not None:
+        law = inp.law
+        return tuple(
+            check_law_at(inp.robot, inp.motors, inp.task, inp.T, q, law, t)
+            for q, t in zip(inp.configurations, inp.times, strict=True)
+        )
+    return tuple(
+        check_at(inp.robot, inp.motors, inp.task, inp.T, q, inp._gains, t)
         for q, t in zip(inp.configurations, inp.times, strict=True)
     )
-    findings = [Finding(*f) for f in configuration_findings(inp.robot, checks, inp.gains,
-                                                              inp.auto)]  # fmt: skip
+
+
+def _stable_reason(inp: CheckInputs, checks: Sequence[LoopCheck]) -> str:
+    """Why the verdict is ``stable``."""
+    worst = max(checks, key=lambda c: c.rho_frozen)
+    if inp.law is not None:
+        return (
+            f"every configuration checked decays (largest spectral radius "
+            f"{worst.rho_frozen:.6f})"
+            + (", and the rehearsal on the nominal model neither stops nor saturates"
+               if inp.rehearsal is not None else "")
+        )  # fmt: skip
+    adaptive = max(checks, key=lambda c: c.rho)
+    return (
+        f"every configuration checked decays, with the estimator frozen (largest spectral "
+        f"radius {worst.rho_frozen:.6f}) and with its adaptation linearised "
+        f"({adaptive.rho:.6f})"
+        + (
+            ", and so does the loop with what it learns in the rehearsal"
+            if inp.rehearsal is not None
+            else ""
+        )
+    )
+
+
+def assess(inp: CheckInputs) -> StabilityReport:
+    """The check (see the module docstring)."""
+    checks = _loop_checks(inp)
+    gains = inp.gains if inp.law is None else None
+    findings = [Finding(*f) for f in configuration_findings(inp.robot, checks, gains, inp.auto,
+                                                              inp.delay)]  # fmt: skip
     notes: list[str] = []
     figures: dict[str, Any] = {}
+    if inp.law is not None and inp.law.summary:
+        notes.append(f"law: {inp.law.summary}")
     if inp.integrator is not None:
         notes.append("integrator: " + inp.integrator[0])
         figures["integrator"] = inp.integrator[1]
     notes.append(_phase_note(inp, figures))
     singular = any(not np.isfinite(c.rho_frozen) for c in checks)
     if inp.rehearsal is not None and not singular:
-        reh = inp.rehearsal
-        figures["first_tick_voltage_ratio"] = reh.first_ratio
-        figures["rehearsal_saturation"] = reh.saturation
-        notes.append(
-            f"rehearsal (the first {reh.horizon:g} s on the nominal model): first tick at "
-            f"{100 * reh.first_ratio:.0f} % of v_max, saturated in {100 * reh.saturation:.1f} % "
-            f"of the ticks after {reh.settle:g} s, estimator output up to "
-            f"{100 * reh.f_peak:.0f} % of v_max, error {1e3 * reh.error_end:.3g} mm at the end"
-        )
-        findings += _rehearsal_findings(inp, reh)
-        if not reh.stopped:
-            findings += _premise_part(inp, reh, figures, notes)
+        findings += _rehearsal_part(inp, inp.rehearsal, figures, notes)
     if inp.trajectory is not None and inp.task.m < inp.robot.nv and not singular:
         findings += _posture_findings(inp, figures, notes)
-    if not singular and checks:
+    if not singular and checks and inp.gains is not None and inp.law is None:
         _, _, Ad, Bd = linearise_plant(inp.robot, inp.motors, checks[0].q, inp.T)
         _, _, Jt = inp.task.kinematics(checks[0].q)
         model = LoopModel(Ad, Bd, np.array(Jt), inp.T, inp.gains, 1.0 / 8.0)
@@ -472,18 +527,27 @@ def assess(inp: CheckInputs) -> StabilityReport:
     if findings:
         verdict, reason = findings[0].level, findings[0].text
     else:
-        worst = max(checks, key=lambda c: c.rho_frozen)
-        adaptive = max(checks, key=lambda c: c.rho)
-        verdict = "stable"
-        reason = (
-            f"every configuration checked decays, with the estimator frozen (largest spectral "
-            f"radius {worst.rho_frozen:.6f}) and with its adaptation linearised "
-            f"({adaptive.rho:.6f})"
-            + (
-                ", and so does the loop with what it learns in the rehearsal"
-                if inp.rehearsal is not None
-                else ""
-            )
-        )
+        verdict, reason = "stable", _stable_reason(inp, checks)
     return StabilityReport(verdict, reason, checks, inp.T, tuple(findings), tuple(notes),
-                           inp.not_modelled, figures)  # fmt: skip
+                           inp.not_modelled, figures, inp.law is None)  # fmt: skip
+
+
+def _rehearsal_part(
+    inp: CheckInputs, reh: Rehearsal, figures: dict[str, Any], notes: list[str]
+) -> list[Finding]:
+    """The rehearsal's note and findings, and (with an estimator) the learned premise's."""
+    figures["first_tick_voltage_ratio"] = reh.first_ratio
+    figures["rehearsal_saturation"] = reh.saturation
+    estimator = (
+        f", estimator output up to {100 * reh.f_peak:.0f} % of v_max" if inp.law is None else ""
+    )
+    notes.append(
+        f"rehearsal (the first {reh.horizon:g} s on the nominal model): first tick at "
+        f"{100 * reh.first_ratio:.0f} % of v_max, saturated in {100 * reh.saturation:.1f} % "
+        f"of the ticks after {reh.settle:g} s{estimator}, error {1e3 * reh.error_end:.3g} mm at "
+        "the end"
+    )
+    found = _rehearsal_findings(inp, reh)
+    if not reh.stopped:
+        found += _premise_part(inp, reh, figures, notes)
+    return found

@@ -20,11 +20,17 @@ of Coriolis, gravity, damping and back-EMF), so ``qdd`` and ``phi`` solve
 and the joint motion is integrated over the run's duration (Euler, linearly implicit in the
 velocity: the damping, back-EMF and ``kd`` terms are taken at the new velocity, so the fast
 mechanical modes of a light arm do not limit the step).
+
+The baselines have no estimator (``mode``): a task-space feedback law (task PD, the sliding mode
+inside its boundary layer: ``feedback``) gives ``S qdd = K a + Sigma P (...) - h`` with the
+lumped rest ``h`` uncancelled; the computed voltage (``model``) cancels the nominal model, so
+``qdd = J^+ (a - Jdot qd) + P (k_null (q_p - q) - d_null qd)`` (Sigma the identity).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import pinocchio as pin
@@ -35,6 +41,10 @@ from voltarm.robot import Robot, Task
 from voltarm.trajectories import Trajectory
 
 FloatArray = np.ndarray
+
+#: The closed loop :func:`ideal_motion` integrates: the paper's law with its estimator learned
+#: perfectly, a feedback law without one, or the nominal model cancelled.
+IdealMode = Literal["estimator", "feedback", "model"]
 
 #: A joint closer to a limit than this share of its range is ``at risk``.
 LIMIT_MARGIN = 0.02
@@ -83,6 +93,7 @@ def ideal_motion(
     duration: float,
     posture: FloatArray | None = None,
     max_steps: int = 1500,
+    mode: IdealMode = "estimator",
 ) -> PostureCheck:
     """Integrate the ideal closed loop from rest at ``q0`` and find the closest approach of any
     joint to its limits (see the module docstring).
@@ -92,6 +103,8 @@ def ideal_motion(
         trajectory: The desired path. gains: The law's numbers (kp, kd, Sigma, inverse,
             null space). q0: The initial configuration. duration: [s].
         posture: The null-space posture (default q0).
+        mode: ``estimator``: the paper's law, its estimator learned perfectly; ``feedback``: the
+            law ``gains`` describes without one; ``model``: the nominal model cancelled.
     """
     q = np.array(q0, dtype=float)
     n = q.shape[0]
@@ -113,13 +126,14 @@ def ideal_motion(
     path = trajectory.evaluate(np.arange(steps) * dt)
     with np.errstate(all="ignore"):  # an unstable self-motion ends the loop below, not a warning
         return _integrate(robot, task, gains, q, qd, q_p, volt, rotor, damping, back_emf, lo, hi,
-                          span, dt, steps, path)  # fmt: skip
+                          span, dt, steps, path, mode)  # fmt: skip
 
 
 def _integrate(
     robot: Robot, task: Task, gains: LoopGains, q: FloatArray, qd: FloatArray, q_p: FloatArray,
     volt: FloatArray, rotor: FloatArray, damping: FloatArray, back_emf: FloatArray,
     lo: FloatArray, hi: FloatArray, span: FloatArray, dt: float, steps: int, path: tuple,
+    mode: str = "estimator",
 ) -> PostureCheck:  # fmt: skip
     """The steps of :func:`ideal_motion`."""
     n, m = q.shape[0], task.m
@@ -142,22 +156,17 @@ def _integrate(
         a0[: len(task.rows)] = A_d[task.rows]
         a0 += gains.kd * (ed + J @ qd) + gains.kp * e
         K, SP, _ = law_matrices(J, gains)
-        D = pin.crba(model, data, q)
-        S = volt[:, None] * (np.triu(D) + np.triu(D, 1).T + np.diag(rotor))
-        h0 = volt * pin.nonLinearEffects(model, data, q, qd)
-        drag = np.diag(volt * damping + back_emf) + gains.d_null * SP + gains.kd * K @ J
-        # linearly implicit Euler in qd: the damping, back-EMF and kd terms at the new velocity
-        A = np.block([[S / dt + drag, -K], [J / dt + gains.kd * J, np.zeros((m, m))]])
-        rhs = np.concatenate([
-            K @ a0 + SP @ (gains.k_null * (q_p - q)) - h0 + S @ qd / dt,
-            a0 - _bias(task, q, qd, J) + J @ qd / dt,
-        ])  # fmt: skip
+        posture = SP @ (gains.k_null * (q_p - q))
         try:
-            sol = np.linalg.solve(A, rhs)
+            if mode == "model":  # qdd = qdd_ref: the model cancelled (Sigma = I, K = J^+)
+                A = np.eye(n) / dt + gains.kd * K @ J + gains.d_null * SP
+                qd = np.linalg.solve(A, K @ (a0 - _bias(task, q, qd, J)) + posture + qd / dt)
+            else:
+                qd = _voltage_step(model, data, J, K, SP, gains, q, qd, a0, posture, volt, rotor,
+                                   damping, back_emf, dt, task, mode)  # fmt: skip
         except np.linalg.LinAlgError:
             completed = False
             break
-        qd = sol[:n]
         q = q + dt * qd
         if not np.all(np.isfinite(q)):
             completed = False
@@ -165,3 +174,25 @@ def _integrate(
     margin, j, t, value = best
     return PostureCheck(robot.joint_names[j], t, margin, value, float(lo[j]), float(hi[j]),
                         k, completed)  # fmt: skip
+
+
+def _voltage_step(
+    model: pin.Model, data: pin.Data, J: FloatArray, K: FloatArray, SP: FloatArray,
+    gains: LoopGains, q: FloatArray, qd: FloatArray, a0: FloatArray, posture: FloatArray,
+    volt: FloatArray, rotor: FloatArray, damping: FloatArray, back_emf: FloatArray, dt: float,
+    task: Task, mode: str,
+) -> FloatArray:  # fmt: skip
+    """The new velocity of a voltage law (linearly implicit Euler in qd: the damping, back-EMF
+    and kd terms at the new velocity): with the estimator learned perfectly (``s = 0``, its
+    output ``K phi`` solved with qdd), or without one (``feedback``)."""
+    n, m = q.shape[0], J.shape[0]
+    D = pin.crba(model, data, q)
+    S = volt[:, None] * (np.triu(D) + np.triu(D, 1).T + np.diag(rotor))
+    h0 = volt * pin.nonLinearEffects(model, data, q, qd)
+    drag = np.diag(volt * damping + back_emf) + gains.d_null * SP + gains.kd * K @ J
+    top = K @ a0 + posture - h0 + S @ qd / dt
+    if mode == "feedback":
+        return np.asarray(np.linalg.solve(S / dt + drag, top))
+    A = np.block([[S / dt + drag, -K], [J / dt + gains.kd * J, np.zeros((m, m))]])
+    rhs = np.concatenate([top, a0 - _bias(task, q, qd, J) + J @ qd / dt])
+    return np.asarray(np.linalg.solve(A, rhs)[:n])

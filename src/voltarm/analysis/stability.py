@@ -197,23 +197,38 @@ def check_at(
 
 
 def configuration_findings(
-    robot: Robot, checks: Sequence[LoopCheck], gains: LoopGains, auto: bool
-) -> list[tuple[str, str, str]]:
+    robot: Robot, checks: Sequence[LoopCheck], gains: LoopGains | None, auto: bool,
+    delay: int | None = None,
+) -> list[tuple[str, str, str]]:  # fmt: skip
     """What the configurations say: ``(level, topic, sentence)`` per finding, worst first.
 
     Levels: ``unstable`` (a singular Jacobian, gravity beyond a motor's range, or the frozen
     loop grows), ``at risk`` (the adaptation linearised at the centre of its sets grows, or
     gravity leaves less than :data:`HEADROOM_MIN` of a motor's range), ``marginal``.
+
+    Args:
+        gains: The paper's controller's numbers; None for a baseline (no estimator: the
+            checks' three radii are its law's one), whose sensor delay is ``delay``.
     """
     out: list[tuple[str, str, str]] = []
-    hint = (
-        "the rule of gains: auto found no bandwidth at which it decays; set kp, kd and alpha "
-        "lower by hand, or look at the motors and the task"
-        if auto
-        else "lower kd and kp, or use controller.gains: auto"
-    )
-    if gains.delay:
-        hint += f" (the sensor's delay of {gains.delay} ticks is in this loop)"
+    estimator = gains is not None
+    if estimator:
+        hint = (
+            "the rule of gains: auto found no bandwidth at which it decays; set kp, kd and alpha "
+            "lower by hand, or look at the motors and the task"
+            if auto
+            else "lower kd and kp, or use controller.gains: auto"
+        )
+    else:
+        hint = (
+            "the rule of gains: auto found no bandwidth at which it decays; set the gains lower "
+            "by hand, or look at the motors and the task"
+            if auto
+            else "lower the gains, or use controller.gains: auto"
+        )
+    d = gains.delay if gains is not None else int(delay or 0)
+    if d:
+        hint += f" (the sensor's delay of {d} ticks is in this loop)"
     singular = [c for c in checks if not np.isfinite(c.rho_frozen)]
     if singular:
         c = singular[0]
@@ -245,9 +260,12 @@ def configuration_findings(
             detail = f"; unstable on its own: {', '.join(bad)}"
         elif fast:
             detail = f"; velocity loop faster than 2 T on {', '.join(fast)}"
+        which = (
+            "with the estimator frozen the linearised loop" if estimator else "the linearised loop"
+        )
         out.append(("unstable", "frozen", (
-            f"with the estimator frozen the linearised loop grows {worst.where} (spectral radius "
-            f"{worst.rho_frozen:.6f} > 1){detail}: {hint}"
+            f"{which} grows {worst.where} (spectral radius {worst.rho_frozen:.6f} > 1){detail}: "
+            f"{hint}"
         )))  # fmt: skip
     adaptive = max(checks, key=lambda c: c.rho)
     if adaptive.rho > 1.0 + MARGINAL and worst.rho_frozen <= 1.0 + MARGINAL:

@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"gains: auto: {exp.auto.rule}")
     report = exp.check()
     if report is None:
-        print(f"check: not available for controller {exp.controller.name!r} (only the paper's)")
+        print(f"check: not available for controller {exp.controller.name!r}")
         return 0
     print(report.table())
     print(f"verdict: {report.verdict}: {report.reason}")

@@ -67,9 +67,11 @@ class Resolved:
     Attributes:
         params: The resolved parameters (the controller and everything after read these).
         auto: With ``gains: auto``, the gains chosen and why
-            (:class:`voltarm.control.design.AutoGains`), else None.
-        null_space_motion: For a redundant arm under ``gains: auto``, the ideal closed loop's
-            joint motion with the chosen posture (:class:`voltarm.analysis.posture.PostureCheck`).
+            (:class:`voltarm.control.design.AutoGains` for the paper's controller,
+            :class:`voltarm.control.design.baseline.BaselineGains` for a baseline), else None.
+        null_space_motion: For a redundant arm under ``gains: auto``, the (law's) ideal closed
+            loop's joint motion with the chosen posture
+            (:class:`voltarm.analysis.posture.PostureCheck`).
     """
 
     params: ControllerParams

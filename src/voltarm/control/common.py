@@ -12,6 +12,7 @@ from typing import Any, Literal, NamedTuple
 
 import numpy as np
 from numba import njit
+from pydantic import Field, PositiveFloat
 
 from voltarm.actuators import MotorBank
 from voltarm.control.base import Controller, ControllerParams
@@ -19,9 +20,10 @@ from voltarm.errors import ConfigError
 from voltarm.kernels.dispatch import tick_once
 from voltarm.kernels.loop import ControllerKernel
 from voltarm.kernels.models import kernel_tree, task_kernel
-from voltarm.kernels.task import TaskLaw, measure_task, smallest_singular_value
+from voltarm.kernels.task import TaskLaw, damped_apply, measure_task, smallest_singular_value
 from voltarm.kernels.tree import Tree
 from voltarm.robot import Robot, Task
+from voltarm.validation import StrictModel
 
 FloatArray = np.ndarray
 
@@ -48,6 +50,101 @@ def choose_inverse(inverse: str, m: int, n: int, damping: float) -> Literal["exa
     if inverse not in ("exact", "dls"):
         raise ConfigError(f"controller.inverse: {inverse!r}; valid: auto, exact, dls")
     return "exact" if inverse == "exact" else "dls"
+
+
+#: ``controller.voltage_scale``: a number, a diagonal, an n x n matrix, or ``model``.
+VoltageScale = PositiveFloat | list[PositiveFloat] | list[list[float]] | Literal["model"]
+
+
+class NullSpace(StrictModel):
+    """A posture term for redundant arms, acting only in the null space of ``Jh``.
+
+    The term is ``Sigma (I - Jh^+ Jh) (gain (q_posture - q) - damping qd)``, with ``Sigma``
+    the controller's voltage scale (1 V s^2/rad in the paper's law, where ``gain`` is in V/rad).
+
+    Attributes:
+        gain: ``k_null`` [1/s^2 times the voltage scale; V/rad with the paper's scale of 1]
+            (0 switches it off).
+        damping: ``d_null`` [1/s times the voltage scale] (0: none, as in the paper's law).
+        posture: Joint positions to return to; default the initial configuration.
+    """
+
+    gain: float = Field(default=0.0, ge=0.0)
+    damping: float = Field(default=0.0, ge=0.0)
+    posture: list[float] | None = None
+
+
+class Posture(NamedTuple):
+    """The null-space posture's memory: ``pending[0]`` 1.0 while the posture is still to take
+    from the measured q (its first tick), and the posture ``q_null`` (n,) [rad or m]."""
+
+    pending: np.ndarray
+    q_null: np.ndarray
+
+
+def posture_state(n: int, posture: list[float] | None) -> Posture:
+    """A :class:`Posture` reset for a run: pending unless ``posture`` is given.
+
+    Raises:
+        ConfigError: If ``posture`` does not have n values.
+    """
+    if posture is not None and len(posture) != n:
+        raise ConfigError(f"controller.null_space.posture: {len(posture)} values for {n} joints")
+    state = Posture(np.ones(1), np.zeros(n))
+    reset_posture(state, posture)
+    return state
+
+
+def reset_posture(state: Posture, posture: list[float] | None) -> None:
+    """Forget the posture taken at the last run's first tick (keep one the config gives)."""
+    state.pending[0] = 1.0 if posture is None else 0.0
+    state.q_null[:] = 0.0 if posture is None else np.asarray(posture, dtype=float)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def null_space_into(
+    x: np.ndarray, Jh: np.ndarray, k_null: float, d_null: float, damping: float, st: Posture,
+    out: np.ndarray,
+) -> None:  # fmt: skip  # pragma: no cover - compiled
+    """``out += (I - Jh^+ Jh) (k_null (q_null - q) - d_null qd)`` at the measured
+    ``x = [q, qd, ...]`` (the damped least-squares ``Jh^+``); the first call takes the posture
+    from q when it is pending."""
+    n = Jh.shape[1]
+    if st.pending[0] > 0.5:
+        for i in range(n):  # a loop: a slice copy compiles numba's shape error
+            st.q_null[i] = x[i]
+        st.pending[0] = 0.0
+    P = damped_apply(Jh, Jh, damping)
+    for i in range(n):
+        acc = 0.0
+        for c in range(n):
+            nk = (1.0 if i == c else 0.0) - P[i, c]
+            acc += nk * k_null * (st.q_null[c] - x[c]) - nk * d_null * x[n + c]
+        out[i] += acc
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def scale_into(
+    vscale: np.ndarray, unit: bool, u: np.ndarray, out: np.ndarray, k: int
+) -> None:  # pragma: no cover - compiled
+    """Row k of ``out`` = ``Sigma u`` (``u`` itself when ``unit``: the identity, to the bit)."""
+    n = u.shape[0]
+    for i in range(n):
+        if unit:
+            out[k, i] = u[i]
+        else:
+            acc = 0.0
+            for c in range(n):
+                acc += vscale[i, c] * u[c]
+            out[k, i] = acc
+
+
+def scale_matrix(value: Any, robot: Robot, motors: MotorBank, q_ref: FloatArray) -> FloatArray:
+    """A baseline's ``voltage_scale`` as an n x n matrix (``model`` at ``q_ref``; an
+    experiment resolves it at the initial configuration before)."""
+    from voltarm.control.design.voltage_scale import voltage_scale_matrix
+
+    return voltage_scale_matrix(value, robot, motors, q_ref)
 
 
 class TaskState(NamedTuple):

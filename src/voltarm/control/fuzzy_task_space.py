@@ -40,7 +40,13 @@ from pydantic import Field, PositiveFloat
 
 from voltarm.actuators import MotorBank
 from voltarm.control.base import ControllerParams, Resolved, register
-from voltarm.control.common import TaskController, TaskState, choose_inverse, measure_into
+from voltarm.control.common import (
+    NullSpace,
+    TaskController,
+    TaskState,
+    choose_inverse,
+    measure_into,
+)
 from voltarm.control.fuzzy import (
     AdaptiveFuzzyEstimator,
     Memberships,
@@ -54,30 +60,11 @@ from voltarm.kernels.jit import inner
 from voltarm.kernels.task import TaskLaw, damped_apply, inverse_apply
 from voltarm.kernels.tree import Tree
 from voltarm.robot import Robot, Task
-from voltarm.validation import StrictModel
 
 if TYPE_CHECKING:
     from voltarm.control.base import ControllerSetting
 
 FloatArray = np.ndarray
-
-
-class NullSpace(StrictModel):
-    """A posture term for redundant arms, acting only in the null space of ``Jh``.
-
-    The term is ``Sigma (I - Jh^+ Jh) (gain (q_posture - q) - damping qd)``, with ``Sigma``
-    the controller's voltage scale (1 V s^2/rad in the paper's law, where ``gain`` is in V/rad).
-
-    Attributes:
-        gain: ``k_null`` [1/s^2 times the voltage scale; V/rad with the paper's scale of 1]
-            (0 switches it off).
-        damping: ``d_null`` [1/s times the voltage scale] (0: none, as in the paper's law).
-        posture: Joint positions to return to; default the initial configuration.
-    """
-
-    gain: float = Field(default=0.0, ge=0.0)
-    damping: float = Field(default=0.0, ge=0.0)
-    posture: list[float] | None = None
 
 
 class FuzzyTaskSpaceParams(ControllerParams):
