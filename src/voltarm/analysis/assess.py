@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from voltarm.actuators import MotorBank
-from voltarm.analysis.law_loop import LawModel, check_law_at
+from voltarm.analysis.law_loop import LawModel, check_law_at, saturated_radius
 from voltarm.analysis.loop_model import LoopGains, LoopModel, linearise_plant
 from voltarm.analysis.premise import (
     PREMISE_MARGIN,
@@ -473,6 +473,30 @@ def _loop_checks(inp: CheckInputs) -> tuple[LoopCheck, ...]:
     )
 
 
+def _law_findings(
+    inp: CheckInputs, law: LawModel, checks: Sequence[LoopCheck], findings: list[Finding]
+) -> list[Finding]:
+    """A baseline's own findings, and a growing loop of a saturating law told as what it is:
+    when the loop with the saturating feedback saturated decays (or is marginal), the growth
+    inside the boundary layer is a chatter between its limits, not a divergence."""
+    out = [Finding(*f) for f in law.findings]
+    grows = [f for f in findings if f.topic == "frozen"]
+    if not grows or law.saturated is None:
+        return findings + out
+    worst = max(checks, key=lambda c: c.rho_frozen)
+    held = max(saturated_radius(inp.robot, inp.motors, inp.task, inp.T, c.q, law) for c in checks)
+    if not held <= 1.0 + MARGINAL:
+        return findings + out
+    chatter = Finding("at risk", "chatter", (
+        f"inside its boundary layer the linearised loop grows {worst.where} (spectral radius "
+        f"{worst.rho_frozen:.6f} > 1), but with the switching term saturated it does not "
+        f"(spectral radius {held:.6f}): the loop chatters between the bound's limits instead of "
+        "diverging; a wider boundary layer (a larger phi, or a smaller bound K) or "
+        "controller.gains: auto removes the chatter"
+    ))  # fmt: skip
+    return [f for f in findings if f.topic != "frozen"] + [chatter] + out
+
+
 def _stable_reason(inp: CheckInputs, checks: Sequence[LoopCheck]) -> str:
     """Why the verdict is ``stable``."""
     worst = max(checks, key=lambda c: c.rho_frozen)
@@ -502,6 +526,8 @@ def assess(inp: CheckInputs) -> StabilityReport:
     gains = inp.gains if inp.law is None else None
     findings = [Finding(*f) for f in configuration_findings(inp.robot, checks, gains, inp.auto,
                                                               inp.delay)]  # fmt: skip
+    if inp.law is not None:
+        findings = _law_findings(inp, inp.law, checks, findings)
     notes: list[str] = []
     figures: dict[str, Any] = {}
     if inp.law is not None and inp.law.summary:

@@ -169,6 +169,11 @@ class LawModel:
             model cancelled: the computed voltage).
         summary: How the law is modelled, one line.
         not_modelled: What of this law the linear model leaves out.
+        saturated: For a law with a saturating feedback (the sliding mode's switching term),
+            the law with it saturated (a constant): when ``law_at``'s loop grows and this one
+            does not, the loop chatters between the saturation's limits rather than diverging.
+        findings: What the check says of this law whatever the configuration, as
+            ``(level, topic, sentence)`` (the sign law's chattering).
     """
 
     controller: str
@@ -180,6 +185,21 @@ class LawModel:
     ideal_mode: IdealMode = "feedback"
     summary: str = ""
     not_modelled: tuple[str, ...] = ()
+    saturated: LawAt | None = None
+    findings: tuple[tuple[str, str, str], ...] = ()
+
+
+def saturated_radius(
+    robot: Robot, motors: MotorBank, task: Task, T: float, q: FloatArray, model: LawModel
+) -> float:
+    """The radius of the law's loop with its saturating feedback saturated
+    (:attr:`LawModel.saturated`) at q; nan without one."""
+    if model.saturated is None:
+        return float("nan")
+    _, _, Ad, Bd = linearise_plant(robot, motors, np.asarray(q, dtype=float), T)
+    _, _, Jt = task.kinematics(np.asarray(q, dtype=float))
+    return law_radius(Ad, Bd, model.saturated(np.asarray(q, dtype=float), np.array(Jt)),
+                      model.delay)  # fmt: skip
 
 
 def check_law_at(

@@ -24,7 +24,7 @@ check models the law linearised at rest, with its memory of ``I_ref``
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Literal, NamedTuple
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -33,6 +33,7 @@ from pydantic import Field, PositiveFloat
 from voltarm.actuators import MotorBank
 from voltarm.analysis.law_loop import LawAt, LawModel, LinearLaw
 from voltarm.analysis.loop_model import LoopGains, law_matrices
+from voltarm.analysis.posture import IdealMode
 from voltarm.control.base import ControllerParams, Resolved, register
 from voltarm.control.common import (
     FloatArray,
@@ -164,9 +165,11 @@ def computed_voltage_rule(params: ComputedVoltageParams, setting: ControllerSett
         g = gains(v)
         return lambda q, Jt: linear_law(robot, motors, T, g, q, Jt)
 
-    ideal = (lambda v: (gains(v), "model")) if redundant else None
+    def ideal(v: dict[str, float]) -> tuple[LoopGains, IdealMode]:
+        return gains(v), "model"
+
     return Rule("computed_voltage", "the nominal model as the voltage scale", values, fixed,
-                law_at, ideal)  # fmt: skip
+                law_at, ideal if redundant else None)  # fmt: skip
 
 
 class ComputedVoltageKernelParams(NamedTuple):
@@ -273,11 +276,15 @@ class ComputedVoltageController(TaskController):
             raise ConfigError("controller.type computed_voltage supports position tasks only")
         p, m, ns = self.params, self.motors, self.params.null_space
         r = np.asarray(m.r, dtype=float)
-        motor = (np.asarray(m.J) / r, np.asarray(m.B) / r, r, m.Km, m.R, m.L,
-                 np.asarray(m.Kb) / r)  # fmt: skip
-        prm = ComputedVoltageKernelParams(self._law(), float(p.kp), float(p.kd),
-                                          *(np.array(a, dtype=float) for a in motor),
-                                          float(ns.gain), float(ns.damping))  # fmt: skip
+
+        def arr(a: Any) -> FloatArray:
+            return np.array(a, dtype=float)
+
+        prm = ComputedVoltageKernelParams(
+            self._law(), float(p.kp), float(p.kd), arr(np.asarray(m.J) / r),
+            arr(np.asarray(m.B) / r), arr(r), arr(m.Km), arr(m.R), arr(m.L),
+            arr(np.asarray(m.Kb) / r), float(ns.gain), float(ns.damping),
+        )  # fmt: skip
         state = ComputedVoltageState(self._task_state, np.zeros(1), np.zeros(self.n),
                                      self._posture)  # fmt: skip
         return prm, state

@@ -34,6 +34,7 @@ from pydantic import Field, PositiveFloat
 from voltarm.actuators import MotorBank
 from voltarm.analysis.law_loop import LawAt, LawModel, task_feedback
 from voltarm.analysis.loop_model import LoopGains, equilibrium
+from voltarm.analysis.posture import IdealMode
 from voltarm.control.base import ControllerParams, Resolved, register
 from voltarm.control.common import (
     FloatArray,
@@ -170,8 +171,18 @@ def sliding_mode_rule(params: SlidingModeParams, setting: ControllerSetting) -> 
         g = gains(v)
         return lambda q, Jt: task_feedback(Jt, g)
 
-    ideal = (lambda v: (gains(v), "feedback")) if redundant else None
-    return Rule("sliding_mode", scale_head(fixed), values, fixed, law_at, ideal, sigma)
+    def ideal(v: dict[str, float]) -> tuple[LoopGains, IdealMode]:
+        return gains(v), "feedback"
+
+    return Rule(
+        "sliding_mode",
+        scale_head(fixed),
+        values,
+        fixed,
+        law_at,
+        ideal if redundant else None,
+        sigma,
+    )
 
 
 class SlidingModeKernelParams(NamedTuple):
@@ -278,6 +289,9 @@ class SlidingModeController(TaskController):
         gains = layer_gains(float(p.lam), float(p.bound), float(p.boundary), p,
                             self.voltage_scale, self.m, self.n, float(ns.gain),
                             float(ns.damping), delay)  # fmt: skip
+        held = layer_gains(float(p.lam), float(p.bound), 0.0, p, self.voltage_scale, self.m,
+                           self.n, float(ns.gain), float(ns.damping), delay)  # fmt: skip
+        findings: tuple[tuple[str, str, str], ...] = ()
         if p.boundary > 0.0:
             summary = (f"sliding mode inside its boundary layer (|s| < phi = {p.boundary:.4g}): "
                        f"task PD with kd = lam + K/phi = {gains.kd:.4g}, kp = lam K/phi = "
@@ -289,8 +303,13 @@ class SlidingModeController(TaskController):
                        "v = Sigma Jh^+ (A_d + lam ed)")  # fmt: skip
             missing = (f"the switching term K sign(s) (boundary 0): it chatters by design, by "
                        f"up to K = {p.bound:g} V",)  # fmt: skip
+            findings = (("at risk", "chatter", (
+                f"controller.boundary is 0: the sign law switches by ±K = ±{p.bound:g} V at "
+                "every tick near the surface (it chatters by design); a boundary layer "
+                "(controller.boundary > 0) makes it linear there")),)  # fmt: skip
         return LawModel("sliding_mode", lambda q, Jt: task_feedback(Jt, gains), float(gains.kd),
-                        delay, True, gains, "feedback", summary, missing)  # fmt: skip
+                        delay, True, gains, "feedback", summary, missing,
+                        lambda q, Jt: task_feedback(Jt, held), findings)  # fmt: skip
 
     def _measured_law(
         self, x: FloatArray, J: FloatArray, A: FloatArray, x_d: FloatArray, v_d: FloatArray,

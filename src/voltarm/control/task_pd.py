@@ -28,6 +28,7 @@ from pydantic import Field, PositiveFloat
 from voltarm.actuators import MotorBank
 from voltarm.analysis.law_loop import LawAt, LawModel, task_feedback
 from voltarm.analysis.loop_model import LoopGains
+from voltarm.analysis.posture import IdealMode
 from voltarm.control.base import ControllerParams, Resolved, register
 from voltarm.control.common import (
     FloatArray,
@@ -135,8 +136,12 @@ def task_pd_rule(params: TaskPDParams, setting: ControllerSetting) -> Rule:
         g = gains(v)
         return lambda q, Jt: task_feedback(Jt, g)
 
-    ideal = (lambda v: (gains(v), "feedback")) if redundant else None
-    return Rule("task_pd", scale_head(fixed), values, fixed, law_at, ideal, sigma)
+    def ideal(v: dict[str, float]) -> tuple[LoopGains, IdealMode]:
+        return gains(v), "feedback"
+
+    return Rule(
+        "task_pd", scale_head(fixed), values, fixed, law_at, ideal if redundant else None, sigma
+    )
 
 
 class TaskPDKernelParams(NamedTuple):
