@@ -120,22 +120,6 @@ NOTES: dict[str, str] = {
     "outputs.playback": "Write the 3-D playback (HTML).",
     "controller.membership.center": "`c`: N at `-c`, P at `+c`, in the input's unit.",
     "controller.membership.width": "`sigma`, the Gaussian width, in the input's unit.",
-    "computed_voltage.kp": "Task position gain [1/s^2].",
-    "computed_voltage.kd": "Task velocity gain [1/s].",
-    "computed_voltage.damping": "lambda of the damped least-squares inverse [m/rad].",
-    "joint_pid.kp": "Proportional gain [V/rad].",
-    "joint_pid.ki": "Integral gain [V/(rad s)].",
-    "joint_pid.kd": "Derivative gain [V s/rad].",
-    "joint_pid.damping": "lambda of the inverse kinematics' damped least squares [m/rad].",
-    "sliding_mode.lam": "Surface slope `lam` of `sigma = ed + lam e` [1/s].",
-    "sliding_mode.bound": "Uncertainty bound `K` [V].",
-    "sliding_mode.boundary": "Boundary layer `phi` of `sat(s / phi)` (0: `sign`).",
-    "sliding_mode.jacobian_scale": "The controller uses `Jh = jacobian_scale * J`.",
-    "sliding_mode.damping": "lambda of the damped least-squares inverse [m/rad].",
-    "task_pd.kp": "Task position gain [1/s^2].",
-    "task_pd.kd": "Task velocity gain [1/s].",
-    "task_pd.jacobian_scale": "The controller uses `Jh = jacobian_scale * J`.",
-    "task_pd.damping": "lambda of the damped least-squares inverse [m/rad].",
 }
 
 

@@ -70,8 +70,8 @@ if TYPE_CHECKING:
 
 
 class ComputedVoltageParams(ControllerParams):
-    """Task-space gains [1/s^2, 1/s] (higher than the paper's: a model-based law can afford the
-    bandwidth) and the inverse's damping [m/rad].
+    """Task-space gains [1/s^2, 1/s] (by default higher than the paper's: a model-based law
+    can afford the bandwidth), the inverse's damping [m/rad] and a null-space posture.
 
     Attributes:
         gains: ``"manual"``: the gains as given; ``"auto"``: ``kp``, ``kd`` and, on a

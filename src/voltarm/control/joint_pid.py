@@ -66,7 +66,8 @@ if TYPE_CHECKING:
 
 
 class JointPIDParams(ControllerParams):
-    """Joint gains [V/rad, V/(rad s), V s/rad] and the inverse's damping [m/rad].
+    """Joint gains [V/rad, V/(rad s), V s/rad with the voltage scale 1], the voltage scale and
+    the inverse's damping [m/rad].
 
     Attributes:
         gains: ``"manual"``: the gains as given; ``"auto"``: ``kp``, ``ki``, ``kd`` and the

@@ -79,7 +79,8 @@ BOUND_RANGE = (0.1, 0.5)
 
 
 class SlidingModeParams(ControllerParams):
-    """Surface slope ``lam`` [1/s], bound ``K`` [V], boundary layer ``phi`` [rad/s].
+    """Surface slope ``lam`` [1/s], bound ``K`` [V], boundary layer ``phi`` [rad/s with the
+    voltage scale 1], the voltage scale and a null-space posture.
 
     Attributes:
         gains: ``"manual"``: the values as given; ``"auto"``: ``lam``, ``bound``,
@@ -158,7 +159,7 @@ def sliding_mode_rule(params: SlidingModeParams, setting: ControllerSetting) -> 
         RuleValue("lam", lam, 1, f"kd/2, kd = {kd_why(setting.delay)}", " 1/s"),
         RuleValue("bound", bound, 0, f"{BOUND_MARGIN} x the largest gravity voltage on the path, "
                   f"within {BOUND_RANGE[0]:g} to {BOUND_RANGE[1]:g} v_max", " V"),
-        RuleValue("boundary", bound / eta, -1, "K/eta, eta = kd/2"),
+        RuleValue("boundary", bound / eta, -1, "K/eta, eta = kd/2", " V s"),
         *null_rule(kd, redundant),
     )  # fmt: skip
 

@@ -69,7 +69,8 @@ if TYPE_CHECKING:
 
 
 class TaskPDParams(ControllerParams):
-    """Gains [1/s^2, 1/s], the controller's Jacobian scale and the inverse's damping [m/rad].
+    """Gains [1/s^2, 1/s], the voltage scale, the controller's Jacobian scale, the inverse's
+    damping [m/rad] and a null-space posture.
 
     Attributes:
         gains: ``"manual"``: the gains as given; ``"auto"``: ``kp``, ``kd``, the voltage scale
