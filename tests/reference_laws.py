@@ -34,10 +34,28 @@ def inverse(J: FloatArray, rhs: FloatArray, damping: float) -> FloatArray:
 
 
 class _Baseline:
-    """Measure, publish the standard telemetry, evaluate :meth:`numpy_law`."""
+    """Measure, publish the standard telemetry, evaluate :meth:`numpy_law`; the null-space
+    posture ``P (k_null (q_p - q) - d_null qd)``, ``P = I - Jh^+ Jh``, with ``q_p`` the config's
+    posture or q at the first tick."""
 
     telemetry: dict[str, FloatArray]
     errors: Any
+    params: Any
+
+    def reset(self) -> None:
+        super().reset()  # type: ignore[misc]
+        ns = getattr(self.params, "null_space", None)
+        self._q_p = None if ns is None or ns.posture is None else np.array(ns.posture)
+
+    def posture(self, q: FloatArray, qd: FloatArray, Jh: FloatArray) -> FloatArray:
+        """The null-space term (zeros when off)."""
+        ns = self.params.null_space
+        if ns.gain == 0.0 and ns.damping == 0.0:
+            return np.zeros(q.shape[0])
+        if self._q_p is None:
+            self._q_p = np.array(q)
+        projector = np.eye(q.shape[0]) - damped_solve(Jh, Jh, self.params.damping)
+        return np.asarray(projector @ (ns.gain * (self._q_p - q) - ns.damping * qd))
 
     def step(self, t: float, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
              a_d: FloatArray) -> FloatArray:  # fmt: skip
@@ -57,28 +75,33 @@ class _Baseline:
 
 
 class TaskPDReference(_Baseline, TaskPDController):
-    """``v = Jh^-1 (a_ref + kd ed + kp e)``."""
+    """``v = Sigma (Jh^-1 (a_ref + kd ed + kp e) + P (...))``."""
 
     def numpy_law(self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
                   J: FloatArray, e: FloatArray, ed: FloatArray,
                   a_ref: FloatArray) -> FloatArray:  # fmt: skip
         p = self.params
-        return inverse(p.jacobian_scale * J, a_ref + p.kd * ed + p.kp * e, p.damping)
+        Jh = p.jacobian_scale * J
+        u = inverse(Jh, a_ref + p.kd * ed + p.kp * e, p.damping) + self.posture(q, qd, Jh)
+        return np.asarray(self.voltage_scale @ u)
 
 
 class SlidingModeReference(_Baseline, SlidingModeController):
-    """``v = Jh^-1 (a_ref + lam ed) + K sat(Jh^-1 (ed + lam e) / phi)``."""
+    """``s = Sigma Jh^-1 (ed + lam e)``,
+    ``v = Sigma (Jh^-1 (a_ref + lam ed) + P (...)) + K sat(s / phi)``."""
 
     def numpy_law(self, q: FloatArray, qd: FloatArray, x_d: FloatArray, v_d: FloatArray,
                   J: FloatArray, e: FloatArray, ed: FloatArray,
                   a_ref: FloatArray) -> FloatArray:  # fmt: skip
         p = self.params
+        Jh = p.jacobian_scale * J
         rhs = np.stack([a_ref + p.lam * ed, ed + p.lam * e], axis=1)
-        sol = inverse(p.jacobian_scale * J, rhs, p.damping)
-        s = sol[:, 1]
+        sol = inverse(Jh, rhs, p.damping)
+        s = self.voltage_scale @ sol[:, 1]
         self.telemetry["s"][:] = s
         switch = np.sign(s) if p.boundary == 0.0 else np.clip(s / p.boundary, -1.0, 1.0)
-        return sol[:, 0] + p.bound * switch
+        return np.asarray(self.voltage_scale @ (sol[:, 0] + self.posture(q, qd, Jh))
+                          + p.bound * switch)  # fmt: skip
 
 
 class JointPIDReference(_Baseline, JointPIDController):
@@ -104,7 +127,8 @@ class JointPIDReference(_Baseline, JointPIDController):
         self._integral += err * self.T
         self.telemetry["q_d"][:] = q_d
         kb_r = self.motors.Kb / self.motors.r
-        return p.kp * err + p.ki * self._integral + p.kd * (qd_d - qd) + kb_r * qd_d
+        pid = p.kp * err + p.ki * self._integral + p.kd * (qd_d - qd)
+        return np.asarray(self.voltage_scale @ pid + kb_r * qd_d)
 
 
 class ComputedVoltageReference(_Baseline, ComputedVoltageController):
@@ -120,6 +144,7 @@ class ComputedVoltageReference(_Baseline, ComputedVoltageController):
         p, robot, m = self.params, self.robot, self.motors
         bias = robot.task_bias_acceleration(q, qd)[self.task.rows]
         qdd_ref = inverse(J, a_ref + p.kd * ed + p.kp * e - bias, p.damping)
+        qdd_ref = qdd_ref + self.posture(q, qd, J)
         tau = robot.mass_matrix(q) @ qdd_ref + robot.coriolis(q, qd) + robot.gravity(q)
         current = (m.J / m.r * qdd_ref + m.B / m.r * qd + np.array(m.r) * tau) / m.Km
         di = 0.0 if self._i_prev is None else (current - self._i_prev) / self.T

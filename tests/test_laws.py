@@ -75,6 +75,12 @@ CASES = [
     ("ur5_pose.yaml", []),  # the paper's controller, pose task: exact inverse, Sigma
     ("ur5_pose.yaml", ["controller={type: task_pd, kp: 100.0, kd: 20.0}"]),
     ("ur5_pose.yaml", ["controller={type: sliding_mode, bound: 1.0}"]),
+    # gains: auto: the voltage scale (a full matrix) and, on the redundant Panda, the posture
+    ("panda_circle.yaml", ["controller={type: task_pd, gains: auto, damping: 0.01}"]),
+    ("panda_circle.yaml", ["controller={type: sliding_mode, gains: auto, damping: 0.01}"]),
+    ("panda_circle.yaml", ["controller={type: computed_voltage, gains: auto, damping: 0.01}"]),
+    ("panda_circle.yaml", ["controller={type: joint_pid, gains: auto}", *UNCERTAIN]),
+    ("scara_sim1.yaml", ["controller={type: sliding_mode, gains: auto}", *UNCERTAIN]),
 ]
 
 
