@@ -23,6 +23,7 @@ from voltarm.analysis.law_loop import LinearLaw, check_law_at, law_radius, task_
 from voltarm.analysis.loop_model import LoopGains, LoopModel, linearise_plant
 from voltarm.config import load_config
 from voltarm.control.design.bandwidth import FACTORS
+from voltarm.control.design.baseline import BaselineGains
 from voltarm.errors import SimulationError
 from voltarm.experiment import Experiment
 
@@ -76,7 +77,7 @@ ARM4 = """<robot name="handmade4">
 </robot>
 """
 
-AUTO = {
+AUTO: dict[str, dict[str, Any]] = {
     "task_pd": {"type": "task_pd", "gains": "auto", "jacobian_scale": 0.8},
     "computed_voltage": {"type": "computed_voltage", "gains": "auto"},
     "sliding_mode": {"type": "sliding_mode", "gains": "auto", "jacobian_scale": 0.8},
@@ -88,6 +89,17 @@ def _sim1(controller: dict[str, Any], *updates: str) -> Experiment:
     return Experiment.build(load_config(SIM1, [f"controller={controller}", *updates]))
 
 
+def _chosen(exp: Experiment) -> BaselineGains:
+    """What a baseline's ``gains: auto`` chose."""
+    assert isinstance(exp.auto, BaselineGains)
+    return exp.auto
+
+
+def _scale(exp: Experiment) -> np.ndarray:
+    """The controller's voltage scale as it runs."""
+    return np.asarray(exp.controller.voltage_scale)  # type: ignore[attr-defined]
+
+
 def _sigma_by_hand(q: np.ndarray) -> np.ndarray:
     """``diag(r R / Km) (D(q) + diag(J / r^2))`` with the SCARA's closed-form D."""
     return RG * R / KM * (cf.mass_matrix(q) + np.diag([JM / RG**2] * 3))
@@ -97,12 +109,12 @@ def _sigma_by_hand(q: np.ndarray) -> np.ndarray:
 def test_auto_gains_on_the_scara_are_the_rule_by_hand(name: str) -> None:
     exp = _sim1(AUTO[name])
     q0 = exp.x0[:3]
-    p, auto = exp.controller_params, exp.auto
-    assert auto is not None and auto.decays and auto.backoffs == 0, auto.rule
+    p, auto = exp.controller_params, _chosen(exp)
+    assert auto.decays and auto.backoffs == 0, auto.rule
     if name != "computed_voltage":  # the computed voltage's model is its voltage scale
         np.testing.assert_allclose(np.array(p.voltage_scale), _sigma_by_hand(q0), rtol=1e-9,
                                    atol=1e-12)  # fmt: skip
-        np.testing.assert_allclose(exp.controller.voltage_scale, _sigma_by_hand(q0), rtol=1e-9,
+        np.testing.assert_allclose(_scale(exp), _sigma_by_hand(q0), rtol=1e-9,
                                    atol=1e-12)  # fmt: skip
     if name in ("task_pd", "computed_voltage"):
         assert (p.kd, p.kp) == pytest.approx((KD, KD**2 / 4), rel=1e-12)
@@ -122,12 +134,12 @@ def test_auto_gains_on_the_scara_are_the_rule_by_hand(name: str) -> None:
 def test_values_the_config_sets_are_kept_and_the_rule_fills_the_rest() -> None:
     pd = _sim1({**AUTO["task_pd"], "kd": 60.0})
     assert (pd.controller_params.kd, pd.controller_params.kp) == (60.0, 900.0)  # kp = kd^2/4
-    assert "kd = 60 1/s (from the config)" in pd.auto.rule
+    assert "kd = 60 1/s (from the config)" in _chosen(pd).rule
     pid = _sim1({**AUTO["joint_pid"], "voltage_scale": 2.0, "ki": 5.0})
-    np.testing.assert_array_equal(pid.controller.voltage_scale, 2.0 * np.eye(3))
+    np.testing.assert_array_equal(_scale(pid), 2.0 * np.eye(3))
     # a scale of 2 V s^2/rad is 4 to 11 times the SCARA's: the rule backs off, ki stays
-    factor = FACTORS[pid.auto.backoffs]
-    assert factor < 1.0 and pid.auto.decays and pid.controller_params.ki == 5.0
+    factor = FACTORS[_chosen(pid).backoffs]
+    assert factor < 1.0 and _chosen(pid).decays and pid.controller_params.ki == 5.0
     kd = KD * factor
     assert (pid.controller_params.kd, pid.controller_params.kp) == pytest.approx((kd, kd**2 / 3))
     smc = _sim1({**AUTO["sliding_mode"], "bound": 8.0})
@@ -140,9 +152,9 @@ def test_values_the_config_sets_are_kept_and_the_rule_fills_the_rest() -> None:
 def test_manual_baselines_keep_their_law_and_model_resolves_at_the_start() -> None:
     manual = _sim1({"type": "task_pd", "jacobian_scale": 0.8})
     assert manual.auto is None and manual.controller_params.kd == 108.0
-    np.testing.assert_array_equal(manual.controller.voltage_scale, np.eye(3))
+    np.testing.assert_array_equal(_scale(manual), np.eye(3))
     scaled = _sim1({"type": "joint_pid", "voltage_scale": "model"})
-    np.testing.assert_allclose(scaled.controller.voltage_scale, _sigma_by_hand(scaled.x0[:3]),
+    np.testing.assert_allclose(_scale(scaled), _sigma_by_hand(scaled.x0[:3]),
                                rtol=1e-9, atol=1e-12)  # fmt: skip
 
 
@@ -268,7 +280,8 @@ def test_every_auto_baseline_tracks_a_four_joint_redundant_arm(name: str, arm4: 
     if name != "joint_pid":  # the task-space ones hold the null space as the paper's does
         assert params.null_space.gain > 0.0 and params.null_space.damping > 0.0
     report = exp.check()
-    assert report is not None and report.verdict == "stable", report.reason
+    assert report is not None
+    assert report.verdict == "stable", report.reason
     metrics = summary(exp.run())
     assert metrics["status"] == "completed", metrics.get("reason")
     assert metrics["tracking_max_last_half_m"] < ARM4_BOUNDS[name]
@@ -280,7 +293,7 @@ def test_a_null_space_gain_the_config_sets_is_kept_on_a_redundant_arm(arm4: Path
     exp = Experiment.build(load_config(arm4, [f"controller={controller}"]))
     assert exp.controller_params.null_space.gain == 100.0
     assert exp.controller_params.null_space.damping == 5.0
-    assert "null_space.gain = 100 1/s^2 (from the config)" in exp.auto.rule
+    assert "null_space.gain = 100 1/s^2 (from the config)" in _chosen(exp).rule
     auto = Experiment.build(load_config(arm4, [f"controller={AUTO['task_pd']}"]))
     assert auto.controller_params.null_space.gain == pytest.approx((KD / 5) ** 2)
 

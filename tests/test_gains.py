@@ -27,7 +27,7 @@ from voltarm.analysis.stability import linearise_plant
 from voltarm.cli import main
 from voltarm.config import load_config
 from voltarm.control import FuzzyTaskSpaceController
-from voltarm.control.design import model_voltage_scale
+from voltarm.control.design import AutoGains, model_voltage_scale
 from voltarm.errors import SimulationError
 from voltarm.experiment import Experiment
 from voltarm.plants import ElectricArm
@@ -224,7 +224,7 @@ def test_scaled_law_and_null_damping_agree_in_python_and_compiled() -> None:
     updates = {"duration": 0.3, "robot.name": "panda"}
     fast = _build(CONFIGS / "panda_circle.yaml", updates)
     slow = _build(CONFIGS / "panda_circle.yaml", updates)
-    assert fast.auto is not None and fast.auto.d_null > 0
+    assert isinstance(fast.auto, AutoGains) and fast.auto.d_null > 0
     assert np.count_nonzero(np.asarray(fast.auto.voltage_scale) - np.diag(
         np.diag(fast.auto.voltage_scale))) > 0  # fmt: skip
     c = slow.controller  # the numpy evaluation of the law, in the Python loop
@@ -456,7 +456,7 @@ def test_auto_states_its_choice_and_the_run_folder_reruns_it(tmp_path: Path) -> 
 
 def test_explicit_gains_are_kept_by_auto() -> None:
     exp = _build(SIM1, {"duration": 0.5, "controller.gains": "auto"})  # Sim 1 sets kp, kd, alpha
-    assert exp.auto is not None
+    assert isinstance(exp.auto, AutoGains)
     assert (exp.auto.kp, exp.auto.kd, exp.auto.alpha) == (388.0, 108.0, 0.285)
     assert "kd = 108 1/s (from the config)" in exp.auto.rule
     sigma = np.asarray(exp.auto.voltage_scale)
@@ -469,7 +469,7 @@ def test_auto_stiffens_the_null_space_near_a_limit_and_keeps_a_posture_the_confi
     near = ["robot.initial.q=[0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 2.7]",
             "uncertainty.sensor.delay_ticks=3", "duration=2"]  # fmt: skip
     exp = Experiment.build(load_config(CONFIGS / "panda_circle.yaml", near))
-    assert exp.auto is not None and exp.null_space_motion is not None
+    assert isinstance(exp.auto, AutoGains) and exp.null_space_motion is not None
     start = (exp.auto.kd / 5.0) ** 2  # the rule's posture before it is stiffened
     steps = round(math.log(exp.auto.k_null / start, 4))
     assert steps >= 1 and exp.auto.k_null == pytest.approx(start * 4**steps)
@@ -479,7 +479,7 @@ def test_auto_stiffens_the_null_space_near_a_limit_and_keeps_a_posture_the_confi
     # the same posture set by the config is kept, and comes closer to the limit
     null = f"controller.null_space={{gain: {start!r}, damping: {2.0 * exp.auto.kd / 5.0!r}}}"
     kept = Experiment.build(load_config(CONFIGS / "panda_circle.yaml", [*near, null]))
-    assert kept.auto is not None and kept.null_space_motion is not None
+    assert isinstance(kept.auto, AutoGains) and kept.null_space_motion is not None
     assert "stiffened" not in kept.auto.rule and kept.auto.k_null == pytest.approx(start)
     assert kept.null_space_motion.margin < exp.null_space_motion.margin
 

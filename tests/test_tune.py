@@ -260,10 +260,11 @@ def test_the_default_ranges_are_centred_on_auto(tmp_path: Path) -> None:
     raw["controller"] = {"type": "fuzzy_task_space", "gains": "auto", "jacobian_scale": 0.8}
     config.write_text(yaml.safe_dump(raw))
     specs = {s.key: s for s in default_params(load_config(config))}
+    from voltarm.control.design import AutoGains
     from voltarm.experiment import Experiment
 
     chosen = Experiment.build(load_config(config)).auto
-    assert chosen is not None
+    assert isinstance(chosen, AutoGains)
     for key, value in (("kp", chosen.kp), ("kd", chosen.kd), ("alpha", chosen.alpha)):
         spec = specs[f"controller.{key}"]
         assert spec.log and spec.low == pytest.approx(value / 10) and spec.contains(value)
