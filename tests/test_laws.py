@@ -176,15 +176,16 @@ def test_inverse_dynamics_and_bias_acceleration_are_pinocchios(config: str) -> N
 
 
 def _shipped() -> list[tuple[str | Path, dict[str, Any]]]:
-    """Every shipped configuration, and every scenario x variant of the compare study."""
+    """Every shipped configuration, and every scenario x variant of the compare studies."""
     cases: list[tuple[str | Path, dict[str, Any]]] = [
         (p.name, {}) for p in sorted(CONFIGS.glob("*.yaml"))
-        if p.name not in ("compare_scara.yaml", "sweep_scara_jacobian.yaml")
+        if not p.stem.startswith(("compare_", "sweep_"))
     ]  # fmt: skip
-    spec: CompareSpec = read_spec(CONFIGS / "compare_scara.yaml", CompareSpec)
-    for scen in spec.scenarios.values():
-        for updates in spec.variants.values():
-            cases.append((scen.config, {**spec.common, **scen.set, **updates}))
+    for path in sorted(CONFIGS.glob("compare_*.yaml")):
+        spec: CompareSpec = read_spec(path, CompareSpec)
+        for scen in spec.scenarios.values():
+            for updates in spec.variants.values():
+                cases.append((scen.config, {**spec.common, **scen.set, **updates}))
     return cases
 
 
