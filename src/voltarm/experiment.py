@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 
 from voltarm.actuators import MotorBank
-from voltarm.analysis.assess import StabilityReport
 from voltarm.analysis.posture import LIMIT_MARGIN, PostureCheck
+from voltarm.analysis.report import StabilityReport
 from voltarm.builders import (
     build_disturbances,
     build_motors,

@@ -13,10 +13,11 @@ from typing import Any
 
 import numpy as np
 
-from voltarm.analysis.assess import CheckInputs, SensorModel, StabilityReport, assess
+from voltarm.analysis.assess import CheckInputs, SensorModel, assess
 from voltarm.analysis.law_loop import LawModel
 from voltarm.analysis.loop_model import LoopGains
 from voltarm.analysis.rehearsal import rehearse
+from voltarm.analysis.report import StabilityReport
 from voltarm.control.fuzzy_task_space import FuzzyTaskSpaceController
 from voltarm.plants import electric_arm
 from voltarm.robot.reach import path_indices

@@ -196,6 +196,20 @@ def check_at(
     return LoopCheck(q, time, rho_frozen, rho, rho_worst, joints, holding, v_max, sigma_min)
 
 
+def _hint(estimator: bool, auto: bool, delay: int) -> str:
+    """What to do about a loop that grows."""
+    if auto:
+        gains = "kp, kd and alpha" if estimator else "the gains"
+        hint = (f"the rule of gains: auto found no bandwidth at which it decays; set {gains} "
+                "lower by hand, or look at the motors and the task")  # fmt: skip
+    else:
+        hint = ("lower kd and kp" if estimator else "lower the gains") + (
+            ", or use controller.gains: auto")  # fmt: skip
+    if delay:
+        hint += f" (the sensor's delay of {delay} ticks is in this loop)"
+    return hint
+
+
 def configuration_findings(
     robot: Robot, checks: Sequence[LoopCheck], gains: LoopGains | None, auto: bool,
     delay: int | None = None,
@@ -212,23 +226,7 @@ def configuration_findings(
     """
     out: list[tuple[str, str, str]] = []
     estimator = gains is not None
-    if estimator:
-        hint = (
-            "the rule of gains: auto found no bandwidth at which it decays; set kp, kd and alpha "
-            "lower by hand, or look at the motors and the task"
-            if auto
-            else "lower kd and kp, or use controller.gains: auto"
-        )
-    else:
-        hint = (
-            "the rule of gains: auto found no bandwidth at which it decays; set the gains lower "
-            "by hand, or look at the motors and the task"
-            if auto
-            else "lower the gains, or use controller.gains: auto"
-        )
-    d = gains.delay if gains is not None else int(delay or 0)
-    if d:
-        hint += f" (the sensor's delay of {d} ticks is in this loop)"
+    hint = _hint(estimator, auto, gains.delay if gains is not None else int(delay or 0))
     singular = [c for c in checks if not np.isfinite(c.rho_frozen)]
     if singular:
         c = singular[0]
