@@ -179,7 +179,7 @@ def _shipped() -> list[tuple[str | Path, dict[str, Any]]]:
     """Every shipped configuration, and every scenario x variant of the compare studies."""
     cases: list[tuple[str | Path, dict[str, Any]]] = [
         (p.name, {}) for p in sorted(CONFIGS.glob("*.yaml"))
-        if not p.stem.startswith(("compare_", "sweep_"))
+        if not p.stem.startswith(("compare_", "sweep_"))  # the study specs
     ]  # fmt: skip
     for path in sorted(CONFIGS.glob("compare_*.yaml")):
         spec: CompareSpec = read_spec(path, CompareSpec)
