@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from voltarm.actuators import MotorBank
-from voltarm.analysis.assess import StabilityReport
 from voltarm.analysis.posture import LIMIT_MARGIN, PostureCheck
+from voltarm.analysis.report import StabilityReport
 from voltarm.builders import (
     build_disturbances,
     build_motors,
@@ -21,6 +22,7 @@ from voltarm.builders import (
 from voltarm.config import LoadedConfig
 from voltarm.control import Controller, ControllerSetting, make_controller
 from voltarm.control.design import AutoGains
+from voltarm.control.design.baseline import BaselineGains
 from voltarm.disturbances import Disturbance
 from voltarm.errors import ConfigError, InverseKinematicsError, TrajectoryError
 from voltarm.plants import LIMIT_TOLERANCE, ElectricArm
@@ -117,7 +119,7 @@ class _Start:
     trajectory: Trajectory
     path_check: PathCheck | None
     params: Any
-    auto: AutoGains | None
+    auto: AutoGains | BaselineGains | None
     motion: PostureCheck | None
 
 
@@ -205,7 +207,7 @@ class Experiment:
     path_check: PathCheck | None = None
     sensor: Sensor | None = None
     controller_params: Any = None
-    auto: AutoGains | None = None
+    auto: AutoGains | BaselineGains | None = None
     step: StepChoice | None = None
     null_space_motion: PostureCheck | None = None
 
@@ -265,6 +267,17 @@ class Experiment:
         if self.step is not None and self.step.auto:
             cfg["integration"]["substeps"] = self.step.substeps
         return dict(cfg)
+
+    def robot_files(self) -> tuple[Path | None, dict[str, Any], tuple[Path, ...]]:
+        """What a run folder's ``robot/`` keeps: the URDF when it is the user's (not an arm of
+        example-robot-data), the motor table as a ``motors.yaml`` mapping, the mesh folders;
+        the ``robot`` argument of :func:`voltarm.runs.write_run`."""
+        from voltarm.actuators.dc_motor import PARAMETERS
+
+        urdf = None if self.loaded.config.robot.name is not None else Path(self.robot.urdf_path)
+        table = {p: np.asarray(getattr(self.motors, p)).tolist() for p in PARAMETERS}
+        table["joints"] = list(self.motors.joint_names)
+        return urdf, table, tuple(Path(d) for d in self.robot.package_dirs)
 
     @staticmethod
     def _initial_configuration(
