@@ -57,11 +57,10 @@ from voltarm.control.fuzzy import (
 from voltarm.errors import ConfigError
 from voltarm.kernels.dispatch import register_tick
 from voltarm.kernels.jit import inner
-from voltarm.kernels.lumped import LumpedLaw
-from voltarm.kernels.models import kernel_tree
 from voltarm.kernels.task import TaskLaw, damped_apply, inverse_apply
 from voltarm.kernels.tree import Tree
 from voltarm.robot import Robot, Task
+from voltarm.sim.lumped import LumpedLaw
 
 if TYPE_CHECKING:
     from voltarm.control.base import ControllerSetting
@@ -418,16 +417,14 @@ class FuzzyTaskSpaceController(TaskController):
         state = FuzzyTaskSpaceState(self._task_state, np.ones(1), est.ybar, np.zeros(n))
         return prm, state
 
-    def lumped_law(self) -> LumpedLaw | None:
+    def lumped_law(self) -> LumpedLaw:
         """The known terms of the law's voltage, ``Sigma Jh^+ A`` and the null-space posture,
-        for the record's lumped uncertainty ``psi`` (:mod:`voltarm.sim.lumped`), or None for
-        joints the kernels do not know."""
-        tree = self._tree if self._tree is not None else kernel_tree(self.robot)
-        if tree is None:
-            return None
+        for the record's lumped uncertainty ``psi`` (:mod:`voltarm.sim.lumped`)."""
         prm, law = self._kernel_params, self._kernel_params.law
-        return LumpedLaw(tree, law.task, law.scale, law.exact, law.damping, prm.vscale,
-                         prm.k_null, prm.d_null, self._kernel_state.q_null)  # fmt: skip
+        task = law.task
+        return LumpedLaw(task.rows, task.pose, (task.frame_joint, task.frame_rot, task.frame_pos),
+                         law.scale, law.exact, law.damping, prm.vscale, prm.k_null, prm.d_null,
+                         self._kernel_state.q_null)  # fmt: skip
 
     def _record_shapes(self) -> dict[str, tuple[int, ...]]:
         n, m = self.n, self.m
