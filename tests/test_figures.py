@@ -83,6 +83,8 @@ def test_the_error_axes_are_in_mm_and_linear_by_default(sim1: SimResult) -> None
     drawn = np.asarray(ax.lines[0].get_ydata())
     assert np.nanmin(drawn) == pytest.approx(truth_mm[truth_mm > 0].min(), rel=1e-9)  # no floor
     assert np.array_equal(np.isnan(drawn), error_norm(sim1) == 0)  # a zero error left out
+    late = truth_mm[sim1.t >= 0.1].min()  # the axis starts a decade below the settled error
+    assert late / 10 <= ax.get_ylim()[0] <= late
 
 
 def test_z_is_in_mm_without_an_offset(sim1: SimResult) -> None:

@@ -11,7 +11,8 @@ style of :class:`FigureStyle` (``outputs.figure_format``, ``figure_titles``, ``e
 - ``currents``: the armature currents [A]; ``joints``: the joint positions [rad or m].
 
 Errors are in millimetres on a linear axis unless the style asks for a logarithmic one (which
-then leaves out the ticks of zero error rather than putting them at a floor). Each figure is
+then leaves out the ticks of zero error rather than putting them at a floor, and starts at the
+decade below the smallest error after the settle time). Each figure is
 written once per format, with the files' dates left out (PDF, SVG): the same record gives the
 same files.
 """
@@ -96,9 +97,26 @@ def _joint_names(result: SimResult, n: int) -> list[str]:
         f"joint {i + 1}" for i in range(n)]  # fmt: skip
 
 
-def _error_axis(ax: Axes, style: FigureStyle) -> None:
+def log_floor(runs: Sequence[tuple[np.ndarray, np.ndarray]], settle: float) -> float | None:
+    """The bottom of a logarithmic error axis: the power of ten at or below the smallest
+    positive error from ``settle`` [s] on (before, an error of 1e-13 at the first ticks would
+    stretch the axis over a dozen decades of nothing), of ``runs`` of ``(t, error)``; None
+    without one."""
+    late = [err[(t >= settle) & (err > 0)] for t, err in runs]
+    late = [e for e in late if e.size]
+    if not late:
+        return None
+    return float(10.0 ** np.floor(np.log10(min(float(e.min()) for e in late))))
+
+
+def _error_axis(ax: Axes, style: FigureStyle, result: SimResult | None = None) -> None:
     if style.error_axis == "log":
         ax.set_yscale("log")
+        if result is not None:
+            drawn = [np.asarray(line.get_ydata(), dtype=float) for line in ax.lines]
+            bottom = log_floor([(result.t, d) for d in drawn], _settle_time(result))
+            if bottom is not None:
+                ax.set_ylim(bottom=bottom)
     ax.grid(alpha=0.3, which="both")
 
 
@@ -206,7 +224,7 @@ def tracking_error(result: SimResult, style: FigureStyle) -> Figure:
     ax.plot(result.t, _error_values(1e3 * error_norm(result), style), color="C0", lw=1.0)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("||X_d - X|| [mm]")
-    _error_axis(ax, style)
+    _error_axis(ax, style, result)
     _axes_title(ax, result, "Task-space tracking error", style)
     return fig
 
@@ -227,7 +245,7 @@ def task_error(result: SimResult, style: FigureStyle) -> Figure:
         sign = "|e_{}|" if style.error_axis == "log" else "e_{}"
         ax.plot(result.t, _error_values(1e3 * e[:, i], style), lw=1.0, color=f"C{i}")
         ax.set_ylabel(f"{sign.format(labels[i])} [{unit}]")
-        _error_axis(ax, style)
+        _error_axis(ax, style, result)
     axes[-1].set_xlabel("time [s]")
     _suptitle(fig, result, "Task error per coordinate", style)
     return fig

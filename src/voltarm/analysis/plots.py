@@ -11,7 +11,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from voltarm.analysis.figures import FigureStyle, write_figures
+from voltarm.analysis.figures import FigureStyle, log_floor, write_figures
 from voltarm.analysis.metrics import error_norm
 from voltarm.sim import SimResult
 
@@ -27,6 +27,9 @@ def _save(fig: Figure, path: Path) -> Path:
 
 
 _STYLE = {"completed": "-", "diverged": "--", "failed": ":"}
+#: The error axis of the overlays starts below the smallest error from this time on [s]
+#: (``monitor.settle_time``'s default).
+SETTLE_TIME = 0.1
 
 
 def plot_overlays(
@@ -50,11 +53,16 @@ def plot_overlays(
 
     fig = Figure(figsize=(8, 3.8), layout="constrained")
     ax = fig.subplots()
+    drawn = []
     for name, result in results.items():
         if len(result):  # log: runs far apart in error stay readable; a zero error left out
             err = 1e3 * error_norm(result)
+            drawn.append((result.t, err))
             ax.semilogy(result.t, np.where(err > 0, err, np.nan), style(name), lw=1.0,
                         label=label(name))  # fmt: skip
+    bottom = log_floor(drawn, SETTLE_TIME)
+    if bottom is not None:
+        ax.set_ylim(bottom=bottom)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("||X_d - X|| [mm]")
     ax.grid(alpha=0.3, which="both")
