@@ -3,6 +3,7 @@ motors, the plant with its uncertainty and sensor, the task, the path, the distu
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -62,6 +63,7 @@ def build_plant(
     if unc.payload_mass > 0 or unc.link_mass_scale != 1.0:
         rigid = perturbed_rigid_body(robot, unc.payload_mass, unc.link_mass_scale)
     plant_motors = perturbed_motors(motors, unc.motor_scale) if unc.motor_scale else motors
+    plant_motors = _with_overheating_stop(loaded, plant_motors)
     viscous = joint_values(unc.viscous_friction, robot.joint_names, "viscous_friction")
     coulomb = joint_values(unc.coulomb_friction, robot.joint_names, "coulomb_friction")
     try:
@@ -73,6 +75,25 @@ def build_plant(
     sensor = Sensor(robot.nv, s.noise_q, s.noise_qd, s.quantization, s.delay_ticks,
                     seed=loaded.config.seed + 7)  # fmt: skip
     return arm, (None if sensor.ideal else sensor)
+
+
+def _with_overheating_stop(loaded: LoadedConfig, motors: MotorBank) -> MotorBank:
+    """The motors with ``monitor.max_winding_temperature`` as the temperature that stops the
+    run (``overheating: stop``).
+
+    Raises:
+        ConfigError: If the monitor has the temperature but the motors do not heat.
+    """
+    mon = loaded.config.monitor
+    if mon.max_winding_temperature is None:
+        return motors
+    if motors.thermal is None:
+        raise ConfigError("monitor.max_winding_temperature: the motors have no thermal model; "
+                          "give motors.thermal (or leave the temperature out)")  # fmt: skip
+    if mon.overheating != "stop":
+        return motors
+    thermal = dataclasses.replace(motors.thermal, stop_above=mon.max_winding_temperature)
+    return dataclasses.replace(motors, thermal=thermal)
 
 
 def build_task(loaded: LoadedConfig, robot: Robot) -> Task:

@@ -190,6 +190,10 @@ class SingularityError(SimulationError):
     """The arm came too close to a singularity during a run."""
 
 
+class OverheatingError(SimulationError):
+    """A motor's winding passed ``monitor.max_winding_temperature`` during a run."""
+
+
 class RunInterruptedError(SimulationError):
     """A run was interrupted (Ctrl-C, or SIGTERM); ``result`` holds the ticks it finished."""
 

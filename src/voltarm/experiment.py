@@ -354,6 +354,8 @@ class Experiment:
                 )
             },
         }
+        if cfg.monitor.max_winding_temperature is not None:
+            meta["monitor"]["max_winding_temperature"] = cfg.monitor.max_winding_temperature
         if self.auto is not None:
             meta["gains"] = self.auto.as_dict()
         if self.step is not None:

@@ -14,6 +14,7 @@ Python caller meets the rule a config file does, as a :class:`~voltarm.errors.Co
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from functools import cache
 from typing import Any
@@ -96,11 +97,12 @@ def perturbed_motors(motors: MotorBank, scales: Mapping[str, float]) -> MotorBan
     params: dict[str, Any] = {
         p: np.array(getattr(motors, p)) * float(scales.get(p, 1.0)) for p in PARAMETERS
     }
-    return MotorBank.create(
+    scaled = MotorBank.create(
         joint_names=motors.joint_names,
         source="the motors scaled by uncertainty.motor_scale",
         **params,
     )
+    return dataclasses.replace(scaled, thermal=motors.thermal, limits=motors.limits)
 
 
 #: The most memory the sensor's delay line may take [bytes]: it holds ``delay_ticks + 1``

@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from voltarm.actuators.limits import DriveLimits
+from voltarm.actuators.thermal import Thermal
 from voltarm.errors import ConfigError, MotorParameterError
 from voltarm.safe_yaml import load_yaml
 from voltarm.validation import read_text
@@ -132,6 +134,10 @@ class MotorBank:
         r: Gear ratio, joint over motor [-] (r = 0.01 is 100:1; m/rad for a prismatic joint).
         v_max: Amplifier voltage limit [V].
         joint_names: The joints the motors drive, in order.
+        thermal: The windings' heating (:class:`~voltarm.actuators.thermal.Thermal`), or None:
+            the resistance stays ``R``.
+        limits: The drive's torque, current and current-rate limits
+            (:class:`~voltarm.actuators.limits.DriveLimits`), or None: the voltage limit only.
     """
 
     R: FloatArray
@@ -143,6 +149,8 @@ class MotorBank:
     r: FloatArray
     v_max: FloatArray
     joint_names: tuple[str, ...] = field(default=())
+    thermal: Thermal | None = None
+    limits: DriveLimits | None = None
 
     @classmethod
     def create(
@@ -191,7 +199,7 @@ class MotorBank:
                 missing[0], "missing", f"every motor table needs {', '.join(PARAMETERS)}", source
             )
         arrays = {p: _readonly(params[p], p, n, names, source) for p in PARAMETERS}
-        return cls(**arrays, joint_names=names)
+        return cls(**arrays, joint_names=names)  # type: ignore[arg-type]
 
     @classmethod
     def from_mapping(

@@ -26,6 +26,10 @@ METRICS: dict[str, tuple[str, str]] = {
     "voltage_ratio_max_after_100ms": ("max |commanded voltage| / v_max after t = 0.1 s", "-"),
     "saturation_fraction": ("share of ticks with a motor at the limit", "-"),
     "energy_j": ("energy supplied, integral of v . I", "J"),
+    "winding_temperature_max_c": ("hottest winding temperature, whole run", "°C"),
+    "torque_limit_fraction": ("share of ticks with a motor at its torque limit", "-"),
+    "current_limit_fraction": ("share of ticks with a motor at its current limit", "-"),
+    "current_rate_limit_fraction": ("share of periods with a current at its rate limit", "-"),
     "steps": ("controller ticks simulated", "-"),
     "ticks_planned": ("controller ticks the run was to have", "-"),
     "wall_time_s": ("wall time of the simulation loop", "s"),
@@ -158,6 +162,40 @@ def json_safe(value: Any) -> Any:
     return value
 
 
+#: A current within this share of its limit is at the limit (the drive holds it there to
+#: within an RK4 step).
+AT_LIMIT = 1e-6
+
+
+def drive_metrics(result: SimResult, i_next: np.ndarray) -> dict[str, Any]:
+    """The windings' and the drive limits' metrics of :data:`METRICS`, for the features the
+    run's plant has (``meta["drive"]``, the ``temperature`` signal): the hottest winding, and
+    the share of ticks with some motor at each limit (``|Km I| >= torque``, ``|I| >= current``
+    within :data:`AT_LIMIT`; for the rate, ``|I_{k+1} - I_k|`` over the record period at the
+    rate limit); with ``monitor.max_winding_temperature``, ``overheated``."""
+    out: dict[str, Any] = {}
+    if "temperature" in result:
+        out["winding_temperature_max_c"] = float(np.max(result["temperature"]))
+        limit = (result.meta.get("monitor") or {}).get("max_winding_temperature")
+        if limit is not None:
+            out["overheated"] = bool(out["winding_temperature_max_c"] > float(limit))
+    drive = result.meta.get("drive") or {}
+    current = np.abs(result["I"])
+    near = 1.0 - AT_LIMIT
+    if "torque" in drive:
+        torque = current * np.asarray(drive["Km"], dtype=float)
+        at = torque >= near * np.asarray(drive["torque"], dtype=float)
+        out["torque_limit_fraction"] = float(np.mean(np.any(at, axis=1)))
+    if "current" in drive:
+        at = current >= near * np.asarray(drive["current"], dtype=float)
+        out["current_limit_fraction"] = float(np.mean(np.any(at, axis=1)))
+    if "current_rate" in drive:
+        rate = np.abs(i_next - result["I"]) / result.record_period
+        at = rate >= near * np.asarray(drive["current_rate"], dtype=float)
+        out["current_rate_limit_fraction"] = float(np.mean(np.any(at, axis=1)))
+    return out
+
+
 def summary(result: SimResult) -> dict[str, Any]:
     """The metrics of :data:`METRICS`, the run's status and, when it is not ``completed``, the
     reason.
@@ -186,7 +224,7 @@ def summary(result: SimResult) -> dict[str, Any]:
     v_max = np.asarray(result.meta["v_max"], dtype=float)
     current = result["I"]
     n = current.shape[1]
-    i_next = np.vstack([current[1:], result.final_state[2 * n :][None, :]])
+    i_next = np.vstack([current[1:], result.final_state[2 * n : 3 * n][None, :]])
     late = result.t >= 0.1
     out.update(
         {
@@ -218,6 +256,7 @@ def summary(result: SimResult) -> dict[str, Any]:
         out["orientation_max_last_half_rad"] = _max(late_o)
     if "sigma_min" in result:
         out["sigma_min_min"] = float(np.min(result["sigma_min"]))
+    out.update(drive_metrics(result, i_next))
     if out["status"] == "completed":
         reason = divergence(result, out)
         if reason is not None:

@@ -1,21 +1,32 @@
 """The ``motors`` key of an experiment: a table file, an inline table, or a partial table.
 
 One rule, here: a partial table (:class:`~voltarm.config.schema.MotorTable` without every
-parameter) sets the entries it gives on top of the table of its ``file``, or, without a file, of
-the arm's default motors (:meth:`~voltarm.actuators.MotorBank.for_effort_limits`). An override of
-one entry (``--set motors.r=0.01``) on a config whose ``motors:`` names a file makes that file
-the base of such a table (:func:`file_as_base`), so the entry lands on top of the file's table.
+parameter) sets the entries it gives on top of the table of its ``file``, of the catalogue motors
+its ``motor`` names (their datasheets converted, :mod:`voltarm.actuators.datasheet`), or,
+without either, of the arm's default motors (:meth:`~voltarm.actuators.MotorBank.
+for_effort_limits`). An override of one entry (``--set motors.r=0.01``) on a config whose
+``motors:`` names a file makes that file the base of such a table (:func:`file_as_base`), so the
+entry lands on top of the file's table. ``thermal`` and ``saturation`` attach the windings'
+heating and the drive's limits (:class:`~voltarm.actuators.thermal.Thermal`,
+:class:`~voltarm.actuators.limits.DriveLimits`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from voltarm.actuators import MotorBank
+from voltarm.actuators.datasheet import Datasheet, load_datasheet
 from voltarm.actuators.dc_motor import PARAMETERS
+from voltarm.actuators.limits import DriveLimits
+from voltarm.actuators.thermal import Thermal
 from voltarm.config.schema import MotorTable
+from voltarm.errors import MotorParameterError
+
+_EXTRAS = ("file", "motor", "thermal", "saturation")
 
 
 def file_as_base(raw: dict[str, Any], parts: Sequence[str]) -> None:
@@ -23,6 +34,67 @@ def file_as_base(raw: dict[str, Any], parts: Sequence[str]) -> None:
     ``motors:`` names a file, make it ``{file: <name>}``, a partial table on top of the file."""
     if len(parts) > 1 and parts[0] == "motors" and isinstance(raw.get("motors"), str):
         raw["motors"] = {"file": raw["motors"]}
+
+
+def datasheets(
+    motor: str | list[str] | dict[str, str], joint_names: Sequence[str]
+) -> list[Datasheet]:
+    """The catalogue's datasheet of every joint's motor (one name for all, one per joint, or a
+    mapping joint -> name).
+
+    Raises:
+        ConfigError: On a name not in the catalogue.
+        MotorParameterError: On a count or joints that do not match the arm's.
+    """
+    if isinstance(motor, str):
+        names = [motor] * len(joint_names)
+    elif isinstance(motor, dict):
+        if set(motor) != set(joint_names):
+            raise MotorParameterError(
+                "motor",
+                f"the joints {sorted(motor)} are not the arm's",
+                f"give exactly {', '.join(joint_names)}",
+                "motors",
+            )
+        names = [motor[j] for j in joint_names]
+    else:
+        names = list(motor)
+        if len(names) != len(joint_names):
+            raise MotorParameterError(
+                "motor",
+                f"{len(names)} names for {len(joint_names)} joints",
+                "give one name, or one per joint",
+                "motors",
+            )
+    return [load_datasheet(name) for name in names]
+
+
+def _catalogue_table(sheets: list[Datasheet], given: dict[str, Any]) -> dict[str, Any]:
+    if "r" not in given:
+        raise MotorParameterError(
+            "r",
+            "a catalogue motor needs its gear",
+            "give motors.r, the gear ratio joint/motor of each joint (0.01 is 100:1)",
+            "motors",
+        )
+    converted = [s.model() for s in sheets]
+    table: dict[str, Any] = {p: [c[p] for c in converted] for p in PARAMETERS if p != "r"}
+    table.update(given)
+    return table
+
+
+def _thermal(motors: MotorTable, sheets: list[Datasheet] | None, names: Sequence[str]) -> Thermal:
+    assert motors.thermal is not None
+    keys: dict[str, Any] = {}
+    if sheets is not None and all(s.thermal() for s in sheets):
+        for key in sheets[0].thermal():
+            keys[key] = [s.thermal()[key] for s in sheets]
+    given = {k: v for k, v in motors.thermal.model_dump().items() if v is not None}
+    if {"resistance", "capacitance", "timeconst"} & set(given):
+        for key in ("resistance", "capacitance", "timeconst"):
+            keys.pop(key, None)  # the config's own pair replaces the datasheet's
+    keys.update(given)
+    return Thermal.create(names, **keys)
 
 
 def motor_bank(
@@ -37,27 +109,41 @@ def motor_bank(
 
     Returns:
         The file's table; a whole inline table; a partial table's entries on top of its file's
-        table or of the default motors; without ``motors``, the default motors.
+        table, of its catalogue motors or of the default motors; without ``motors``, the default
+        motors. With ``thermal`` or ``saturation``, the bank carries them.
 
     Raises:
-        ConfigError: If the table file is missing or not a mapping.
+        ConfigError: If the table file is missing or not a mapping, or a motor is not in the
+            catalogue.
         MotorParameterError: If a parameter is invalid (the message names its source).
     """
     if motors is None:
         return MotorBank.for_effort_limits(joint_names, efforts)
     if not isinstance(motors, MotorTable):
         return MotorBank.from_yaml(motors, joint_names)
-    given = {k: v for k, v in motors.model_dump().items() if k != "file" and v is not None}
-    if motors.file is None and len(given) == len(PARAMETERS):
-        return MotorBank.from_mapping(given, joint_names, source="motors")
-    base = (
-        MotorBank.from_yaml(motors.file, joint_names)
-        if motors.file is not None
-        else MotorBank.for_effort_limits(joint_names, efforts)
-    )
-    table: dict[str, Any] = {p: getattr(base, p).tolist() for p in PARAMETERS}
-    table.update(given)
-    return MotorBank.from_mapping(table, joint_names, source="motors")
+    dumped = motors.model_dump()
+    given = {k: v for k, v in dumped.items() if k not in _EXTRAS and v is not None}
+    sheets = None if motors.motor is None else datasheets(motors.motor, joint_names)
+    if sheets is not None:
+        bank = MotorBank.from_mapping(_catalogue_table(sheets, given), joint_names, "motors")
+    elif motors.file is None and len(given) == len(PARAMETERS):
+        bank = MotorBank.from_mapping(given, joint_names, source="motors")
+    else:
+        base = (
+            MotorBank.from_yaml(motors.file, joint_names)
+            if motors.file is not None
+            else MotorBank.for_effort_limits(joint_names, efforts)
+        )
+        table: dict[str, Any] = {p: getattr(base, p).tolist() for p in PARAMETERS}
+        table.update(given)
+        bank = MotorBank.from_mapping(table, joint_names, source="motors")
+    thermal = None if motors.thermal is None else _thermal(motors, sheets, joint_names)
+    limits = None
+    if motors.saturation is not None:
+        limits = DriveLimits.create(joint_names, **motors.saturation.model_dump())
+    if thermal is None and limits is None:
+        return bank
+    return dataclasses.replace(bank, thermal=thermal, limits=limits)
 
 
 def motor_file(motors: Path | MotorTable | None) -> Path | None:

@@ -93,17 +93,47 @@ class RobotSection(Section):
         return self
 
 
+class ThermalSection(Section):
+    """The windings' heating, with the keys of MuJoCo ``dcmotor``'s ``thermal``; each a scalar,
+    one value per joint, or a mapping joint -> value. The winding temperature becomes a plant
+    state (recorded as ``temperature`` [°C]): ``C dT/dt = R(T) I^2 - (T - ambient) /
+    resistance``, and ``R(T) = R (1 + tempcoef (T - reftemp))`` is the armature's resistance.
+    Two of ``resistance``, ``capacitance``, ``timeconst`` are needed (a catalogue ``motor``'s
+    datasheet gives ``resistance`` and ``timeconst``); the winding starts at ``ambient``."""
+
+    resistance: PerJoint | None = None  # [K/W] winding to ambient
+    capacitance: PerJoint | None = None  # [J/K]
+    timeconst: PerJoint | None = None  # [s] = resistance x capacitance
+    tempcoef: PerJoint | None = None  # [1/K], default 0.0039 (copper)
+    reftemp: PerJoint | None = None  # [°C] where R holds, default 25
+    ambient: PerJoint | None = None  # [°C], default 25
+
+
+class SaturationSection(Section):
+    """The limits the drive enforces, with the keys of MuJoCo ``dcmotor``'s ``saturation``
+    (each a scalar, one value per joint, or a mapping; left out: no limit): ``torque`` bounds
+    the motor's torque ``Km I``, ``current`` the armature current (the drive lowers its voltage
+    so that the current does not rise past it), ``current_rate`` its rate of change."""
+
+    torque: PerJoint | None = None  # [N m] at the motor shaft
+    current: PerJoint | None = None  # [A]
+    current_rate: PerJoint | None = None  # [A/s]
+
+
 class MotorTable(Section):
     """A motor table inline; each entry a scalar (every joint), one value per active joint, or a
     mapping joint name -> value.
 
     A partial table overrides the entries it gives on top of ``file`` (a motor table YAML,
-    relative to the config file) or, without it, of the default motors of the arm (the
-    reference motor, gears sized from the effort limits): ``--set motors.r=0.01`` changes the
-    gears only, whether ``motors:`` named a file or was left out.
+    relative to the config file), of the catalogue motors ``motor`` names (their datasheets
+    converted, docs/model.md; the gear ``r`` is then required), or, without either, of the
+    default motors of the arm (the reference motor, gears sized from the effort limits):
+    ``--set motors.r=0.01`` changes the gears only, whether ``motors:`` named a file or was left
+    out. ``thermal`` and ``saturation`` add the windings' heating and the drive's limits.
     """
 
     file: ConfigPath | None = None
+    motor: str | list[str] | dict[str, str] | None = None  # a name in robots/motors/, per joint
     R: PerJoint | None = None  # [ohm]
     L: PerJoint | None = None  # [H]
     Kb: PerJoint | None = None  # [V s/rad]
@@ -112,6 +142,14 @@ class MotorTable(Section):
     B: PerJoint | None = None  # [N m s/rad]
     r: PerJoint | None = None  # [-] (m/rad for prismatic joints)
     v_max: PerJoint | None = None  # [V]
+    thermal: ThermalSection | None = None
+    saturation: SaturationSection | None = None
+
+    @model_validator(mode="after")
+    def _one_base(self) -> MotorTable:
+        if self.file is not None and self.motor is not None:
+            raise ValueError("give file (a motor table) or motor (catalogue motors), not both")
+        return self
 
 
 class TaskSection(Section):
@@ -279,6 +317,10 @@ class MonitorSection(Section):
     error_max_ratio: PositiveFloat = 1.0  # times the path's size
     error_min: PositiveFloat = 0.01  # [m]
     orientation_error_max: PositiveFloat = 0.2  # [rad], pose tasks
+    #: With ``motors.thermal``: the hottest a winding may get; ``stop`` ends the run when one
+    #: passes it (status ``failed``), ``flag`` lets it run and marks it ``overheated``.
+    max_winding_temperature: float | None = Field(default=None, gt=-273.15, le=1000.0)  # [°C]
+    overheating: Literal["stop", "flag"] = "stop"
     stability_check: Literal["warn", "strict", "off"] = "warn"
 
 

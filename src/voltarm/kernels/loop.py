@@ -77,13 +77,15 @@ class Reference(NamedTuple):
 
 
 class StateLog(NamedTuple):
-    """The plant side of the record, (N, n) each: ``q, qd, I`` at the tick and the voltage
-    ``v`` the amplifier applied over the period."""
+    """The plant side of the record, (N, n) each: ``q, qd, I`` at the tick, the voltage ``v``
+    the amplifier applied over the period, and the winding temperature (written when the state
+    has it; else any array)."""
 
     q: np.ndarray
     qd: np.ndarray
     current: np.ndarray
     v: np.ndarray
+    temperature: np.ndarray
 
 
 @njit(cache=True, error_model="numpy")
@@ -106,11 +108,15 @@ def closed_loop(
     """
     n = plant.v_max.shape[0]
     log = ctrl.log
+    thermal = x.shape[0] > 3 * n
     for k in range(k0, k1):
         for i in range(n):
             record.q[k, i] = x[i]
             record.qd[k, i] = x[n + i]
             record.current[k, i] = x[2 * n + i]
+        if thermal:
+            for i in range(n):
+                record.temperature[k, i] = x[3 * n + i]
         xm = measured(x, n, ctrl.sensor)
         controller_tick(k, xm, path.X_d, path.V_d, path.A_d, ctrl.tree, ctrl.params,
                         ctrl.state, log)  # fmt: skip

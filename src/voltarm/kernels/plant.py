@@ -32,6 +32,7 @@ LIMIT_TOLERANCE = 1e-9
 _OK = int(Status.OK)
 _NON_FINITE_STATE = int(Status.NON_FINITE_STATE)
 _JOINT_LIMIT = int(Status.JOINT_LIMIT)
+_OVERHEATED = int(Status.OVERHEATED)
 
 
 class Drive(NamedTuple):
@@ -42,6 +43,13 @@ class Drive(NamedTuple):
         km_r: ``Km / r`` [N m/A]. b_r2: ``B / r^2`` [N m s/rad]. kb_r: ``Kb / r`` [V s/rad].
         res: ``R`` [ohm]. inv_l: ``1 / L`` [1/H]. fv: viscous friction [N m s/rad].
         fc: Coulomb friction [N m], smoothed with :data:`FRICTION_EPS`.
+        flags: ``[thermal, limited]`` (0 or 1): the motors heat (the kernels read it from the
+            state's length, ``4 n``); the drive's limits apply.
+        tempcoef: [1/K]. reftemp: [°C]. ambient: [°C]. inv_c: ``1 / C`` [K/J].
+        inv_tau: ``1 / (resistance C)`` [1/s] of the thermal node. t_stop: the temperature
+            that stops the run [°C] (``inf``: none).
+        tau_r: the torque limit at the joint, ``torque / r`` [N m]. i_max: [A].
+        di_max: [A/s] (``inf``: no limit).
     """
 
     km_r: np.ndarray
@@ -51,6 +59,16 @@ class Drive(NamedTuple):
     inv_l: np.ndarray
     fv: np.ndarray
     fc: np.ndarray
+    flags: np.ndarray
+    tempcoef: np.ndarray
+    reftemp: np.ndarray
+    ambient: np.ndarray
+    inv_c: np.ndarray
+    inv_tau: np.ndarray
+    t_stop: np.ndarray
+    tau_r: np.ndarray
+    i_max: np.ndarray
+    di_max: np.ndarray
 
 
 @no_alloc_inline
@@ -59,18 +77,40 @@ def electric_derivative_into(
 ) -> None:  # pragma: no cover - compiled
     """``out = xdot`` of the electric arm for the circuit input ``u = v - phi`` (docs/model.md).
     The friction is ``fv qd + fc tanh(qd / FRICTION_EPS)``, as
-    :meth:`voltarm.plants.ElectricModel.friction`."""
+    :meth:`voltarm.plants.ElectricModel.friction`. With the temperatures in x (``4 n``), the
+    resistance is the hot winding's and ``out[3 n:]`` the temperature's rate (a ``3 n`` state,
+    as the linearised loop's, has ``R``); with ``flags[1]`` the drive's limits
+    bound the torque ``Km I``, the current and its rate (:meth:`~voltarm.plants.
+    ElectricModel.current_rate`)."""
     n = u.shape[0]
     tau = ws.tau
+    thermal = x.shape[0] > 3 * n  # the windings' temperatures follow [q, qd, I]
+    limited = drive.flags[1] != 0
     for k in range(n):
         w = x[n + k]
         current = x[2 * n + k]
         friction = drive.fv[k] * w
         if drive.fc[k] != 0.0:
             friction += drive.fc[k] * np.tanh(w / FRICTION_EPS)
-        tau[k] = drive.km_r[k] * current - drive.b_r2[k] * w - friction
+        res = drive.res[k]
+        if thermal:
+            temp = x[3 * n + k]
+            res = res * (1.0 + drive.tempcoef[k] * (temp - drive.reftemp[k]))
+            out[3 * n + k] = (res * current * current * drive.inv_c[k]
+                              - (temp - drive.ambient[k]) * drive.inv_tau[k])  # fmt: skip
         out[k] = w
-        out[2 * n + k] = (u[k] - drive.res[k] * current - drive.kb_r[k] * w) * drive.inv_l[k]
+        di = (u[k] - res * current - drive.kb_r[k] * w) * drive.inv_l[k]
+        if limited:
+            drive_torque = min(max(drive.km_r[k] * current, -drive.tau_r[k]), drive.tau_r[k])
+            tau[k] = drive_torque - drive.b_r2[k] * w - friction
+            di = min(max(di, -drive.di_max[k]), drive.di_max[k])
+            if (current >= drive.i_max[k] and di > 0.0) or (
+                current <= -drive.i_max[k] and di < 0.0
+            ):
+                di = 0.0
+        else:
+            tau[k] = drive.km_r[k] * current - drive.b_r2[k] * w - friction
+        out[2 * n + k] = di
     aba_into(x, tau, tree, ws, out)
 
 
@@ -152,8 +192,9 @@ def advance_period_into(
     :func:`amplifier_into`) minus ``phi``, RK4 advances y; then y is checked.
 
     Returns:
-        A :class:`voltarm.status.Status` code: ``OK``, ``NON_FINITE_STATE``, or ``JOINT_LIMIT``
-        (a joint outside ``[lower, upper]`` by more than :data:`LIMIT_TOLERANCE`).
+        A :class:`voltarm.status.Status` code: ``OK``, ``NON_FINITE_STATE``, ``JOINT_LIMIT``
+        (a joint outside ``[lower, upper]`` by more than :data:`LIMIT_TOLERANCE`) or
+        ``OVERHEATED`` (a winding above the drive's ``t_stop``).
     """
     n = v.shape[0]
     u = ws.u_in
@@ -166,6 +207,10 @@ def advance_period_into(
     for k in range(n):
         if y[k] < lower[k] - LIMIT_TOLERANCE or y[k] > upper[k] + LIMIT_TOLERANCE:
             return _JOINT_LIMIT
+    if y.shape[0] > 3 * n:
+        for k in range(n):
+            if y[3 * n + k] > drive.t_stop[k]:
+                return _OVERHEATED
     return _OK
 
 

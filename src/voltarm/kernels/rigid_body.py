@@ -47,6 +47,10 @@ __all__ = [
 ]
 
 
+#: The most blocks of n a plant state has: ``q, qd, I`` and the winding temperature.
+STATE_BLOCKS_MAX = 4
+
+
 class Workspace(NamedTuple):
     """Scratch arrays of the ABA and RK4 kernels for n joints (see :func:`workspace`)."""
 
@@ -64,8 +68,8 @@ class Workspace(NamedTuple):
     f6: np.ndarray  # (6,) spatial scratch
     tau: np.ndarray  # (n,) joint torques
     u_in: np.ndarray  # (n,) circuit input v - phi
-    stage: np.ndarray  # (3 n,) RK4 stage state
-    k: np.ndarray  # (4, 3 n) RK4 slopes
+    stage: np.ndarray  # (STATE_BLOCKS_MAX n,) RK4 stage state (its first len(x) used)
+    k: np.ndarray  # (4, STATE_BLOCKS_MAX n) RK4 slopes
 
 
 def new_workspace(n: int) -> Workspace:
@@ -78,7 +82,8 @@ def new_workspace(n: int) -> Workspace:
         np.zeros((n, 3, 3)), np.zeros((n, 3)), np.zeros((n + 1, 6)), np.zeros((n, 6)),
         np.zeros((n, 6, 6)), np.zeros((n, 6)), np.zeros((n, 6)), np.zeros(n), np.zeros(n),
         np.zeros((n + 1, 6)), np.zeros((6, 6)), np.zeros(6),
-        np.zeros(n), np.zeros(n), np.zeros(3 * n), np.zeros((4, 3 * n)),
+        np.zeros(n), np.zeros(n), np.zeros(STATE_BLOCKS_MAX * n),
+        np.zeros((4, STATE_BLOCKS_MAX * n)),
     )  # fmt: skip
 
 

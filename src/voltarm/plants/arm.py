@@ -30,7 +30,7 @@ from voltarm.errors import (
     StateError,
 )
 from voltarm.plants.backend import choose_backend
-from voltarm.plants.electric import ElectricModel
+from voltarm.plants.electric import STATE_BLOCKS, ElectricModel
 from voltarm.plants.protocol import PlantDescription
 from voltarm.robot import Robot
 
@@ -127,8 +127,8 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
 
     @property
     def state_size(self) -> int:
-        """Length of x: ``3 n``."""
-        return 3 * self.n
+        """Length of x: ``3 n``, ``4 n`` with the winding temperatures (``motors.thermal``)."""
+        return self.electric.blocks * self.n
 
     @property
     def description(self) -> PlantDescription:
@@ -140,7 +140,22 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
             backend=self.backend,
             backend_reason=self.backend_reason,
             v_max=tuple(float(v) for v in self.electric.v_max),
+            drive=self._drive_meta(),
         )
+
+    def _drive_meta(self) -> dict[str, Any] | None:
+        """What the summary needs of the drive's limits and the heating (None without them)."""
+        e = self.electric
+        if e.thermal is None and e.limits is None:
+            return None
+        out: dict[str, Any] = {"Km": (e.km_r * np.asarray(e.gear)).tolist()}
+        if e.limits is not None:
+            for key, on in e.limits.limited().items():
+                if on:
+                    out[key] = [float(v) for v in getattr(e.limits, key)]
+        if e.thermal is not None:
+            out["ambient"] = e.thermal.ambient.tolist()
+        return out
 
     def initial_state(
         self,
@@ -148,20 +163,21 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
         qd: Sequence[float] | FloatArray | None = None,
         current: Sequence[float] | FloatArray | None = None,
     ) -> FloatArray:
-        """Stack ``[q, qd, I]`` (zeros where not given) and check it.
+        """Stack ``[q, qd, I]`` (zeros where not given), and the windings at ambient with the
+        thermal model, and check it.
 
         Raises:
             StateError: On a wrong shape or a non-finite value.
         """
         n = self.n
-        x = np.concatenate(
-            [
-                np.asarray(q, dtype=float).reshape(-1),
-                np.zeros(n) if qd is None else np.asarray(qd, dtype=float).reshape(-1),
-                np.zeros(n) if current is None else np.asarray(current, dtype=float).reshape(-1),
-            ]
-        )
-        return self.check_state(x)
+        blocks = [
+            np.asarray(q, dtype=float).reshape(-1),
+            np.zeros(n) if qd is None else np.asarray(qd, dtype=float).reshape(-1),
+            np.zeros(n) if current is None else np.asarray(current, dtype=float).reshape(-1),
+        ]
+        if self.electric.thermal is not None:
+            blocks.append(np.array(self.electric.thermal.ambient))
+        return self.check_state(np.concatenate(blocks))
 
     def check_state(self, x: FloatArray) -> FloatArray:
         """Return x as a float array after checking its shape and finiteness.
@@ -172,7 +188,8 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
         x = np.asarray(x, dtype=float)
         if x.shape != (self.state_size,):
             raise StateError(
-                f"state must have shape ({self.state_size},) = [q, qd, I] for {self.n} joints, "
+                f"state must have shape ({self.state_size},) = "
+                f"[{', '.join(STATE_BLOCKS[: self.electric.blocks])}] for {self.n} joints, "
                 f"got {x.shape}"
             )
         bad = np.flatnonzero(~np.isfinite(x))
@@ -187,7 +204,20 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
     def split(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Views ``(q, qd, I)`` of a state."""
         n = self.n
-        return x[:n], x[n : 2 * n], x[2 * n :]
+        return x[:n], x[n : 2 * n], x[2 * n : 3 * n]
+
+    def temperature(self, x: FloatArray) -> FloatArray | None:
+        """The winding temperatures [°C] of a state, or None without the thermal model."""
+        return None if self.electric.thermal is None else x[3 * self.n : 4 * self.n]
+
+    def overheated(self, x: FloatArray) -> int | None:
+        """The first motor whose winding is above the temperature that stops the run
+        (``monitor.max_winding_temperature``), or None."""
+        th, temp = self.electric.thermal, self.temperature(x)
+        if th is None or th.stop_above is None or temp is None:
+            return None
+        hot = np.flatnonzero(temp > th.stop_above)
+        return int(hot[0]) if hot.size else None
 
     def limit_violation(self, q: FloatArray, check_limits: bool = True) -> int | None:
         """The first joint outside its limits (:meth:`ElectricModel.limit_violation`)."""
@@ -280,13 +310,14 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
         return kinetic + rotor + potential + magnetic
 
     def power(self, x: FloatArray, v: FloatArray, phi: FloatArray) -> dict[str, float]:
-        """Power flows [W], summed over the motors: supplied ``v I``, resistive ``R I^2``,
+        """Power flows [W], summed over the motors: supplied ``v I``, resistive ``R(T) I^2``,
         damping ``B qd^2 / r^2`` plus friction, and absorbed by the disturbance ``phi I``."""
-        _, qd, current = self.split(np.asarray(x, dtype=float))
+        x = np.asarray(x, dtype=float)
+        _, qd, current = self.split(x)
         e = self.electric
         return {
             "input": float(np.sum(v * current)),
-            "resistive": float(np.sum(e.resistance * current**2)),
+            "resistive": float(np.sum(e.winding_resistance(self.temperature(x)) * current**2)),
             "damping": float(np.sum(e.b_r2 * qd**2) + np.sum(self.friction(qd) * qd)),
             "disturbance": float(np.sum(phi * current)),
         }

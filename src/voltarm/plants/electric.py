@@ -25,6 +25,8 @@ from functools import cached_property
 import numpy as np
 
 from voltarm.actuators import MotorBank
+from voltarm.actuators.limits import DriveLimits
+from voltarm.actuators.thermal import Thermal
 from voltarm.kernels.amplifier import amplify
 from voltarm.kernels.plant import FRICTION_EPS, LIMIT_TOLERANCE, Drive
 from voltarm.robot import Robot
@@ -33,8 +35,9 @@ FloatArray = np.ndarray
 
 __all__ = ["FRICTION_EPS", "LIMIT_TOLERANCE", "ElectricModel"]
 
-#: The blocks of the state ``x = [q, qd, I]``, in order.
-STATE_BLOCKS = ("q", "qd", "I")
+#: The blocks of the state ``x = [q, qd, I]``, in order, and the winding temperature ``T``
+#: [°C] after them when the motors heat (``motors.thermal``).
+STATE_BLOCKS = ("q", "qd", "I", "T")
 
 
 def _frozen(values: float | FloatArray, n: int) -> FloatArray:
@@ -59,6 +62,9 @@ class ElectricModel:
         v_max: Amplifier limits [V]: the applied voltage is ``clip(v_cmd, -v_max, v_max)``.
         lower, upper: Joint position limits [rad or m] (``∓inf`` for a continuous joint).
         friction_eps: :data:`FRICTION_EPS`. limit_tolerance: :data:`LIMIT_TOLERANCE`.
+        gear: The gear ratios ``r`` (the torque limit is the motor's, ``Km I``).
+        thermal: The windings' heating, or None (the resistance stays ``R``; state ``3 n``).
+        limits: The drive's torque, current and current-rate limits, or None.
     """
 
     joint_names: tuple[str, ...]
@@ -76,6 +82,9 @@ class ElectricModel:
     upper: FloatArray
     friction_eps: float = FRICTION_EPS
     limit_tolerance: float = LIMIT_TOLERANCE
+    gear: FloatArray | None = None
+    thermal: Thermal | None = None
+    limits: DriveLimits | None = None
 
     @classmethod
     def from_motors(
@@ -102,6 +111,9 @@ class ElectricModel:
             v_max=_frozen(motors.v_max, n),
             lower=_frozen(robot.lower_limits, n),
             upper=_frozen(robot.upper_limits, n),
+            gear=_frozen(motors.r, n),
+            thermal=motors.thermal,
+            limits=motors.limits,
         )
 
     @property
@@ -125,13 +137,50 @@ class ElectricModel:
         """Joint friction torque ``viscous qd + coulomb tanh(qd / eps)`` [N m or N]."""
         return self.viscous * qd + self.coulomb * np.tanh(qd / self.friction_eps)
 
+    @property
+    def blocks(self) -> int:
+        """Blocks of n in the state: 3 (``q, qd, I``), 4 with the winding temperature."""
+        return 3 if self.thermal is None else 4
+
+    def winding_resistance(self, temperature: FloatArray | None) -> FloatArray:
+        """``R(T)`` [ohm] (``R`` itself without the thermal model)."""
+        if self.thermal is None or temperature is None:
+            return self.resistance
+        return self.thermal.winding_resistance(self.resistance, temperature)
+
+    def motor_torque(self, current: FloatArray) -> FloatArray:
+        """The drive's torque at the joint, ``Km I / r``, with ``Km I`` within the torque
+        limit [N m or N]."""
+        if self.limits is None:
+            return self.km_r * current
+        assert self.gear is not None
+        return np.clip(self.km_r * current, -self.limits.torque / self.gear,
+                       self.limits.torque / self.gear)  # fmt: skip
+
     def joint_torque(self, qd: FloatArray, current: FloatArray) -> FloatArray:
         """Torque the drive applies to the joints: ``Km I / r - B qd / r^2 - friction``."""
-        return self.km_r * current - self.b_r2 * qd - self.friction(qd)
+        return self.motor_torque(current) - self.b_r2 * qd - self.friction(qd)
 
-    def current_rate(self, u: FloatArray, qd: FloatArray, current: FloatArray) -> FloatArray:
-        """``dI/dt = (u - R I - Kb qd / r) / L`` for the circuit input ``u = v - phi``."""
-        return (u - self.resistance * current - self.kb_r * qd) * self.inv_inductance
+    def current_rate(
+        self, u: FloatArray, qd: FloatArray, current: FloatArray,
+        temperature: FloatArray | None = None,
+    ) -> FloatArray:  # fmt: skip
+        """``dI/dt = (u - R(T) I - Kb qd / r) / L`` for the circuit input ``u = v - phi``; with
+        the drive's limits, clipped to ``±current_rate`` and held at 0 where ``|I|`` is at the
+        current limit and would grow (the drive lowers its voltage)."""
+        res = self.winding_resistance(temperature)
+        rate = (u - res * current - self.kb_r * qd) * self.inv_inductance
+        if self.limits is None:
+            return rate
+        lim = self.limits
+        rate = np.clip(rate, -lim.current_rate, lim.current_rate)
+        held = ((current >= lim.current) & (rate > 0)) | ((current <= -lim.current) & (rate < 0))
+        return np.where(held, 0.0, rate)
+
+    def temperature_rate(self, current: FloatArray, temperature: FloatArray) -> FloatArray:
+        """``dT/dt`` of the windings [K/s] (:meth:`voltarm.actuators.thermal.Thermal.rate`)."""
+        assert self.thermal is not None
+        return self.thermal.rate(self.resistance, temperature, current)
 
     def limit_violation(self, q: FloatArray, check_limits: bool = True) -> int | None:
         """The first joint outside its limits by more than the tolerance, or None."""
@@ -153,9 +202,27 @@ class ElectricModel:
     def drive(self) -> Drive:
         """The coefficients as the compiled kernels take them (writable C-contiguous float64
         copies: numba compiles read-only arrays as another type)."""
-        return Drive(
+        n = self.n
+        th, lim = self.thermal, self.limits
+        inf = np.full(n, np.inf)
+        zero = np.zeros(n)
+        if th is not None:
+            stop = np.inf if th.stop_above is None else float(th.stop_above)
+            heat = (th.tempcoef, th.reftemp, th.ambient, 1.0 / th.capacitance,
+                    1.0 / th.timeconst, np.full(n, stop))  # fmt: skip
+        else:
+            heat = (zero, zero, zero, zero, zero, inf)
+        if lim is not None:
+            assert self.gear is not None
+            bounds = (lim.torque / self.gear, lim.current, lim.current_rate)
+        else:
+            bounds = (inf, inf, inf)
+        flags = np.array([int(th is not None), int(lim is not None)], dtype=np.int64)
+        return Drive(  # type: ignore[call-arg]
             *(np.array(a, dtype=float) for a in (
                 self.km_r, self.b_r2, self.kb_r, self.resistance, self.inv_inductance,
                 self.viscous, self.coulomb,
-            ))
+            )),
+            flags,
+            *(np.array(a, dtype=float) for a in (*heat, *bounds)),
         )  # fmt: skip

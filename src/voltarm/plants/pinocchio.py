@@ -27,10 +27,14 @@ class PinocchioArm(ElectricArm, backend="pinocchio"):
         rotors as armature, and the circuit's ``dI/dt``."""
         n = self.n
         qd = x[n : 2 * n]
-        current = x[2 * n :]
+        current = x[2 * n : 3 * n]
         electric = self.electric
         qdd = pin.aba(self._model, self._data, x[:n], qd, electric.joint_torque(qd, current))
-        return np.concatenate((qd, qdd, electric.current_rate(u, qd, current)))
+        if electric.thermal is None or x.shape[0] == 3 * n:  # a 3 n state: R, as the kernels
+            return np.concatenate((qd, qdd, electric.current_rate(u, qd, current)))
+        temp = x[3 * n :]
+        return np.concatenate((qd, qdd, electric.current_rate(u, qd, current, temp),
+                               electric.temperature_rate(current, temp)))  # fmt: skip
 
     def _rk4(self, x: FloatArray, u: FloatArray, h: float, substeps: int) -> FloatArray:
         half = 0.5 * h
@@ -60,4 +64,6 @@ class PinocchioArm(ElectricArm, backend="pinocchio"):
             return x_new, Status.NON_FINITE_STATE
         if self.limit_violation(x_new[: self.n], check_limits) is not None:
             return x_new, Status.JOINT_LIMIT
+        if self.overheated(x_new):
+            return x_new, Status.OVERHEATED
         return x_new, Status.OK

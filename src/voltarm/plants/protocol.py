@@ -33,6 +33,9 @@ class PlantDescription:
         backend: ``"compiled"``, ``"pinocchio"``, or another plant's own name (``"mujoco"``).
         backend_reason: Why this backend (empty when it is the one asked for, or the default).
         v_max: Amplifier limits [V].
+        drive: The drive's limits and the windings' ambient, for the summary (``Km`` [N m/A];
+            ``torque`` [N m], ``current`` [A], ``current_rate`` [A/s] where limited;
+            ``ambient`` [°C] with the thermal model); None without either.
     """
 
     robot: str
@@ -41,6 +44,7 @@ class PlantDescription:
     backend: str
     backend_reason: str
     v_max: tuple[float, ...]
+    drive: dict[str, Any] | None = None
 
     def meta(self) -> dict[str, Any]:
         """The record's metadata entries."""
@@ -53,6 +57,8 @@ class PlantDescription:
         }
         if self.backend_reason:
             out["plant_backend_reason"] = self.backend_reason
+        if self.drive is not None:
+            out["drive"] = self.drive
         return out
 
 

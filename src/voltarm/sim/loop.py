@@ -31,7 +31,7 @@ from voltarm.errors import RunInterruptedError, SimulationError
 from voltarm.kernels import loop as compiled_loop
 from voltarm.plants import CompiledPlant, Plant
 from voltarm.sim.controller import Controller
-from voltarm.sim.recorder import Recorder
+from voltarm.sim.recorder import THERMAL_SIGNALS, Recorder
 from voltarm.sim.result import SimResult
 from voltarm.sim.ticks import (
     Callbacks,
@@ -121,7 +121,9 @@ def simulate(
     controller.reset()
     if sensor is not None:
         sensor.reset()
-    rec = Recorder(plant.n, controller.telemetry, N, record_every, segment_ticks)
+    heats = plant.state_size > 3 * plant.n  # the winding temperatures follow [q, qd, I]
+    rec = Recorder(plant.n, controller.telemetry, N, record_every, segment_ticks,
+                   THERMAL_SIGNALS if heats else ())  # fmt: skip
     cursor = Cursor()
     ticks = _driver(plant, controller, sensor, x, T, substeps, check_joint_limits,
                     singular_value_min, rec, cursor, compiled)  # fmt: skip
@@ -152,7 +154,8 @@ def _driver(
         rec.measure_truth(task, T)
     if kernel is not None:
         assert isinstance(plant, CompiledPlant)
-        state_log = (rec.logs["q"], rec.logs["qd"], rec.logs["I"], rec.logs["v"])
+        temperature = rec.logs.get("temperature", rec.logs["I"])  # unused without heating
+        state_log = (rec.logs["q"], rec.logs["qd"], rec.logs["I"], rec.logs["v"], temperature)
         return CompiledTicks(plant, kernel, x, T, substeps, check_joint_limits,
                              singular_value_min, state_log)  # fmt: skip
     return PythonTicks(plant, controller, measure, x, T, substeps, check_joint_limits,

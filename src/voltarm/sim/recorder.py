@@ -24,6 +24,9 @@ FloatArray = np.ndarray
 #: What the tick drivers write per tick, (n,) each: the state at the tick, the commanded and
 #: the applied voltage over the period.
 PLANT_SIGNALS = ("q", "qd", "I", "v_cmd", "v")
+#: What the tick drivers write too when the plant's state has the winding temperatures
+#: (``motors.thermal``): ``temperature`` [°C], (n,).
+THERMAL_SIGNALS = ("temperature",)
 #: What the path and the disturbances give per tick: (3,) each, and ``phi`` (n,).
 PATH_SIGNALS = ("X_d", "V_d", "A_d", "phi")
 
@@ -41,7 +44,8 @@ class Recorder:
     Args:
         n: Joints. telemetry: The controller's telemetry arrays (a row of each per tick).
         ticks: Ticks in the run. record_every: Keep every this many-th tick (>= 1).
-        segment_ticks: Ticks per segment.
+        segment_ticks: Ticks per segment. extra_plant: Plant signals (n,) the drivers write
+            beside :data:`PLANT_SIGNALS` (:data:`THERMAL_SIGNALS`).
 
     Attributes:
         logs: The drivers' per-tick arrays of :data:`PLANT_SIGNALS`, (segment, n).
@@ -52,18 +56,19 @@ class Recorder:
 
     def __init__(
         self, n: int, telemetry: dict[str, FloatArray], ticks: int, record_every: int,
-        segment_ticks: int,
+        segment_ticks: int, extra_plant: tuple[str, ...] = (),
     ) -> None:  # fmt: skip
         self.every = max(1, int(record_every))
         self.segment_ticks = max(1, min(ticks, int(segment_ticks)))
         self.telemetry = telemetry
         S, M = self.segment_ticks, -(-ticks // self.every)
-        self.logs: dict[str, FloatArray] = {name: np.empty((S, n)) for name in PLANT_SIGNALS}
+        plant = PLANT_SIGNALS + tuple(extra_plant)
+        self.logs: dict[str, FloatArray] = {name: np.empty((S, n)) for name in plant}
         self.tel_logs = {name: np.empty((S, *np.shape(a))) for name, a in telemetry.items()}
         self.kept: dict[str, FloatArray] = {
             "X_d": np.empty((M, 3)), "V_d": np.empty((M, 3)), "A_d": np.empty((M, 3)),
             "phi": np.empty((M, n)),
-            **{name: np.empty((M, n)) for name in PLANT_SIGNALS},
+            **{name: np.empty((M, n)) for name in plant},
             **{name: np.empty((M, *np.shape(a))) for name, a in telemetry.items()},
         }  # fmt: skip
         self.segment: dict[str, FloatArray] = {**self.logs, **self.tel_logs}

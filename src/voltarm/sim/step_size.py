@@ -158,7 +158,7 @@ def plant_eigenvalues(plant: Any, x0: FloatArray) -> tuple[FloatArray, FloatArra
     applied)."""
     x0 = np.asarray(x0, dtype=float)
     size = x0.shape[0]
-    n = size // 3
+    n = int(getattr(plant, "n", size // 3))  # 3 n or, with the winding temperatures, 4 n
     zero = np.zeros(n)
     A = np.empty((size, size))
     for j in range(size):
@@ -211,7 +211,7 @@ def choose_step(
     rate = float(abs(values[fastest]))
     entry_index = int(owner[fastest])
     joint = int(entry_index % n)
-    entry = ("q", "qd", "I")[entry_index // n]
+    entry = ("q", "qd", "I", "T")[entry_index // n]
     T = float(sampling_period)
     stable_min = smallest_stable_substeps(values, T)
     auto_n = accurate_substeps(values, T)

@@ -9,10 +9,11 @@ from voltarm.errors import (
     JointLimitError,
     NonFiniteStateError,
     NonFiniteVoltageError,
+    OverheatingError,
     SimulationError,
     SingularityError,
 )
-from voltarm.plants import Plant
+from voltarm.plants import ElectricArm, Plant
 from voltarm.status import Status
 
 FloatArray = np.ndarray
@@ -64,4 +65,14 @@ def stop_error(
             f"joint {name!r} left its limits at t = {t:.6g} s: "
             f"q = {q[j]:.6g}, limits [{lo:g}, {hi:g}]"
         )
+    if status == Status.OVERHEATED:
+        j = plant.overheated(x) if isinstance(plant, ElectricArm) else None
+        if j is not None and isinstance(plant, ElectricArm):
+            th = plant.electric.thermal
+            assert th is not None
+            return OverheatingError(
+                f"the winding of joint {plant.description.joint_names[j]!r} reached "
+                f"{x[3 * plant.n + j]:.4g} °C at t = {t:.6g} s, above "
+                f"monitor.max_winding_temperature = {th.stop_above:g} °C"
+            )
     return SimulationError(f"the run stopped at t = {k * T:.6g} s with status {status}")
