@@ -37,6 +37,25 @@ def _vec(v: np.ndarray) -> str:
     return " ".join(f"{x:.17g}" for x in v)
 
 
+def _limit(value: float) -> str:
+    return "0" if not np.isfinite(value) else f"{value:.17g}"  # MuJoCo's 0: no limit
+
+
+def _extras(motors: MotorBank, i: int) -> str:
+    """The ``thermal`` and ``saturation`` attributes of motor i (MuJoCo's keys, in order)."""
+    out = ""
+    th = motors.thermal
+    if th is not None:
+        values = (th.resistance[i], th.capacitance[i], 0.0, th.tempcoef[i], th.reftemp[i],
+                  th.ambient[i])  # fmt: skip
+        out += ' thermal="' + " ".join(f"{v:.17g}" for v in values) + '"'
+    lim = motors.limits
+    if lim is not None:
+        values = (lim.torque[i], lim.current[i], lim.current_rate[i])
+        out += ' saturation="' + " ".join(_limit(v) for v in values) + '"'
+    return out
+
+
 def mjcf(robot: Robot, motors: MotorBank, timestep: float) -> str:
     """The MJCF text of the electrically driven arm."""
     model = robot.model
@@ -74,7 +93,7 @@ def mjcf(robot: Robot, motors: MotorBank, timestep: float) -> str:
         f'    <dcmotor joint="{name}" gear="{1.0 / motors.r[i]:.17g}" '
         f'resistance="{motors.R[i]:.17g}" motorconst="{motors.Km[i]:.17g} {motors.Kb[i]:.17g}" '
         f'inductance="{motors.L[i]:.17g} 0" armature="{motors.J[i]:.17g}" '
-        f'damping="{motors.B[i]:.17g}"/>\n'
+        f'damping="{motors.B[i]:.17g}"{_extras(motors, i)}/>\n'
         for i, name in enumerate(robot.joint_names)
     )
     g = np.array(model.gravity.linear)
@@ -89,7 +108,14 @@ def mjcf(robot: Robot, motors: MotorBank, timestep: float) -> str:
 
 class MujocoArm:
     """A :class:`voltarm.plants.Plant` backed by MuJoCo's ``dcmotor`` (state ``[q, qd, I]``:
-    qpos, qvel and the actuators' activation, the armature current)."""
+    qpos, qvel and the actuators' activation, the armature current; with the motors' thermal
+    model ``[q, qd, I, T]``, T the winding temperature [°C], MuJoCo's temperature state being
+    the rise above ambient, stored before the current in each actuator's activations).
+
+    Where MuJoCo's ``dcmotor`` differs from voltarm's motor on purpose (docs/model.md): its
+    current limit (``saturation`` current) bounds the torque ``K I`` and not the current; its
+    electrical time constant ``L / R`` is fixed, so its inductance grows with the winding's
+    resistance, ``L R(T) / R``; it uses one constant ``K = sqrt(Km Kb)``."""
 
     def __init__(self, robot: Robot, motors: MotorBank, sampling_period: float, substeps: int):
         self.robot = robot
@@ -104,13 +130,15 @@ class MujocoArm:
         self.data = mujoco.MjData(self.model)
         self.sampling_period = float(sampling_period)  # its step is fixed: a FixedStepPlant
         self.substeps = substeps
-        assert self.model.nu == self.n and self.model.na == self.n, "one current state per motor"
+        self.thermal = motors.thermal
+        self.blocks = 3 if self.thermal is None else 4
+        assert self.model.nu == self.n and self.model.na == (self.blocks - 2) * self.n
 
     # --- the Plant protocol -------------------------------------------------------------------
 
     @property
     def state_size(self) -> int:
-        return 3 * self.n
+        return self.blocks * self.n
 
     @property
     def description(self) -> PlantDescription:
@@ -121,7 +149,7 @@ class MujocoArm:
 
     def split(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         n = self.n
-        return x[:n], x[n : 2 * n], x[2 * n :]
+        return x[:n], x[n : 2 * n], x[2 * n : 3 * n]
 
     def initial_state(
         self, q: FloatArray, qd: FloatArray | None = None, current: FloatArray | None = None
@@ -129,7 +157,10 @@ class MujocoArm:
         zeros = np.zeros(self.n)
         qd = zeros if qd is None else qd
         current = zeros if current is None else current
-        return self.check_state(np.concatenate([np.asarray(q, dtype=float), qd, current]))
+        blocks = [np.asarray(q, dtype=float), qd, current]
+        if self.thermal is not None:
+            blocks.append(np.array(self.thermal.ambient))
+        return self.check_state(np.concatenate(blocks))
 
     def check_state(self, x: FloatArray) -> FloatArray:
         """x checked, and loaded into MuJoCo's data (qpos, qvel, act = current)."""
@@ -165,7 +196,7 @@ class MujocoArm:
         self._load(np.asarray(x, dtype=float))
         d.ctrl[:] = self.amplifier(v) - phi
         mujoco.mj_step(self.model, d, substeps)
-        x_new = np.concatenate((d.qpos, d.qvel, d.act))
+        x_new = self._unload()
         if not np.isfinite(x_new).all():
             return x_new, Status.NON_FINITE_STATE
         if self.limit_violation(x_new[: self.n], check_limits) is not None:
@@ -176,4 +207,14 @@ class MujocoArm:
         n, d = self.n, self.data
         d.qpos[:] = x[:n]
         d.qvel[:] = x[n : 2 * n]
-        d.act[:] = x[2 * n :]
+        if self.thermal is None:
+            d.act[:] = x[2 * n :]
+        else:  # per actuator: [temperature rise above ambient, current]
+            d.act[1::2] = x[2 * n : 3 * n]
+            d.act[0::2] = x[3 * n :] - self.thermal.ambient
+
+    def _unload(self) -> FloatArray:
+        d = self.data
+        if self.thermal is None:
+            return np.concatenate((d.qpos, d.qvel, d.act))
+        return np.concatenate((d.qpos, d.qvel, d.act[1::2], d.act[0::2] + self.thermal.ambient))

@@ -144,7 +144,9 @@ def rk4_into(
     drive: Drive,
     ws: Workspace,
 ) -> None:  # pragma: no cover - compiled
-    """Advance y in place by ``substeps`` classic RK4 steps of length h, u held."""
+    """Advance y in place by ``substeps`` classic RK4 steps of length h, u held; with the
+    drive's limits, each step ends with the currents within the current limit (the drive's
+    current loop does not let one overshoot, as RK4's last stage would by up to h dI/dt)."""
     m = y.shape[0]
     stage = ws.stage
     k1, k2, k3, k4 = ws.k[0], ws.k[1], ws.k[2], ws.k[3]
@@ -163,6 +165,10 @@ def rk4_into(
         electric_derivative_into(stage, u, tree, drive, ws, k4)
         for i in range(m):
             y[i] += sixth * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+        if drive.flags[1] != 0:  # the drive's current limit holds, step by step
+            n = u.shape[0]
+            for i in range(n):
+                y[2 * n + i] = min(max(y[2 * n + i], -drive.i_max[i]), drive.i_max[i])
 
 
 @njit(cache=True, error_model="numpy")

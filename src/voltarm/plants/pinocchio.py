@@ -40,12 +40,16 @@ class PinocchioArm(ElectricArm, backend="pinocchio"):
         half = 0.5 * h
         sixth = h / 6.0
         f = self.derivative_for_input
+        limits = self.electric.limits
         for _ in range(substeps):
             k1 = f(x, u)
             k2 = f(x + half * k1, u)
             k3 = f(x + half * k2, u)
             k4 = f(x + h * k3, u)
             x = x + sixth * (k1 + 2.0 * (k2 + k3) + k4)
+            if limits is not None:  # the current limit holds step by step, as the kernels'
+                n = self.n
+                x[2 * n : 3 * n] = np.clip(x[2 * n : 3 * n], -limits.current, limits.current)
         return x
 
     def advance(
