@@ -1,0 +1,167 @@
+"""Heating and drive limits against MuJoCo's ``dcmotor`` (``bench/mujoco_plant.py``), open loop
+under the voltages Simulation 1 recorded: joint positions to 1e-4 rad over 2 s, winding
+temperatures to 0.05 K over 60 s; and where the two differ on purpose (docs/model.md), that the
+difference is the documented one."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from collections.abc import Callable
+from functools import cache
+from typing import Any
+
+import numpy as np
+import pytest
+
+from conftest import CONFIGS, ROOT
+from voltarm import MotorBank
+from voltarm.actuators.limits import DriveLimits
+from voltarm.actuators.thermal import Thermal
+from voltarm.config import load_config
+from voltarm.experiment import Experiment
+from voltarm.plants import ElectricArm, electric_arm
+
+pytest.importorskip("mujoco")  # a test dependency (the test extra): present in CI
+sys.path.insert(0, str(ROOT / "bench"))
+try:
+    from mujoco_plant import MujocoArm
+finally:
+    sys.path.remove(str(ROOT / "bench"))
+
+
+@cache
+def _recorded() -> tuple[Experiment, np.ndarray]:
+    """Simulation 1 and the voltages its amplifier applied over its 12 s."""
+    exp = Experiment.build(load_config(CONFIGS / "scara_sim1.yaml"))
+    return exp, np.array(exp.run()["v"])
+
+
+def _open_loop(
+    motors: MotorBank, seconds: float, start: Callable[[ElectricArm], np.ndarray] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Both plants driven by the recorded voltages (repeated), from Simulation 1's start: the
+    states of voltarm's compiled plant and MuJoCo's, (ticks, state) each."""
+    exp, volts = _recorded()
+    T, sub = exp.loaded.config.sampling_period, exp.substeps
+    arm = electric_arm(exp.robot, motors, backend="compiled")
+    mj = MujocoArm(exp.robot, motors, T, sub)
+    xa = arm.initial_state(exp.x0[:3]) if start is None else start(arm)
+    xm = mj.check_state(xa.copy())
+    zero = np.zeros(arm.n)
+    ours, theirs = [], []
+    for k in range(round(seconds / T)):
+        v = volts[k % volts.shape[0]]
+        xa, _ = arm.advance(xa, v, zero, T, sub, False)
+        xm, _ = mj.advance(xm, v, zero, T, sub, False)
+        ours.append(xa)
+        theirs.append(xm)
+    return np.array(ours), np.array(theirs)
+
+
+def _motors(**features: Any) -> MotorBank:
+    exp, _ = _recorded()
+    return dataclasses.replace(exp.motors, **features)
+
+
+def _thermal(**keys: Any) -> Thermal:
+    exp, _ = _recorded()
+    return Thermal.create(exp.robot.joint_names, **keys)
+
+
+def _limits(**keys: Any) -> DriveLimits:
+    exp, _ = _recorded()
+    return DriveLimits.create(exp.robot.joint_names, **keys)
+
+
+HEATING: dict[str, Any] = {"resistance": 10.0, "timeconst": 30.0, "tempcoef": 0.0039, "reftemp": 25.0}
+
+
+def test_heating_agrees_with_mujoco_over_2_s() -> None:
+    ours, theirs = _open_loop(_motors(thermal=_thermal(**HEATING)), 2.0)
+    assert np.max(np.abs(ours[:, :3] - theirs[:, :3])) < 1e-4  # [rad, m]
+    assert np.max(np.abs(ours[:, 9:] - theirs[:, 9:])) < 0.05  # [K]
+    assert np.max(ours[:, 9:]) > 25.3  # the windings heated
+
+
+@pytest.mark.slow
+def test_winding_temperatures_agree_with_mujoco_over_60_s() -> None:
+    ours, theirs = _open_loop(_motors(thermal=_thermal(**HEATING)), 60.0)
+    rise = float(np.max(ours[:, 9:] - 25.0))
+    assert rise > 5.0  # [K]
+    assert np.max(np.abs(ours[:, 9:] - theirs[:, 9:])) < 0.05  # [K]
+
+
+def test_torque_and_current_rate_limits_agree_with_mujoco_over_2_s() -> None:
+    ours, theirs = _open_loop(_motors(limits=_limits(torque=0.4, current_rate=500.0)), 2.0)
+    assert np.max(np.abs(ours[:, :3] - theirs[:, :3])) < 1e-4
+    km = 0.26
+    assert np.max(np.abs(km * ours[:, 6:9])) > 0.4  # the torque limit acted
+
+
+def test_mujoco_s_current_limit_is_a_torque_limit_and_voltarm_s_limits_the_current() -> None:
+    """docs/model.md: MuJoCo's ``saturation`` current bounds the torque ``K I`` (its current runs
+    free, and heats); voltarm's drive holds the current. So MuJoCo with ``current = 1.5 A`` is
+    voltarm with ``torque = Km 1.5 A``, and voltarm's own current stays within 1.5 A."""
+    km = 0.26
+    mj_current = _motors(limits=_limits(current=1.5))
+    as_torque = _motors(limits=_limits(torque=km * 1.5))
+    ours, _ = _open_loop(as_torque, 2.0)
+    _, theirs = _open_loop(mj_current, 2.0)
+    assert np.max(np.abs(ours[:, :3] - theirs[:, :3])) < 1e-4
+    assert np.max(np.abs(theirs[:, 6:9])) > 3.0  # MuJoCo's current is not limited
+    held, _ = _open_loop(mj_current, 2.0)
+    assert np.max(np.abs(held[:, 6:9])) <= 1.5
+    assert np.mean(np.any(np.abs(held[:, 6:9]) >= 1.5 - 1e-6, axis=1)) > 0.01
+
+
+def _mujoco_rules(arm: ElectricArm, x: np.ndarray, v: np.ndarray, h: float, steps: int) -> (
+    np.ndarray
+):  # fmt: skip
+    """docs/model.md's account of MuJoCo's dcmotor, built on voltarm's derivative: its current
+    rate is voltarm's times ``R / R(T)`` (MuJoCo fixes ``te = L / R``, so its inductance is
+    ``L R(T) / R``), and its RK4 advances the current by ``te (1 - exp(-h / te))`` times the
+    RK4 slope, not h times it."""
+    n, zero = arm.n, np.zeros(arm.n)
+    e = arm.electric
+    te = e.inductance / e.resistance
+
+    def f(y: np.ndarray) -> np.ndarray:
+        d = arm.derivative(y, v, zero)
+        d[2 * n : 3 * n] *= e.resistance / e.winding_resistance(y[3 * n :])
+        return d
+
+    for _ in range(steps):
+        k1 = f(x)
+        k2 = f(x + h / 2 * k1)
+        k3 = f(x + h / 2 * k2)
+        k4 = f(x + h * k3)
+        slope = (k1 + 2 * k2 + 2 * k3 + k4) / 6
+        step = np.full(x.shape, h)
+        step[2 * n : 3 * n] = te * (1 - np.exp(-h / te))
+        x = x + step * slope
+    return x
+
+
+def test_where_mujoco_differs_the_difference_is_the_documented_one() -> None:
+    """A hot winding (100 °C, R(T) 29 % above R) under the recorded voltages for 0.5 s: MuJoCo
+    follows the rules of :func:`_mujoco_rules` to rounding; voltarm's currents differ from
+    MuJoCo's by far more than that."""
+    exp, volts = _recorded()
+    motors = _motors(thermal=_thermal(**HEATING))
+    T, sub = exp.loaded.config.sampling_period, exp.substeps
+    arm = electric_arm(exp.robot, motors, backend="pinocchio")
+    mj = MujocoArm(exp.robot, motors, T, sub)
+    x0 = arm.initial_state(exp.x0[:3])
+    x0[9:] = 100.0
+    xr, xm, xa = x0.copy(), mj.check_state(x0.copy()), x0.copy()
+    zero = np.zeros(3)
+    rules, ours = 0.0, 0.0
+    for k in range(500):
+        xr = _mujoco_rules(arm, xr, volts[k], T / sub, sub)
+        xm, _ = mj.advance(xm, volts[k], zero, T, sub, False)
+        xa, _ = arm.advance(xa, volts[k], zero, T, sub, False)
+        rules = max(rules, float(np.max(np.abs(xr[6:9] - xm[6:9]))))
+        ours = max(ours, float(np.max(np.abs(xa[6:9] - xm[6:9]))))
+    assert rules < 1e-7, rules  # [A], rounding
+    assert ours > 1e5 * rules and ours > 0.05, ours
