@@ -74,7 +74,12 @@ def _limits(**keys: Any) -> DriveLimits:
     return DriveLimits.create(exp.robot.joint_names, **keys)
 
 
-HEATING: dict[str, Any] = {"resistance": 10.0, "timeconst": 30.0, "tempcoef": 0.0039, "reftemp": 25.0}
+HEATING: dict[str, Any] = {
+    "resistance": 10.0,
+    "timeconst": 30.0,
+    "tempcoef": 0.0039,
+    "reftemp": 25.0,
+}
 
 
 def test_heating_agrees_with_mujoco_over_2_s() -> None:
