@@ -142,8 +142,8 @@ class MotorTable(Section):
     B: PerJoint | None = None  # [N m s/rad]
     r: PerJoint | None = None  # [-] (m/rad for prismatic joints)
     v_max: PerJoint | None = None  # [V]
-    thermal: ThermalSection | None = None
-    saturation: SaturationSection | None = None
+    thermal: ThermalSection | None = None  # the windings' heating; off when left out
+    saturation: SaturationSection | None = None  # the drive's limits; off when left out
 
     @model_validator(mode="after")
     def _one_base(self) -> MotorTable:
@@ -306,6 +306,10 @@ class MonitorSection(Section):
 
     Before the run, ``voltarm run`` linearises the closed loop (``voltarm check``) and warns when
     it is predicted unstable; ``stability_check: strict`` refuses such a run, ``off`` skips it.
+
+    With the motors' heating (``motors.thermal``), ``max_winding_temperature`` stops a run whose
+    hottest winding passes it (``overheating: stop``, an ``OverheatingError``, status
+    ``failed``) or lets it finish and says ``overheated: true`` in its summary (``flag``).
     """
 
     joint_limits: bool = True
@@ -320,7 +324,7 @@ class MonitorSection(Section):
     #: With ``motors.thermal``: the hottest a winding may get; ``stop`` ends the run when one
     #: passes it (status ``failed``), ``flag`` lets it run and marks it ``overheated``.
     max_winding_temperature: float | None = Field(default=None, gt=-273.15, le=1000.0)  # [°C]
-    overheating: Literal["stop", "flag"] = "stop"
+    overheating: Literal["stop", "flag"] = "stop"  # past max_winding_temperature
     stability_check: Literal["warn", "strict", "off"] = "warn"
 
 
