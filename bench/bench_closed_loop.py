@@ -23,7 +23,10 @@ For the SCARA of Simulation 1 (12 s at T = 1 ms, RK4 with 4 substeps) and the 7-
   ``--repeat``), after one warm-up run; ``--shipped`` prints only this table (it uses public
   APIs only, so the same script measures an older checkout: ``PYTHONPATH=old/src``).
 
-    pip install -e ".[bench]" && python bench/bench_closed_loop.py [--repeat 5] [--shipped]
+- Simulation 1 with each motor feature of docs/model.md on (heating, drive limits, both), and
+  the ratio to all off (``--motors`` prints only this table).
+
+    pip install -e ".[bench]" && python bench/bench_closed_loop.py [--repeat 5] [--shipped|--motors]
 """
 
 from __future__ import annotations
@@ -282,12 +285,46 @@ def shipped(repeat: int) -> None:
         print(f"  {label:<36}{loop:<10}{dur:8.1f}{wall:10.3f}{dur / wall:13.1f}", flush=True)
 
 
+#: The motor features of docs/model.md, each on Simulation 1 (``--motors``).
+MOTOR_FEATURES: dict[str, list[str]] = {
+    "off": [],
+    "thermal": ["motors.thermal={resistance: 10.0, timeconst: 30.0}"],
+    "saturation": ["motors.saturation={torque: 0.5, current: 3.0, current_rate: 2e4}"],
+    "both": [
+        "motors.thermal={resistance: 10.0, timeconst: 30.0}",
+        "motors.saturation={torque: 0.5, current: 3.0, current_rate: 2e4}",
+    ],
+}
+
+
+def motor_features(repeat: int) -> None:
+    """Simulation 1's wall time with each motor feature (heating, drive limits) on."""
+    print(f"\n== Simulation 1 with the motor features: Experiment.run, median of {repeat}")
+    print(f"  {'features':<14}{'loop':<10}{'wall [s]':>10}{'vs off':>9}")
+    base = None
+    for label, overrides in MOTOR_FEATURES.items():
+        exp = Experiment.build(load_config(ROOT / "configs" / "scara_sim1.yaml", overrides))
+        loop = exp.run().meta["loop"]  # warm-up
+        walls = []
+        for _ in range(repeat):
+            start = time.perf_counter()
+            exp.run()
+            walls.append(time.perf_counter() - start)
+        wall = statistics.median(walls)
+        base = wall if base is None else base
+        print(f"  {label:<14}{loop:<10}{wall:10.3f}{wall / base:9.2f}", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--shipped", action="store_true", help="only the shipped-config table")
+    parser.add_argument("--motors", action="store_true", help="only the motor-feature table")
     args = parser.parse_args()
     print(f"python {sys.version.split()[0]}, numpy {np.__version__}")
+    if args.motors:
+        motor_features(args.repeat)
+        return
     if not args.shipped:
         for config in ("scara_sim1.yaml", "panda_circle.yaml"):
             bench(config, args.repeat)
