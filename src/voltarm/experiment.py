@@ -28,7 +28,7 @@ from voltarm.robot import Robot, Task
 from voltarm.robot.reach import PathCheck, check_path, path_indices, ready_configurations
 from voltarm.sim import SimResult, compute_ticks, simulate
 from voltarm.sim.loop import SEGMENT_TICKS, ProgressFn, SegmentFn, TickFn
-from voltarm.sim.recorder import record_row_bytes
+from voltarm.sim.recorder import THERMAL_SIGNALS, record_row_bytes
 from voltarm.sim.step_size import StepChoice, plant_step
 from voltarm.sim.timing import requested_substeps
 from voltarm.trajectories import Trajectory, starting_at
@@ -309,7 +309,9 @@ class Experiment:
             ConfigError: If the record kept would exceed :data:`RECORD_MAX_BYTES`.
         """
         every = self.loaded.config.outputs.record_every
-        full = self.ticks * record_row_bytes(self.robot.nv, self.controller.telemetry)
+        n = self.robot.nv
+        heats = len(THERMAL_SIGNALS) if self.arm.state_size > 3 * n else 0
+        full = self.ticks * record_row_bytes(n, self.controller.telemetry, heats)
         r = max(1, -(-full // RECORD_BUDGET_BYTES)) if every == "auto" else int(every)
         kept = -(-self.ticks // r) * (full // max(1, self.ticks))
         if kept > RECORD_MAX_BYTES:

@@ -133,7 +133,6 @@ class MotorTable(Section):
     """
 
     file: ConfigPath | None = None
-    motor: str | list[str] | dict[str, str] | None = None  # a name in robots/motors/, per joint
     R: PerJoint | None = None  # [ohm]
     L: PerJoint | None = None  # [H]
     Kb: PerJoint | None = None  # [V s/rad]
@@ -142,6 +141,7 @@ class MotorTable(Section):
     B: PerJoint | None = None  # [N m s/rad]
     r: PerJoint | None = None  # [-] (m/rad for prismatic joints)
     v_max: PerJoint | None = None  # [V]
+    motor: str | list[str] | dict[str, str] | None = None  # a name in robots/motors/, per joint
     thermal: ThermalSection | None = None  # the windings' heating; off when left out
     saturation: SaturationSection | None = None  # the drive's limits; off when left out
 

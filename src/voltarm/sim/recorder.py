@@ -31,10 +31,10 @@ THERMAL_SIGNALS = ("temperature",)
 PATH_SIGNALS = ("X_d", "V_d", "A_d", "phi")
 
 
-def record_row_bytes(n: int, telemetry: dict[str, FloatArray]) -> int:
-    """Bytes of one recorded row: t, X_d, V_d, A_d, phi, q, qd, I, v_cmd, v and the
-    controller's telemetry."""
-    floats = 1 + 9 + 6 * n + sum(int(np.size(a)) for a in telemetry.values())
+def record_row_bytes(n: int, telemetry: dict[str, FloatArray], extra_plant: int = 0) -> int:
+    """Bytes of one recorded row: t, X_d, V_d, A_d, phi, q, qd, I, v_cmd, v, ``extra_plant``
+    more plant signals of n (:data:`THERMAL_SIGNALS`) and the controller's telemetry."""
+    floats = 1 + 9 + (6 + extra_plant) * n + sum(int(np.size(a)) for a in telemetry.values())
     return 8 * floats
 
 
