@@ -42,7 +42,8 @@ def _limit(value: float) -> str:
 
 
 def _extras(motors: MotorBank, i: int) -> str:
-    """The ``thermal`` and ``saturation`` attributes of motor i (MuJoCo's keys, in order)."""
+    """The ``thermal``, ``saturation`` and ``cogging`` attributes of motor i (MuJoCo's keys, in
+    order)."""
     out = ""
     th = motors.thermal
     if th is not None:
@@ -53,6 +54,10 @@ def _extras(motors: MotorBank, i: int) -> str:
     if lim is not None:
         values = (lim.torque[i], lim.current[i], lim.current_rate[i])
         out += ' saturation="' + " ".join(_limit(v) for v in values) + '"'
+    cog = motors.cogging
+    if cog is not None:
+        values = (cog.amplitude[i], cog.poles[i], cog.phase[i])
+        out += ' cogging="' + " ".join(f"{v:.17g}" for v in values) + '"'
     return out
 
 

@@ -143,3 +143,13 @@ def test_saturation_keys() -> None:
         _build("motors.saturation={voltage: 3}")
     with pytest.raises(MotorParameterError, match=r"saturation.current.*joint 'joint1'.*> 0"):
         _build("motors.saturation={current: 0}")
+
+
+def test_cogging_keys() -> None:
+    cog = _build("motors.cogging={amplitude: 0.02, poles: [6, 6, 12]}").motors.cogging
+    assert cog is not None and cog.poles.tolist() == [6.0, 6.0, 12.0]
+    assert cog.phase.tolist() == [0.0] * 3
+    with pytest.raises(ConfigError, match=r"motors.cogging.poles"):
+        _build("motors.cogging={amplitude: 0.02}")
+    with pytest.raises(MotorParameterError, match=r"cogging.poles.*joint 'joint1'.*> 0"):
+        _build("motors.cogging={amplitude: 0.02, poles: 0}")

@@ -12,6 +12,7 @@ from scipy.integrate import solve_ivp
 
 from conftest import CONFIGS
 from voltarm import ElectricArm, MotorBank, Robot
+from voltarm.actuators.cogging import Cogging
 from voltarm.actuators.limits import DriveLimits
 from voltarm.actuators.thermal import Thermal
 from voltarm.config import load_config
@@ -197,6 +198,61 @@ def test_energy_balance_with_hot_windings(scara: Robot, scara_motors: MotorBank)
     stored = arm.stored_energy(y[:12]) - arm.stored_energy(x0)
     assert y[9:12].max() - 25.0 > 20.0  # hot: R up by more than 8 %
     assert abs(y[12] - y[13] - stored) < 1e-6 * abs(y[12]), (y[12], y[13], stored)
+
+
+COG: dict[str, Any] = {"amplitude": [0.05, 0.02, 0.03], "poles": [6.0, 4.0, 9.0], "phase": [0.3, 0.0, 1.0]}
+
+
+@pytest.mark.parametrize("backend", ["compiled", "pinocchio"])
+def test_cogging_torque_is_the_documented_one(
+    scara: Robot, scara_motors: MotorBank, rng: np.random.Generator, backend: str
+) -> None:
+    """The joints see A / r sin(Np q / r + phase) more (written out)."""
+    A, Np, ph = (np.array(COG[k]) for k in ("amplitude", "poles", "phase"))
+    cog = Cogging.create(scara.joint_names, **COG)
+    arm = ElectricArm(scara, dataclasses.replace(scara_motors, cogging=cog), backend=backend)
+    plain = ElectricArm(scara, scara_motors, backend=backend)
+    zero = np.zeros(3)
+    for _ in range(50):
+        x = np.concatenate([rng.uniform(-1, 1, 3) + np.array([0, 1, 0.2]),
+                            rng.normal(size=3), rng.uniform(-7, 7, 3)])  # fmt: skip
+        v = rng.uniform(-40, 40, 3)
+        extra = A / GEAR * np.sin(Np * x[:3] / GEAR + ph)
+        # the cogging torque is the same as a current adding extra r / Km
+        same = plain.derivative(np.concatenate([x[:6], x[6:] + extra * GEAR / KM]), v, zero)
+        np.testing.assert_allclose(arm.derivative(x, v, zero)[3:6], same[3:6], rtol=1e-9,
+                                   atol=1e-8)  # fmt: skip
+
+
+@pytest.mark.slow
+def test_cogging_is_conservative(scara: Robot, scara_motors: MotorBank) -> None:
+    """v I = R I^2 + damping + d/dt(stored), the cogging's potential A / Np cos(Np q / r +
+    phase) included, over 1 s."""
+    cog = Cogging.create(scara.joint_names, **COG)
+    arm = ElectricArm(scara, dataclasses.replace(scara_motors, cogging=cog))
+    zero = np.zeros(3)
+
+    def aug(t: float, y: np.ndarray) -> np.ndarray:
+        x = y[:9]
+        v = np.array([12 * np.sin(3 * t), -8 * np.cos(2 * t) + 4, 10 * np.sin(5 * t + 0.3)])
+        p = arm.power(x, v, zero)
+        return np.concatenate([arm.derivative(x, v, zero),
+                               [p["input"], p["resistive"] + p["damping"]]])  # fmt: skip
+
+    x0 = arm.initial_state(np.array([0.2, 0.8, 0.15]))
+    y = np.concatenate([x0, np.zeros(2)])
+    h = 1e-4
+    for k in range(10_000):
+        t = k * h
+        k1 = aug(t, y)
+        k2 = aug(t + h / 2, y + h / 2 * k1)
+        k3 = aug(t + h / 2, y + h / 2 * k2)
+        k4 = aug(t + h, y + h * k3)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    stored = arm.stored_energy(y[:9]) - arm.stored_energy(x0)
+    cogging_swing = float(np.sum(2 * np.array(COG["amplitude"]) / np.array(COG["poles"])))
+    assert abs(y[9]) > 10 * cogging_swing  # [J]
+    assert abs(y[9] - y[10] - stored) < 1e-6 * abs(y[9]), (y[9], y[10], stored)
 
 
 def _heating_run(*overrides: str) -> Experiment:

@@ -16,6 +16,7 @@ import pytest
 
 from conftest import CONFIGS, ROOT
 from voltarm import MotorBank
+from voltarm.actuators.cogging import Cogging
 from voltarm.actuators.limits import DriveLimits
 from voltarm.actuators.thermal import Thermal
 from voltarm.config import load_config
@@ -102,6 +103,15 @@ def test_torque_and_current_rate_limits_agree_with_mujoco_over_2_s() -> None:
     assert np.max(np.abs(ours[:, :3] - theirs[:, :3])) < 1e-4
     km = 0.26
     assert np.max(np.abs(km * ours[:, 6:9])) > 0.4  # the torque limit acted
+
+
+def test_cogging_agrees_with_mujoco_over_2_s() -> None:
+    exp, _ = _recorded()
+    cogging = Cogging.create(exp.robot.joint_names, amplitude=0.05, poles=6, phase=0.3)
+    ours, theirs = _open_loop(_motors(cogging=cogging), 2.0)
+    plain, _ = _open_loop(_motors(), 2.0)
+    assert np.max(np.abs(ours[:, :3] - theirs[:, :3])) < 1e-4
+    assert np.max(np.abs(ours[:, :3] - plain[:, :3])) > 1e-3  # the cogging moved the arm
 
 
 def test_mujoco_s_current_limit_is_a_torque_limit_and_voltarm_s_limits_the_current() -> None:

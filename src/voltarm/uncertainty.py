@@ -102,7 +102,9 @@ def perturbed_motors(motors: MotorBank, scales: Mapping[str, float]) -> MotorBan
         source="the motors scaled by uncertainty.motor_scale",
         **params,
     )
-    return dataclasses.replace(scaled, thermal=motors.thermal, limits=motors.limits)
+    return dataclasses.replace(
+        scaled, thermal=motors.thermal, limits=motors.limits, cogging=motors.cogging
+    )
 
 
 #: The most memory the sensor's delay line may take [bytes]: it holds ``delay_ticks + 1``

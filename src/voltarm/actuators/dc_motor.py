@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from voltarm.actuators.cogging import Cogging
 from voltarm.actuators.limits import DriveLimits
 from voltarm.actuators.thermal import Thermal
 from voltarm.errors import ConfigError, MotorParameterError
@@ -138,6 +139,8 @@ class MotorBank:
             the resistance stays ``R``.
         limits: The drive's torque, current and current-rate limits
             (:class:`~voltarm.actuators.limits.DriveLimits`), or None: the voltage limit only.
+        cogging: The motors' cogging torque (:class:`~voltarm.actuators.cogging.Cogging`), or
+            None.
     """
 
     R: FloatArray
@@ -151,6 +154,7 @@ class MotorBank:
     joint_names: tuple[str, ...] = field(default=())
     thermal: Thermal | None = None
     limits: DriveLimits | None = None
+    cogging: Cogging | None = None
 
     @classmethod
     def create(

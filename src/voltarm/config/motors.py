@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from voltarm.actuators import MotorBank
+from voltarm.actuators.cogging import Cogging
 from voltarm.actuators.datasheet import Datasheet, load_datasheet
 from voltarm.actuators.dc_motor import PARAMETERS
 from voltarm.actuators.limits import DriveLimits
@@ -26,7 +27,7 @@ from voltarm.actuators.thermal import Thermal
 from voltarm.config.schema import MotorTable
 from voltarm.errors import MotorParameterError
 
-_EXTRAS = ("file", "motor", "thermal", "saturation")
+_EXTRAS = ("file", "motor", "thermal", "saturation", "cogging")
 
 
 def file_as_base(raw: dict[str, Any], parts: Sequence[str]) -> None:
@@ -141,9 +142,12 @@ def motor_bank(
     limits = None
     if motors.saturation is not None:
         limits = DriveLimits.create(joint_names, **motors.saturation.model_dump())
-    if thermal is None and limits is None:
+    cogging = None
+    if motors.cogging is not None:
+        cogging = Cogging.create(joint_names, **motors.cogging.model_dump())
+    if thermal is None and limits is None and cogging is None:
         return bank
-    return dataclasses.replace(bank, thermal=thermal, limits=limits)
+    return dataclasses.replace(bank, thermal=thermal, limits=limits, cogging=cogging)
 
 
 def motor_file(motors: Path | MotorTable | None) -> Path | None:

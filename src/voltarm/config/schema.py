@@ -120,6 +120,16 @@ class SaturationSection(Section):
     current_rate: PerJoint | None = None  # [A/s]
 
 
+class CoggingSection(Section):
+    """The motors' cogging torque, with the keys of MuJoCo ``dcmotor``'s ``cogging`` (each a
+    scalar, one value per joint, or a mapping): ``amplitude sin(poles theta + phase)`` at the
+    motor shaft, ``theta = q / r`` the motor's angle; the joint sees it divided by ``r``."""
+
+    amplitude: PerJoint  # [N m] at the motor shaft
+    poles: PerJoint  # [-] periods per motor revolution
+    phase: PerJoint = 0.0  # [rad]
+
+
 class MotorTable(Section):
     """A motor table inline; each entry a scalar (every joint), one value per active joint, or a
     mapping joint name -> value.
@@ -129,7 +139,8 @@ class MotorTable(Section):
     converted, docs/model.md; the gear ``r`` is then required), or, without either, of the
     default motors of the arm (the reference motor, gears sized from the effort limits):
     ``--set motors.r=0.01`` changes the gears only, whether ``motors:`` named a file or was left
-    out. ``thermal`` and ``saturation`` add the windings' heating and the drive's limits.
+    out. ``thermal``, ``saturation`` and ``cogging`` add the windings' heating, the drive's limits
+    and the cogging torque.
     """
 
     file: ConfigPath | None = None
@@ -144,6 +155,7 @@ class MotorTable(Section):
     motor: str | list[str] | dict[str, str] | None = None  # a name in robots/motors/, per joint
     thermal: ThermalSection | None = None  # the windings' heating; off when left out
     saturation: SaturationSection | None = None  # the drive's limits; off when left out
+    cogging: CoggingSection | None = None  # the cogging torque; off when left out
 
     @model_validator(mode="after")
     def _one_base(self) -> MotorTable:

@@ -43,13 +43,15 @@ class Drive(NamedTuple):
         km_r: ``Km / r`` [N m/A]. b_r2: ``B / r^2`` [N m s/rad]. kb_r: ``Kb / r`` [V s/rad].
         res: ``R`` [ohm]. inv_l: ``1 / L`` [1/H]. fv: viscous friction [N m s/rad].
         fc: Coulomb friction [N m], smoothed with :data:`FRICTION_EPS`.
-        flags: ``[thermal, limited]`` (0 or 1): the motors heat (the kernels read it from the
-            state's length, ``4 n``); the drive's limits apply.
+        flags: ``[thermal, limited, cogging]`` (0 or 1): the motors heat (the kernels read it
+            from the state's length, ``4 n``); the drive's limits apply; the motors cog.
         tempcoef: [1/K]. reftemp: [°C]. ambient: [°C]. inv_c: ``1 / C`` [K/J].
         inv_tau: ``1 / (resistance C)`` [1/s] of the thermal node. t_stop: the temperature
             that stops the run [°C] (``inf``: none).
         tau_r: the torque limit at the joint, ``torque / r`` [N m]. i_max: [A].
         di_max: [A/s] (``inf``: no limit).
+        cog_r: the cogging amplitude at the joint, ``amplitude / r`` [N m]. cog_k: ``poles /
+            r`` [1/rad]. cog_phase: [rad].
     """
 
     km_r: np.ndarray
@@ -69,6 +71,9 @@ class Drive(NamedTuple):
     tau_r: np.ndarray
     i_max: np.ndarray
     di_max: np.ndarray
+    cog_r: np.ndarray
+    cog_k: np.ndarray
+    cog_phase: np.ndarray
 
 
 @no_alloc_inline
@@ -81,11 +86,12 @@ def electric_derivative_into(
     resistance is the hot winding's and ``out[3 n:]`` the temperature's rate (a ``3 n`` state,
     as the linearised loop's, has ``R``); with ``flags[1]`` the drive's limits
     bound the torque ``Km I``, the current and its rate (:meth:`~voltarm.plants.
-    ElectricModel.current_rate`)."""
+    ElectricModel.current_rate`); with ``flags[2]`` the cogging torque adds to the joints'."""
     n = u.shape[0]
     tau = ws.tau
     thermal = x.shape[0] > 3 * n  # the windings' temperatures follow [q, qd, I]
     limited = drive.flags[1] != 0
+    cogging = drive.flags[2] != 0
     for k in range(n):
         w = x[n + k]
         current = x[2 * n + k]
@@ -110,6 +116,8 @@ def electric_derivative_into(
                 di = 0.0
         else:
             tau[k] = drive.km_r[k] * current - drive.b_r2[k] * w - friction
+        if cogging:
+            tau[k] += drive.cog_r[k] * np.sin(drive.cog_k[k] * x[k] + drive.cog_phase[k])
         out[2 * n + k] = di
     aba_into(x, tau, tree, ws, out)
 

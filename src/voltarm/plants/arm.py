@@ -298,7 +298,8 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
     # --- energy (for the power balance of docs/model.md) ----------------------------------------
 
     def stored_energy(self, x: FloatArray) -> float:
-        """Kinetic (links and rotors) + potential + magnetic energy [J] of the plant's bodies."""
+        """Kinetic (links and rotors) + potential (gravity, cogging) + magnetic energy [J] of the
+        plant's bodies."""
         q, qd, current = self.split(np.asarray(x, dtype=float))
         model, data = self._model, self._data
         M = pin.crba(model, data, q)
@@ -307,6 +308,9 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
         potential = float(pin.computePotentialEnergy(model, data, q))
         rotor = 0.5 * float(np.sum(self.electric.armature * qd**2))
         magnetic = 0.5 * float(np.sum(self.electric.inductance * current**2))
+        cog = self.electric.cogging
+        if cog is not None:  # the cogging torque's potential, at the motor angles q / r
+            potential += cog.energy(q / np.asarray(self.electric.gear))
         return kinetic + rotor + potential + magnetic
 
     def power(self, x: FloatArray, v: FloatArray, phi: FloatArray) -> dict[str, float]:

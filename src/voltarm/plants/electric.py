@@ -25,6 +25,7 @@ from functools import cached_property
 import numpy as np
 
 from voltarm.actuators import MotorBank
+from voltarm.actuators.cogging import Cogging
 from voltarm.actuators.limits import DriveLimits
 from voltarm.actuators.thermal import Thermal
 from voltarm.kernels.amplifier import amplify
@@ -65,6 +66,7 @@ class ElectricModel:
         gear: The gear ratios ``r`` (the torque limit is the motor's, ``Km I``).
         thermal: The windings' heating, or None (the resistance stays ``R``; state ``3 n``).
         limits: The drive's torque, current and current-rate limits, or None.
+        cogging: The motors' cogging torque, or None.
     """
 
     joint_names: tuple[str, ...]
@@ -85,6 +87,7 @@ class ElectricModel:
     gear: FloatArray | None = None
     thermal: Thermal | None = None
     limits: DriveLimits | None = None
+    cogging: Cogging | None = None
 
     @classmethod
     def from_motors(
@@ -114,6 +117,7 @@ class ElectricModel:
             gear=_frozen(motors.r, n),
             thermal=motors.thermal,
             limits=motors.limits,
+            cogging=motors.cogging,
         )
 
     @property
@@ -157,9 +161,16 @@ class ElectricModel:
         return np.clip(self.km_r * current, -self.limits.torque / self.gear,
                        self.limits.torque / self.gear)  # fmt: skip
 
-    def joint_torque(self, qd: FloatArray, current: FloatArray) -> FloatArray:
-        """Torque the drive applies to the joints: ``Km I / r - B qd / r^2 - friction``."""
-        return self.motor_torque(current) - self.b_r2 * qd - self.friction(qd)
+    def joint_torque(
+        self, qd: FloatArray, current: FloatArray, q: FloatArray | None = None
+    ) -> FloatArray:
+        """Torque the drive applies to the joints: ``Km I / r - B qd / r^2 - friction``, and
+        with cogging (which needs ``q``) ``+ cogging(q / r) / r``."""
+        tau = self.motor_torque(current) - self.b_r2 * qd - self.friction(qd)
+        if self.cogging is None or q is None:
+            return tau
+        assert self.gear is not None
+        return tau + self.cogging.torque(q / self.gear) / self.gear
 
     def current_rate(
         self, u: FloatArray, qd: FloatArray, current: FloatArray,
@@ -217,12 +228,19 @@ class ElectricModel:
             bounds = (lim.torque / self.gear, lim.current, lim.current_rate)
         else:
             bounds = (inf, inf, inf)
-        flags = np.array([int(th is not None), int(lim is not None)], dtype=np.int64)
+        cog = self.cogging
+        if cog is not None:
+            assert self.gear is not None
+            cogs = (cog.amplitude / self.gear, cog.poles / self.gear, cog.phase)
+        else:
+            cogs = (zero, zero, zero)
+        flags = np.array([int(th is not None), int(lim is not None), int(cog is not None)],
+                         dtype=np.int64)  # fmt: skip
         return Drive(  # type: ignore[call-arg]
             *(np.array(a, dtype=float) for a in (
                 self.km_r, self.b_r2, self.kb_r, self.resistance, self.inv_inductance,
                 self.viscous, self.coulomb,
             )),
             flags,
-            *(np.array(a, dtype=float) for a in (*heat, *bounds)),
+            *(np.array(a, dtype=float) for a in (*heat, *bounds, *cogs)),
         )  # fmt: skip

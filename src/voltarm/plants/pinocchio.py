@@ -29,7 +29,7 @@ class PinocchioArm(ElectricArm, backend="pinocchio"):
         qd = x[n : 2 * n]
         current = x[2 * n : 3 * n]
         electric = self.electric
-        qdd = pin.aba(self._model, self._data, x[:n], qd, electric.joint_torque(qd, current))
+        qdd = pin.aba(self._model, self._data, x[:n], qd, electric.joint_torque(qd, current, x[:n]))
         if electric.thermal is None or x.shape[0] == 3 * n:  # a 3 n state: R, as the kernels
             return np.concatenate((qd, qdd, electric.current_rate(u, qd, current)))
         temp = x[3 * n :]
