@@ -200,7 +200,11 @@ def test_energy_balance_with_hot_windings(scara: Robot, scara_motors: MotorBank)
     assert abs(y[12] - y[13] - stored) < 1e-6 * abs(y[12]), (y[12], y[13], stored)
 
 
-COG: dict[str, Any] = {"amplitude": [0.05, 0.02, 0.03], "poles": [6.0, 4.0, 9.0], "phase": [0.3, 0.0, 1.0]}
+COG: dict[str, Any] = {
+    "amplitude": [0.05, 0.02, 0.03],
+    "poles": [6.0, 4.0, 9.0],
+    "phase": [0.3, 0.0, 1.0],
+}
 
 
 @pytest.mark.parametrize("backend", ["compiled", "pinocchio"])
