@@ -26,6 +26,7 @@ from voltarm.commands import (
     recover,
     robots,
     run,
+    size,
     sweep,
     tune,
     warmup,
@@ -33,7 +34,21 @@ from voltarm.commands import (
 from voltarm.errors import UnstableLoopError, VoltarmError
 
 #: The sub-commands, in the order ``voltarm --help`` lists them.
-COMMANDS = (info, compare, sweep, tune, robots, run, figures, recover, warmup, check, play, export)
+COMMANDS = (
+    info,
+    compare,
+    sweep,
+    tune,
+    robots,
+    run,
+    figures,
+    recover,
+    warmup,
+    check,
+    size,
+    play,
+    export,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

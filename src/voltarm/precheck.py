@@ -96,6 +96,13 @@ def not_modelled(exp: Any, horizon: float) -> tuple[str, ...]:
     if plant:
         out.append("the plant's uncertainty (" + ", ".join(plant) + "): the check uses the "
                    "controller's nominal model")  # fmt: skip
+    motors = exp.arm.motors
+    if motors.thermal is not None:
+        out.append("the windings' heating (the check takes the resistance R, at reftemp)")
+    if motors.limits is not None:
+        out.append("the drive's torque, current and current-rate limits")
+    if motors.cogging is not None:
+        out.append("the cogging torque")
     s = unc.sensor
     if s.quantization > 0:
         out.append("quantisation as the deterministic error it is (taken as white noise of "
