@@ -155,6 +155,8 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
                     out[key] = [float(v) for v in getattr(e.limits, key)]
         if e.thermal is not None:
             out["ambient"] = e.thermal.ambient.tolist()
+            out["tempcoef"] = np.asarray(e.thermal.tempcoef).tolist()
+            out["reftemp"] = np.asarray(e.thermal.reftemp).tolist()
         return out
 
     def initial_state(

@@ -120,5 +120,9 @@ def _figures(
             statuses = {r["variant"]: r["status"] for r in rows if r["scenario"] == scen_name}
             if by_variant:
                 plot_overlays(by_variant, figures, scen_name, statuses)
+            if any(len(r) and "temperature" in r for r in by_variant.values()):
+                from voltarm.analysis.heating import plot_heating
+
+                plot_heating(by_variant, figures / f"heating_{scen_name}.png", statuses)
     except Exception as exc:
         progress(f"voltarm: warning: compare figures not written: {type(exc).__name__}: {exc}")
