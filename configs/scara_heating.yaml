@@ -1,9 +1,11 @@
-# The heating study (README, "Heating"): Simulation 1's circle for 30 laps (3 min) with a 1.5 kg
-# payload the controller does not know; the quill's motor (joint3) holds the weight and heats.
-# bench/heating_study.py runs it with the paper's controller and without adaptation
-# (--set controller.alpha=0) and draws docs/heating.png.
+# The SCARA of Simulation 1 whose windings heat: five minutes of the paper's circle (50 laps of
+# 6 s), each motor with a lumped thermal node (docs/model.md, Heating): 40 K/W winding to
+# ambient, a 60 s time constant, copper's 0.39 %/K. The prismatic joint holds the tool against
+# gravity all the time, so its winding heats by about 40 K and its resistance rises about 16 %;
+# the controller is not told. Compare the paper's controller with baselines that do not adapt:
+#   voltarm compare configs/compare_scara_heating.yaml
 name: scara_heating
-description: "Simulation 1 for three minutes with a 1.5 kg payload: the windings heat, R rises"
+description: "Simulation 1 for 5 minutes with windings that heat (R rises with T)"
 seed: 0
 
 robot:
@@ -15,9 +17,9 @@ robot:
 
 motors:
   file: ../robots/scara/motors.yaml
-  thermal:                       # one node per motor (docs/model.md, Heating)
-    resistance: 20.0             # [K/W] winding to ambient, a small motor's
-    timeconst: 120.0             # [s]
+  thermal:
+    resistance: 40.0             # [K/W] winding to ambient
+    timeconst: 60.0              # [s] (capacitance 1.5 J/K)
     tempcoef: 0.0039             # [1/K] copper
     reftemp: 25.0                # [°C] where the table's R = 1.6 ohm holds
     ambient: 25.0                # [°C]
@@ -28,11 +30,9 @@ controller:
   kd: 108.0                      # [1/s]
   alpha: 0.285                   # adaptation gain, eq. 29
   jacobian_scale: 0.8            # Jh = 0.8 J
-  premise: auto                  # task-space inputs (e_i, ed_i, edd_i) when square, else joint
-  membership: {e: 0.1, ed: 0.5, edd: 5.0}   # c = sigma [m, m/s, m/s^2]
-  initial_consequents: 0.0       # ybar(0) [V]
+  membership: {e: 0.1, ed: 0.5, edd: 5.0}
 
-trajectory:                      # eq. 33: X_d = [0.75 - 0.1 cos(pi t/3), 0.65 - 0.1 sin(pi t/3), 0]
+trajectory:                      # Simulation 1's circle, repeated
   type: circle
   center: [0.75, 0.65, 0.0]      # [m]
   radius: 0.1                    # [m]
@@ -40,18 +40,11 @@ trajectory:                      # eq. 33: X_d = [0.75 - 0.1 cos(pi t/3), 0.65 -
   plane: xy
   phase_deg: 180.0
 
-disturbance: []
-
-uncertainty:
-  payload_mass: 1.5              # [kg] at the tool, unknown to the controller
-
-duration: 180.0                  # [s]: 30 laps
+duration: 300.0                  # [s]: 50 laps
 sampling_period: 0.001           # T [s]
 integration: {method: rk4, substeps: 4}
-
 monitor:
-  max_winding_temperature: 155.0 # [°C] the insulation's class F limit
-  overheating: stop
+  max_winding_temperature: 155.0 # [°C], class F insulation
 
 outputs:
   figures: true
