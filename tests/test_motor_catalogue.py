@@ -153,3 +153,14 @@ def test_cogging_keys() -> None:
         _build("motors.cogging={amplitude: 0.02}")
     with pytest.raises(MotorParameterError, match=r"cogging.poles.*joint 'joint1'.*> 0"):
         _build("motors.cogging={amplitude: 0.02, poles: 0}")
+
+
+def test_a_study_s_identity_hashes_the_catalogue_motors_it_reads() -> None:
+    from voltarm.studies.identity import experiment_files
+
+    loaded = load_config(SIM1, ["motors={motor: [brushed_60mm_48v, brushed_40mm_48v, "
+                                "brushed_60mm_48v], r: 0.01}"])  # fmt: skip
+    files = experiment_files(loaded)
+    sheets = sorted(Path(p).name for p in files if Path(p).parent == CATALOGUE)
+    assert sheets == ["brushed_40mm_48v.yaml", "brushed_60mm_48v.yaml"]
+    assert all(len(files[str(CATALOGUE / s)]) == 64 for s in sheets)  # sha256

@@ -20,7 +20,7 @@ from typing import Any
 
 from voltarm.actuators import MotorBank
 from voltarm.actuators.cogging import Cogging
-from voltarm.actuators.datasheet import Datasheet, load_datasheet
+from voltarm.actuators.datasheet import CATALOGUE, Datasheet, load_datasheet
 from voltarm.actuators.dc_motor import PARAMETERS
 from voltarm.actuators.limits import DriveLimits
 from voltarm.actuators.thermal import Thermal
@@ -153,3 +153,14 @@ def motor_bank(
 def motor_file(motors: Path | MotorTable | None) -> Path | None:
     """The table file a validated ``motors`` key reads, if any."""
     return motors if isinstance(motors, Path) else getattr(motors, "file", None)
+
+
+def datasheet_files(motors: Path | MotorTable | None) -> list[Path]:
+    """The catalogue's datasheet files a validated ``motors`` key reads (its ``motor`` names),
+    each once, in order."""
+    motor = getattr(motors, "motor", None)
+    if motor is None:
+        return []
+    names = [motor] if isinstance(motor, str) else list(motor.values() if isinstance(motor, dict)
+                                                             else motor)  # fmt: skip
+    return [CATALOGUE / f"{name}.yaml" for name in dict.fromkeys(names)]

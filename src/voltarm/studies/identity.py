@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from voltarm.config.loader import LoadedConfig
-from voltarm.config.motors import motor_file
+from voltarm.config.motors import datasheet_files, motor_file
 
 #: Keys of a config (dotted prefixes) whose values name files the experiment reads.
 FILE_KEYS = ("robot", "motors")
@@ -80,8 +80,9 @@ def _urdf_of(loaded: LoadedConfig) -> tuple[Path | None, list[Path]]:
 
 
 def experiment_files(loaded: LoadedConfig) -> dict[str, str]:
-    """``{path: sha256}`` of every file the experiment reads: its URDF, the URDF's meshes and
-    the motor table file (a file that cannot be read: ``"missing"``)."""
+    """``{path: sha256}`` of every file the experiment reads: its URDF, the URDF's meshes, the
+    motor table file and the catalogue motors' datasheets (a file that cannot be read:
+    ``"missing"``)."""
     files: dict[str, str] = {}
     urdf, dirs = _urdf_of(loaded)
     if urdf is not None:
@@ -91,6 +92,8 @@ def experiment_files(loaded: LoadedConfig) -> dict[str, str]:
     table = motor_file(loaded.config.motors)
     if table is not None:
         files[str(table)] = file_digest(Path(table))
+    for sheet in datasheet_files(loaded.config.motors):
+        files[str(sheet)] = file_digest(sheet)
     return files
 
 
