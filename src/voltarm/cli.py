@@ -27,6 +27,7 @@ from voltarm.commands import (
     recover,
     robots,
     run,
+    size,
     sweep,
     tune,
     warmup,
@@ -46,6 +47,7 @@ COMMANDS = (
     recover,
     warmup,
     check,
+    size,
     play,
     export,
 )

@@ -30,7 +30,7 @@ from voltarm.robot import Robot, Task
 from voltarm.robot.reach import PathCheck, check_path, path_indices, ready_configurations
 from voltarm.sim import SimResult, compute_ticks, simulate
 from voltarm.sim.loop import SEGMENT_TICKS, ProgressFn, SegmentFn, TickFn
-from voltarm.sim.recorder import record_row_bytes
+from voltarm.sim.recorder import THERMAL_SIGNALS, record_row_bytes
 from voltarm.sim.step_size import StepChoice, plant_step
 from voltarm.sim.timing import requested_substeps
 from voltarm.trajectories import Trajectory, starting_at
@@ -322,8 +322,10 @@ class Experiment:
             ConfigError: If the record kept would exceed :data:`RECORD_MAX_BYTES`.
         """
         every = self.loaded.config.outputs.record_every
-        lumped = callable(getattr(self.controller, "lumped_law", None))  # psi recorded too
-        full = self.ticks * record_row_bytes(self.robot.nv, self.controller.telemetry, lumped)
+        n = self.robot.nv
+        heats = len(THERMAL_SIGNALS) if self.arm.state_size > 3 * n else 0
+        lumped = callable(getattr(self.controller, "lumped_law", None))  # psi: n more
+        full = self.ticks * record_row_bytes(n, self.controller.telemetry, heats + lumped)
         r = max(1, -(-full // RECORD_BUDGET_BYTES)) if every == "auto" else int(every)
         kept = -(-self.ticks // r) * (full // max(1, self.ticks))
         if kept > RECORD_MAX_BYTES:
@@ -369,6 +371,8 @@ class Experiment:
                 )
             },
         }
+        if cfg.monitor.max_winding_temperature is not None:
+            meta["monitor"]["max_winding_temperature"] = cfg.monitor.max_winding_temperature
         if self.auto is not None:
             meta["gains"] = self.auto.as_dict()
         if self.step is not None:

@@ -93,14 +93,54 @@ class RobotSection(Section):
         return self
 
 
+class ThermalSection(Section):
+    """The windings' heating, with the keys of MuJoCo ``dcmotor``'s ``thermal``; each a scalar,
+    one value per joint, or a mapping joint -> value. The winding temperature becomes a plant
+    state (recorded as ``temperature`` [°C]): ``C dT/dt = R(T) I^2 - (T - ambient) /
+    resistance``, and ``R(T) = R (1 + tempcoef (T - reftemp))`` is the armature's resistance.
+    Two of ``resistance``, ``capacitance``, ``timeconst`` are needed (a catalogue ``motor``'s
+    datasheet gives ``resistance`` and ``timeconst``); the winding starts at ``ambient``."""
+
+    resistance: PerJoint | None = None  # [K/W] winding to ambient
+    capacitance: PerJoint | None = None  # [J/K]
+    timeconst: PerJoint | None = None  # [s] = resistance x capacitance
+    tempcoef: PerJoint | None = None  # [1/K], default 0.0039 (copper)
+    reftemp: PerJoint | None = None  # [°C] where R holds, default 25
+    ambient: PerJoint | None = None  # [°C], default 25
+
+
+class SaturationSection(Section):
+    """The limits the drive enforces, with the keys of MuJoCo ``dcmotor``'s ``saturation``
+    (each a scalar, one value per joint, or a mapping; left out: no limit): ``torque`` bounds
+    the motor's torque ``Km I``, ``current`` the armature current (the drive lowers its voltage
+    so that the current does not rise past it), ``current_rate`` its rate of change."""
+
+    torque: PerJoint | None = None  # [N m] at the motor shaft
+    current: PerJoint | None = None  # [A]
+    current_rate: PerJoint | None = None  # [A/s]
+
+
+class CoggingSection(Section):
+    """The motors' cogging torque, with the keys of MuJoCo ``dcmotor``'s ``cogging`` (each a
+    scalar, one value per joint, or a mapping): ``amplitude sin(poles theta + phase)`` at the
+    motor shaft, ``theta = q / r`` the motor's angle; the joint sees it divided by ``r``."""
+
+    amplitude: PerJoint  # [N m] at the motor shaft
+    poles: PerJoint  # [-] periods per motor revolution
+    phase: PerJoint = 0.0  # [rad]
+
+
 class MotorTable(Section):
     """A motor table inline; each entry a scalar (every joint), one value per active joint, or a
     mapping joint name -> value.
 
     A partial table overrides the entries it gives on top of ``file`` (a motor table YAML,
-    relative to the config file) or, without it, of the default motors of the arm (the
-    reference motor, gears sized from the effort limits): ``--set motors.r=0.01`` changes the
-    gears only, whether ``motors:`` named a file or was left out.
+    relative to the config file), of the catalogue motors ``motor`` names (their datasheets
+    converted, docs/model.md; the gear ``r`` is then required), or, without either, of the
+    default motors of the arm (the reference motor, gears sized from the effort limits):
+    ``--set motors.r=0.01`` changes the gears only, whether ``motors:`` named a file or was left
+    out. ``thermal``, ``saturation`` and ``cogging`` add the windings' heating, the drive's limits
+    and the cogging torque.
     """
 
     file: ConfigPath | None = None
@@ -112,6 +152,16 @@ class MotorTable(Section):
     B: PerJoint | None = None  # [N m s/rad]
     r: PerJoint | None = None  # [-] (m/rad for prismatic joints)
     v_max: PerJoint | None = None  # [V]
+    motor: str | list[str] | dict[str, str] | None = None  # a name in robots/motors/, per joint
+    thermal: ThermalSection | None = None  # the windings' heating; off when left out
+    saturation: SaturationSection | None = None  # the drive's limits; off when left out
+    cogging: CoggingSection | None = None  # the cogging torque; off when left out
+
+    @model_validator(mode="after")
+    def _one_base(self) -> MotorTable:
+        if self.file is not None and self.motor is not None:
+            raise ValueError("give file (a motor table) or motor (catalogue motors), not both")
+        return self
 
 
 class TaskSection(Section):
@@ -268,6 +318,10 @@ class MonitorSection(Section):
 
     Before the run, ``voltarm run`` linearises the closed loop (``voltarm check``) and warns when
     it is predicted unstable; ``stability_check: strict`` refuses such a run, ``off`` skips it.
+
+    With the motors' heating (``motors.thermal``), ``max_winding_temperature`` stops a run whose
+    hottest winding passes it (``overheating: stop``, an ``OverheatingError``, status
+    ``failed``) or lets it finish and says ``overheated: true`` in its summary (``flag``).
     """
 
     joint_limits: bool = True
@@ -279,6 +333,10 @@ class MonitorSection(Section):
     error_max_ratio: PositiveFloat = 1.0  # times the path's size
     error_min: PositiveFloat = 0.01  # [m]
     orientation_error_max: PositiveFloat = 0.2  # [rad], pose tasks
+    #: With ``motors.thermal``: the hottest a winding may get; ``stop`` ends the run when one
+    #: passes it (status ``failed``), ``flag`` lets it run and marks it ``overheated``.
+    max_winding_temperature: float | None = Field(default=None, gt=-273.15, le=1000.0)  # [°C]
+    overheating: Literal["stop", "flag"] = "stop"  # past max_winding_temperature
     stability_check: Literal["warn", "strict", "off"] = "warn"
 
 

@@ -27,21 +27,29 @@ class PinocchioArm(ElectricArm, backend="pinocchio"):
         rotors as armature, and the circuit's ``dI/dt``."""
         n = self.n
         qd = x[n : 2 * n]
-        current = x[2 * n :]
+        current = x[2 * n : 3 * n]
         electric = self.electric
-        qdd = pin.aba(self._model, self._data, x[:n], qd, electric.joint_torque(qd, current))
-        return np.concatenate((qd, qdd, electric.current_rate(u, qd, current)))
+        qdd = pin.aba(self._model, self._data, x[:n], qd, electric.joint_torque(qd, current, x[:n]))
+        if electric.thermal is None or x.shape[0] == 3 * n:  # a 3 n state: R, as the kernels
+            return np.concatenate((qd, qdd, electric.current_rate(u, qd, current)))
+        temp = x[3 * n :]
+        return np.concatenate((qd, qdd, electric.current_rate(u, qd, current, temp),
+                               electric.temperature_rate(current, temp)))  # fmt: skip
 
     def _rk4(self, x: FloatArray, u: FloatArray, h: float, substeps: int) -> FloatArray:
         half = 0.5 * h
         sixth = h / 6.0
         f = self.derivative_for_input
+        limits = self.electric.limits
         for _ in range(substeps):
             k1 = f(x, u)
             k2 = f(x + half * k1, u)
             k3 = f(x + half * k2, u)
             k4 = f(x + h * k3, u)
             x = x + sixth * (k1 + 2.0 * (k2 + k3) + k4)
+            if limits is not None:  # the current limit holds step by step, as the kernels'
+                n = self.n
+                x[2 * n : 3 * n] = np.clip(x[2 * n : 3 * n], -limits.current, limits.current)
         return x
 
     def advance(
@@ -60,4 +68,6 @@ class PinocchioArm(ElectricArm, backend="pinocchio"):
             return x_new, Status.NON_FINITE_STATE
         if self.limit_violation(x_new[: self.n], check_limits) is not None:
             return x_new, Status.JOINT_LIMIT
+        if self.overheated(x_new):
+            return x_new, Status.OVERHEATED
         return x_new, Status.OK
