@@ -324,7 +324,8 @@ class Experiment:
         every = self.loaded.config.outputs.record_every
         n = self.robot.nv
         heats = len(THERMAL_SIGNALS) if self.arm.state_size > 3 * n else 0
-        full = self.ticks * record_row_bytes(n, self.controller.telemetry, heats)
+        lumped = callable(getattr(self.controller, "lumped_law", None))  # psi: n more
+        full = self.ticks * record_row_bytes(n, self.controller.telemetry, heats + lumped)
         r = max(1, -(-full // RECORD_BUDGET_BYTES)) if every == "auto" else int(every)
         kept = -(-self.ticks // r) * (full // max(1, self.ticks))
         if kept > RECORD_MAX_BYTES:
@@ -358,6 +359,7 @@ class Experiment:
             "locked_joints": self.robot.locked_joints,
             "seed": cfg.seed,
             "task": {"type": self.task.kind, "axes": self.task.axes, "labels": self.task.labels},
+            "joint_units": ["m" if j.kind == "prismatic" else "rad" for j in self.robot.joints],
             "monitor": {
                 key: getattr(cfg.monitor, key)
                 for key in (

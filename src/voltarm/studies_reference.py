@@ -35,8 +35,9 @@ does). Every spec refuses unknown keys; paths in a spec are relative to the spec
 writes a folder of its own under `--out` (default `runs/`), never through a link and never into
 a run folder; `sweep` and `tune` resume when run again with the same `--out`, and refuse to resume
 a folder whose experiment files changed (every file a run reads is hashed by content). Each
-study's table is written as `table.md` and `table.csv`; a run that did not complete has its
-metrics in parentheses and a `ran` column. The same studies from Python: `voltarm.study.compare`,
+study's table is written as `table.md`, `table.csv` and `table.tex` (LaTeX with booktabs' rules,
+errors in mm, for a paper); a run that did not complete has its metrics in parentheses and a
+`ran` column. The same studies from Python: `voltarm.study.compare`,
 `voltarm.study.sweep`, `voltarm.tune.tune` ([python.md](python.md)).
 """
 
