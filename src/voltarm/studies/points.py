@@ -25,17 +25,13 @@ import numpy as np
 MAX_POINTS = 1_000_000
 
 
-class GridPoints(Sequence[dict[str, Any]]):
-    """Every combination of a grid's values, as a lazy sequence of ``{key: value}``.
+class LazyPoints(Sequence[dict[str, Any]]):
+    """A sequence of points made on demand: a subclass sets ``_len`` and makes point ``i``
+    (``0 <= i < len``) in :meth:`_point`; slices, negative indices and the bounds are here."""
 
-    Args:
-        grid: Key -> its values (each list non-empty).
-    """
-
-    def __init__(self, grid: Mapping[str, Sequence[Any]]) -> None:
-        self.keys = list(grid)
-        self.values = [list(v) for v in grid.values()]
-        self._len = math.prod(len(v) for v in self.values)
+    _len: int
+    #: What a point is called in the message of an index out of range.
+    _what = "point"
 
     def __len__(self) -> int:
         return self._len
@@ -48,11 +44,36 @@ class GridPoints(Sequence[dict[str, Any]]):
 
     def __getitem__(self, index: int | slice) -> dict[str, Any] | list[dict[str, Any]]:
         if isinstance(index, slice):
-            return [self[i] for i in range(*index.indices(self._len))]
+            return [self._point(i) for i in range(*index.indices(self._len))]
         if index < 0:
             index += self._len
         if not 0 <= index < self._len:
-            raise IndexError(f"point {index} of a grid of {self._len}")
+            raise IndexError(f"{self._what} {index} of {self._len}")
+        return self._point(index)
+
+    def __iter__(self) -> Iterator[dict[str, Any]]:
+        for i in range(self._len):
+            yield self._point(i)
+
+    def _point(self, index: int) -> dict[str, Any]:
+        raise NotImplementedError
+
+
+class GridPoints(LazyPoints):
+    """Every combination of a grid's values, as a lazy sequence of ``{key: value}``.
+
+    Args:
+        grid: Key -> its values (each list non-empty).
+    """
+
+    def __init__(self, grid: Mapping[str, Sequence[Any]]) -> None:
+        self.keys = list(grid)
+        self.values = [list(v) for v in grid.values()]
+        self._len = math.prod(len(v) for v in self.values)
+
+    _what = "point of a grid of"
+
+    def _point(self, index: int) -> dict[str, Any]:
         digits: list[Any] = []
         for values in reversed(self.values):  # the last key varies fastest
             index, digit = divmod(index, len(values))
@@ -64,7 +85,7 @@ class GridPoints(Sequence[dict[str, Any]]):
             yield dict(zip(self.keys, combo, strict=True))
 
 
-class RandomPoints(Sequence[dict[str, Any]]):
+class RandomPoints(LazyPoints):
     """A seeded uniform sample of ``samples`` points in ``ranges`` (key -> ``(low, high)``):
     the numbers of ``rng.uniform(low, high)`` drawn key by key, point by point."""
 
@@ -74,25 +95,11 @@ class RandomPoints(Sequence[dict[str, Any]]):
         high = np.array([ranges[k][1] for k in self.keys], dtype=float)
         unit = np.random.default_rng(seed).random((samples, len(self.keys)))
         self._values = low + (high - low) * unit
+        self._len = int(self._values.shape[0])
 
-    def __len__(self) -> int:
-        return int(self._values.shape[0])
-
-    @overload
-    def __getitem__(self, index: int) -> dict[str, Any]: ...
-
-    @overload
-    def __getitem__(self, index: slice) -> list[dict[str, Any]]: ...
-
-    def __getitem__(self, index: int | slice) -> dict[str, Any] | list[dict[str, Any]]:
-        if isinstance(index, slice):
-            return [self[i] for i in range(*index.indices(len(self)))]
+    def _point(self, index: int) -> dict[str, Any]:
         row = self._values[index]
         return {k: float(v) for k, v in zip(self.keys, row, strict=True)}
-
-    def __iter__(self) -> Iterator[dict[str, Any]]:
-        for i in range(len(self)):
-            yield self[i]
 
 
 def grid_size(grid: Mapping[str, Sequence[Any]]) -> int:
@@ -100,7 +107,7 @@ def grid_size(grid: Mapping[str, Sequence[Any]]) -> int:
     return math.prod(len(v) for v in grid.values())
 
 
-class ProductPoints(Sequence[dict[str, Any]]):
+class ProductPoints(LazyPoints):
     """Every combination of a point of each part, merged into one ``{key: value}``.
 
     The first part varies slowest (a Monte Carlo study's samples go first, so that a study
@@ -119,22 +126,7 @@ class ProductPoints(Sequence[dict[str, Any]]):
         self.columns = list(range(len(parts))) if columns is None else list(columns)
         self._len = math.prod(len(p) for p in self.parts)
 
-    def __len__(self) -> int:
-        return self._len
-
-    @overload
-    def __getitem__(self, index: int) -> dict[str, Any]: ...
-
-    @overload
-    def __getitem__(self, index: slice) -> list[dict[str, Any]]: ...
-
-    def __getitem__(self, index: int | slice) -> dict[str, Any] | list[dict[str, Any]]:
-        if isinstance(index, slice):
-            return [self[i] for i in range(*index.indices(self._len))]
-        if index < 0:
-            index += self._len
-        if not 0 <= index < self._len:
-            raise IndexError(f"point {index} of {self._len}")
+    def _point(self, index: int) -> dict[str, Any]:
         chosen: list[dict[str, Any]] = []
         for part in reversed(self.parts):  # the last part varies fastest
             index, digit = divmod(index, len(part))
@@ -144,7 +136,3 @@ class ProductPoints(Sequence[dict[str, Any]]):
         for c in self.columns:
             out.update(chosen[c])
         return out
-
-    def __iter__(self) -> Iterator[dict[str, Any]]:
-        for i in range(self._len):
-            yield self[i]

@@ -24,10 +24,12 @@ This module knows nothing of arms (it stands in the plumbing layer with
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping, Sequence
-from typing import Any, Literal, overload
+from collections.abc import Mapping, Sequence
+from typing import Any, Literal
 
 import numpy as np
+
+from voltarm.studies.points import LazyPoints
 
 #: The distributions a key may be drawn from, and what their two numbers or list are.
 DISTRIBUTIONS: dict[str, str] = {
@@ -85,7 +87,7 @@ def transform(kind: str, args: Sequence[Any], u: np.ndarray) -> list[Any]:
     return [float(v) for v in values]
 
 
-class SamplePoints(Sequence[dict[str, Any]]):
+class SamplePoints(LazyPoints):
     """``n`` drawn points as a sequence of ``{"sample": i, key: value, ...}``.
 
     Args:
@@ -104,27 +106,10 @@ class SamplePoints(Sequence[dict[str, Any]]):
         # column j of the draw is the j-th key by name: the same draw whatever their order
         column = {k: j for j, k in enumerate(sorted(self.keys))}
         self._columns = [transform(*keys[k], unit[:, column[k]]) for k in self.keys]
-        self._n = n
+        self._len = n
 
-    def __len__(self) -> int:
-        return self._n
+    _what = "sample"
 
-    @overload
-    def __getitem__(self, index: int) -> dict[str, Any]: ...
-
-    @overload
-    def __getitem__(self, index: slice) -> list[dict[str, Any]]: ...
-
-    def __getitem__(self, index: int | slice) -> dict[str, Any] | list[dict[str, Any]]:
-        if isinstance(index, slice):
-            return [self[i] for i in range(*index.indices(self._n))]
-        if index < 0:
-            index += self._n
-        if not 0 <= index < self._n:
-            raise IndexError(f"sample {index} of {self._n}")
+    def _point(self, index: int) -> dict[str, Any]:
         row = {k: col[index] for k, col in zip(self.keys, self._columns, strict=True)}
         return {SAMPLE: index, **row}
-
-    def __iter__(self) -> Iterator[dict[str, Any]]:
-        for i in range(self._n):
-            yield self[i]
