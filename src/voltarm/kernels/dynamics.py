@@ -89,6 +89,26 @@ def rnea(
     return tau
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def point_acceleration(
+    f: int, frame_pos: np.ndarray, v: np.ndarray, a: np.ndarray
+) -> tuple[float, float, float]:  # pragma: no cover - compiled
+    """The classical linear acceleration of the point ``frame_pos`` on body ``f``, in body
+    ``f``'s frame, from the body's spatial velocity ``v[f]`` and acceleration ``a[f]``
+    (``[angular, linear]``): the spatial acceleration's linear part at the point plus
+    ``w x v`` of the point."""
+    x0, x1, x2 = frame_pos[0], frame_pos[1], frame_pos[2]
+    w0, w1, w2 = v[f, 0], v[f, 1], v[f, 2]
+    b0, b1, b2 = a[f, 0], a[f, 1], a[f, 2]
+    vl0 = v[f, 3] + w1 * x2 - w2 * x1  # velocity of the point
+    vl1 = v[f, 4] + w2 * x0 - w0 * x2
+    vl2 = v[f, 5] + w0 * x1 - w1 * x0
+    al0 = a[f, 3] + b1 * x2 - b2 * x1 + w1 * vl2 - w2 * vl1  # spatial + w x v: classical
+    al1 = a[f, 4] + b2 * x0 - b0 * x2 + w2 * vl0 - w0 * vl2
+    al2 = a[f, 5] + b0 * x1 - b1 * x0 + w0 * vl1 - w1 * vl0
+    return al0, al1, al2
+
+
 @njit(cache=True, error_model="numpy")
 def bias_acceleration(
     q: np.ndarray, qd: np.ndarray, frame_joint: int, frame_pos: np.ndarray, tree: Tree
@@ -101,15 +121,7 @@ def bias_acceleration(
     n = q.shape[0]
     R, _, v, a = _forward(q, qd, np.zeros(n), False, tree)
     f = frame_joint
-    x0, x1, x2 = frame_pos[0], frame_pos[1], frame_pos[2]
-    w0, w1, w2 = v[f, 0], v[f, 1], v[f, 2]
-    b0, b1, b2 = a[f, 0], a[f, 1], a[f, 2]
-    vl0 = v[f, 3] + w1 * x2 - w2 * x1  # velocity of the point
-    vl1 = v[f, 4] + w2 * x0 - w0 * x2
-    vl2 = v[f, 5] + w0 * x1 - w1 * x0
-    al0 = a[f, 3] + b1 * x2 - b2 * x1 + w1 * vl2 - w2 * vl1  # spatial + w x v: classical
-    al1 = a[f, 4] + b2 * x0 - b0 * x2 + w2 * vl0 - w0 * vl2
-    al2 = a[f, 5] + b0 * x1 - b1 * x0 + w0 * vl1 - w1 * vl0
+    al0, al1, al2 = point_acceleration(f, frame_pos, v, a)
     chain = np.zeros(n, np.int64)  # the joints from the root to f
     depth = 0
     k = f

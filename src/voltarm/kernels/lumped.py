@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from voltarm.kernels.dynamics import point_acceleration
 from voltarm.kernels.plant import electric_derivative
 from voltarm.kernels.rigid_body import frame_kinematics
 from voltarm.kernels.tree import Tree
@@ -81,15 +82,8 @@ def _frame_acceleration(
         for r in range(6):
             out[r] = 0.0
         return
-    x0, x1, x2 = frame_pos[0], frame_pos[1], frame_pos[2]
-    w0, w1, w2 = vel[f, 0], vel[f, 1], vel[f, 2]
     b0, b1, b2 = a[f, 0], a[f, 1], a[f, 2]
-    vl0 = vel[f, 3] + w1 * x2 - w2 * x1  # velocity of the point
-    vl1 = vel[f, 4] + w2 * x0 - w0 * x2
-    vl2 = vel[f, 5] + w0 * x1 - w1 * x0
-    al0 = a[f, 3] + b1 * x2 - b2 * x1 + w1 * vl2 - w2 * vl1  # spatial + w x v: classical
-    al1 = a[f, 4] + b2 * x0 - b0 * x2 + w2 * vl0 - w0 * vl2
-    al2 = a[f, 5] + b0 * x1 - b1 * x0 + w0 * vl1 - w1 * vl0
+    al0, al1, al2 = point_acceleration(f, frame_pos, vel, a)
     Rw = np.eye(3)  # body f's orientation: the placements from f down to the root
     k = f
     while k >= 0:

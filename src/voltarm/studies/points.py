@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from abc import abstractmethod
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any, overload
 
@@ -55,8 +56,9 @@ class LazyPoints(Sequence[dict[str, Any]]):
         for i in range(self._len):
             yield self._point(i)
 
+    @abstractmethod
     def _point(self, index: int) -> dict[str, Any]:
-        raise NotImplementedError
+        """Point ``index``, ``0 <= index < len``."""
 
 
 class GridPoints(LazyPoints):
