@@ -10,9 +10,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from voltarm.analysis.metrics import error_norm
+from voltarm.analysis.plots import STATUS_LINES
 from voltarm.sim import SimResult
-
-_STYLE = {"completed": "-", "diverged": "--", "failed": ":"}
 
 
 def resistance_ratio(result: SimResult) -> np.ndarray:
@@ -47,7 +46,7 @@ def plot_heating(
     fig = Figure(figsize=(7.5, 6.4), layout="constrained")
     temp_ax, res_ax, err_ax = fig.subplots(3, 1, sharex=True)
     for name, result in runs.items():
-        style = _STYLE.get(statuses.get(name, "completed"), ":")
+        style = STATUS_LINES.get(statuses.get(name, "completed"), ":")
         minutes = result.t / 60.0
         temp_ax.plot(minutes, result["temperature"][:, joint], style, lw=1.2, label=name)
         res_ax.plot(minutes, 100.0 * resistance_ratio(result)[:, joint], style, lw=1.2)

@@ -26,7 +26,8 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
-_STYLE = {"completed": "-", "diverged": "--", "failed": ":"}
+#: The line of a run in an overlay, by its status: a diverged run dashed, a failed one dotted.
+STATUS_LINES = {"completed": "-", "diverged": "--", "failed": ":"}
 #: The error axis of the overlays starts below the smallest error from this time on [s]
 #: (``monitor.settle_time``'s default).
 SETTLE_TIME = 0.1
@@ -49,7 +50,7 @@ def plot_overlays(
         return name if status == "completed" else f"{name} ({status})"
 
     def style(name: str) -> str:
-        return _STYLE.get(statuses.get(name, "completed"), ":")
+        return STATUS_LINES.get(statuses.get(name, "completed"), ":")
 
     fig = Figure(figsize=(8, 3.8), layout="constrained")
     ax = fig.subplots()
