@@ -41,23 +41,30 @@ def _limit(value: float) -> str:
     return "0" if not np.isfinite(value) else f"{value:.17g}"  # MuJoCo's 0: no limit
 
 
+def _attribute(name: str, values: tuple[float, ...]) -> str:
+    return f' {name}="' + " ".join(f"{v:.17g}" for v in values) + '"'
+
+
 def _extras(motors: MotorBank, i: int) -> str:
-    """The ``thermal``, ``saturation`` and ``cogging`` attributes of motor i (MuJoCo's keys, in
-    order)."""
+    """The ``thermal``, ``saturation``, ``cogging`` and ``lugre`` attributes of motor i
+    (MuJoCo's keys, in order)."""
     out = ""
     th = motors.thermal
     if th is not None:
         values = (th.resistance[i], th.capacitance[i], 0.0, th.tempcoef[i], th.reftemp[i],
                   th.ambient[i])  # fmt: skip
-        out += ' thermal="' + " ".join(f"{v:.17g}" for v in values) + '"'
+        out += _attribute("thermal", values)
     lim = motors.limits
     if lim is not None:
-        values = (lim.torque[i], lim.current[i], lim.current_rate[i])
-        out += ' saturation="' + " ".join(_limit(v) for v in values) + '"'
+        bounds = (lim.torque[i], lim.current[i], lim.current_rate[i])
+        out += ' saturation="' + " ".join(_limit(v) for v in bounds) + '"'
     cog = motors.cogging
     if cog is not None:
-        values = (cog.amplitude[i], cog.poles[i], cog.phase[i])
-        out += ' cogging="' + " ".join(f"{v:.17g}" for v in values) + '"'
+        out += _attribute("cogging", (cog.amplitude[i], cog.poles[i], cog.phase[i]))
+    lg = motors.lugre
+    if lg is not None:
+        out += _attribute("lugre", (lg.stiffness[i], lg.damping[i], lg.coulomb[i],
+                                    lg.static[i], lg.stribeck[i]))  # fmt: skip
     return out
 
 
@@ -136,8 +143,14 @@ class MujocoArm:
         self.sampling_period = float(sampling_period)  # its step is fixed: a FixedStepPlant
         self.substeps = substeps
         self.thermal = motors.thermal
-        self.blocks = 3 if self.thermal is None else 4
+        self.lugre = motors.lugre
+        self.state_blocks = self.electric.state_blocks
+        self.blocks = len(self.state_blocks)
         assert self.model.nu == self.n and self.model.na == (self.blocks - 2) * self.n
+        # MuJoCo's activations per actuator, in its order: temperature, bristle, current
+        per = self.blocks - 2
+        self._act: dict[str, slice] = {name: slice(k, None, per) for k, name in
+                     enumerate(b for b in ("T", "z", "I") if b in self.state_blocks)}  # fmt: skip
 
     # --- the Plant protocol -------------------------------------------------------------------
 
@@ -165,6 +178,8 @@ class MujocoArm:
         blocks = [np.asarray(q, dtype=float), qd, current]
         if self.thermal is not None:
             blocks.append(np.array(self.thermal.ambient))
+        if self.lugre is not None:
+            blocks.append(zeros)
         return self.check_state(np.concatenate(blocks))
 
     def check_state(self, x: FloatArray) -> FloatArray:
@@ -212,14 +227,15 @@ class MujocoArm:
         n, d = self.n, self.data
         d.qpos[:] = x[:n]
         d.qvel[:] = x[n : 2 * n]
-        if self.thermal is None:
-            d.act[:] = x[2 * n :]
-        else:  # per actuator: [temperature rise above ambient, current]
-            d.act[1::2] = x[2 * n : 3 * n]
-            d.act[0::2] = x[3 * n :] - self.thermal.ambient
+        for name, where in self._act.items():  # MuJoCo's temperature is the rise above ambient
+            block = self.electric.block(x, name)
+            assert block is not None
+            d.act[where] = block - self.thermal.ambient if name == "T" else block  # type: ignore[union-attr]
 
     def _unload(self) -> FloatArray:
         d = self.data
-        if self.thermal is None:
-            return np.concatenate((d.qpos, d.qvel, d.act))
-        return np.concatenate((d.qpos, d.qvel, d.act[1::2], d.act[0::2] + self.thermal.ambient))
+        blocks = [d.qpos.copy(), d.qvel.copy()]
+        for name in self.state_blocks[2:]:
+            act = d.act[self._act[name]]
+            blocks.append(act + self.thermal.ambient if name == "T" else act)  # type: ignore[union-attr]
+        return np.concatenate(blocks)

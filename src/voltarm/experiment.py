@@ -323,7 +323,7 @@ class Experiment:
         """
         every = self.loaded.config.outputs.record_every
         n = self.robot.nv
-        heats = len(THERMAL_SIGNALS) if self.arm.state_size > 3 * n else 0
+        heats = len(THERMAL_SIGNALS) if "T" in self.arm.state_blocks else 0
         lumped = callable(getattr(self.controller, "lumped_law", None))  # psi: n more
         full = self.ticks * record_row_bytes(n, self.controller.telemetry, heats + lumped)
         r = max(1, -(-full // RECORD_BUDGET_BYTES)) if every == "auto" else int(every)

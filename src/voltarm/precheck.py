@@ -113,6 +113,8 @@ def not_modelled(exp: Any, horizon: float, law: LawModel | None = None) -> tuple
         out.append("the drive's torque, current and current-rate limits")
     if motors.cogging is not None:
         out.append("the cogging torque")
+    if motors.lugre is not None:
+        out.append("LuGre friction (its bristles' spring, damping and Stribeck curve)")
     s = unc.sensor
     if s.quantization > 0:
         out.append("quantisation as the deterministic error it is (taken as white noise of "

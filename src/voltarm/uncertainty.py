@@ -102,9 +102,8 @@ def perturbed_motors(motors: MotorBank, scales: Mapping[str, float]) -> MotorBan
         source="the motors scaled by uncertainty.motor_scale",
         **params,
     )
-    return dataclasses.replace(
-        scaled, thermal=motors.thermal, limits=motors.limits, cogging=motors.cogging
-    )
+    return dataclasses.replace(scaled, thermal=motors.thermal, limits=motors.limits,
+                               cogging=motors.cogging, lugre=motors.lugre)  # fmt: skip
 
 
 #: The most memory the sensor's delay line may take [bytes]: it holds ``delay_ticks + 1``

@@ -20,6 +20,7 @@ import numpy as np
 
 from voltarm.actuators.cogging import Cogging
 from voltarm.actuators.limits import DriveLimits
+from voltarm.actuators.lugre import LuGre
 from voltarm.actuators.thermal import Thermal
 from voltarm.errors import ConfigError, MotorParameterError
 from voltarm.safe_yaml import load_yaml
@@ -141,6 +142,8 @@ class MotorBank:
             (:class:`~voltarm.actuators.limits.DriveLimits`), or None: the voltage limit only.
         cogging: The motors' cogging torque (:class:`~voltarm.actuators.cogging.Cogging`), or
             None.
+        lugre: LuGre friction at the motor shafts (:class:`~voltarm.actuators.lugre.LuGre`),
+            or None.
     """
 
     R: FloatArray
@@ -155,6 +158,7 @@ class MotorBank:
     thermal: Thermal | None = None
     limits: DriveLimits | None = None
     cogging: Cogging | None = None
+    lugre: LuGre | None = None
 
     @classmethod
     def create(

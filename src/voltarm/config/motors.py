@@ -23,11 +23,12 @@ from voltarm.actuators.cogging import Cogging
 from voltarm.actuators.datasheet import CATALOGUE, Datasheet, load_datasheet
 from voltarm.actuators.dc_motor import PARAMETERS
 from voltarm.actuators.limits import DriveLimits
+from voltarm.actuators.lugre import LuGre
 from voltarm.actuators.thermal import Thermal
 from voltarm.config.schema import MotorTable
 from voltarm.errors import MotorParameterError
 
-_EXTRAS = ("file", "motor", "thermal", "saturation", "cogging")
+_EXTRAS = ("file", "motor", "thermal", "saturation", "cogging", "lugre")
 
 
 def file_as_base(raw: dict[str, Any], parts: Sequence[str]) -> None:
@@ -145,9 +146,13 @@ def motor_bank(
     cogging = None
     if motors.cogging is not None:
         cogging = Cogging.create(joint_names, **motors.cogging.model_dump())
-    if thermal is None and limits is None and cogging is None:
+    lugre = None
+    if motors.lugre is not None:
+        lugre = LuGre.create(joint_names, **motors.lugre.model_dump())
+    if thermal is None and limits is None and cogging is None and lugre is None:
         return bank
-    return dataclasses.replace(bank, thermal=thermal, limits=limits, cogging=cogging)
+    return dataclasses.replace(bank, thermal=thermal, limits=limits, cogging=cogging,
+                               lugre=lugre)  # fmt: skip
 
 
 def motor_file(motors: Path | MotorTable | None) -> Path | None:

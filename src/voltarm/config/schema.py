@@ -130,6 +130,21 @@ class CoggingSection(Section):
     phase: PerJoint = 0.0  # [rad]
 
 
+class LugreSection(Section):
+    """LuGre friction at each motor shaft, with the keys of MuJoCo ``dcmotor``'s ``lugre``
+    (each a scalar, one value per joint, or a mapping). The bristle deflection ``z`` [rad]
+    becomes a plant state: ``F = stiffness z + damping dz/dt``, ``dz/dt = w - stiffness |w| z /
+    g(w)``, ``g(w) = coulomb + (static - coulomb) exp(-(w / stribeck)^2)``, ``w`` the motor's
+    speed; the joint sees ``F / r``. ``static`` defaults to ``coulomb`` (no Stribeck dip);
+    ``stribeck`` is then not needed. The bristles start relaxed."""
+
+    stiffness: PerJoint  # [N m/rad] sigma0
+    damping: PerJoint = 0.0  # [N m s/rad] sigma1
+    coulomb: PerJoint  # [N m]
+    static: PerJoint | None = None  # [N m], at least coulomb
+    stribeck: PerJoint | None = None  # [rad/s]
+
+
 class MotorTable(Section):
     """A motor table inline; each entry a scalar (every joint), one value per active joint, or a
     mapping joint name -> value.
@@ -139,8 +154,8 @@ class MotorTable(Section):
     converted, docs/model.md; the gear ``r`` is then required), or, without either, of the
     default motors of the arm (the reference motor, gears sized from the effort limits):
     ``--set motors.r=0.01`` changes the gears only, whether ``motors:`` named a file or was left
-    out. ``thermal``, ``saturation`` and ``cogging`` add the windings' heating, the drive's limits
-    and the cogging torque.
+    out. ``thermal``, ``saturation``, ``cogging`` and ``lugre`` add the windings' heating, the
+    drive's limits, the cogging torque and LuGre friction.
     """
 
     file: ConfigPath | None = None
@@ -156,6 +171,7 @@ class MotorTable(Section):
     thermal: ThermalSection | None = None  # the windings' heating; off when left out
     saturation: SaturationSection | None = None  # the drive's limits; off when left out
     cogging: CoggingSection | None = None  # the cogging torque; off when left out
+    lugre: LugreSection | None = None  # LuGre friction; off when left out
 
     @model_validator(mode="after")
     def _one_base(self) -> MotorTable:

@@ -17,7 +17,7 @@ from numba import njit
 
 from voltarm.kernels.amplifier import amplifier_into
 from voltarm.kernels.dispatch import controller_tick
-from voltarm.kernels.plant import Drive, advance_period_into
+from voltarm.kernels.plant import Drive, advance_period_into, extra_blocks
 from voltarm.kernels.rigid_body import Workspace
 from voltarm.kernels.sensor import SensorKernel, measured
 from voltarm.kernels.tree import Tree
@@ -108,7 +108,7 @@ def closed_loop(
     """
     n = plant.v_max.shape[0]
     log = ctrl.log
-    thermal = x.shape[0] > 3 * n
+    thermal, _ = extra_blocks(x, n, plant.circuit)
     for k in range(k0, k1):
         for i in range(n):
             record.q[k, i] = x[i]

@@ -15,6 +15,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from voltarm.kernels import bristle
 from voltarm.kernels.amplifier import amplifier_into
 from voltarm.kernels.jit import no_alloc_inline, no_alloc_inner
 from voltarm.kernels.rigid_body import Workspace, aba_into, workspace
@@ -43,8 +44,9 @@ class Drive(NamedTuple):
         km_r: ``Km / r`` [N m/A]. b_r2: ``B / r^2`` [N m s/rad]. kb_r: ``Kb / r`` [V s/rad].
         res: ``R`` [ohm]. inv_l: ``1 / L`` [1/H]. fv: viscous friction [N m s/rad].
         fc: Coulomb friction [N m], smoothed with :data:`FRICTION_EPS`.
-        flags: ``[thermal, limited, cogging]`` (0 or 1): the motors heat (the kernels read it
-            from the state's length, ``4 n``); the drive's limits apply; the motors cog.
+        flags: ``[thermal, limited, cogging, lugre]`` (0 or 1): the motors heat (the winding
+            temperatures follow ``[q, qd, I]`` in the state); the drive's limits apply; the
+            motors cog; LuGre friction acts (the bristle deflections come last in the state).
         tempcoef: [1/K]. reftemp: [°C]. ambient: [°C]. inv_c: ``1 / C`` [K/J].
         inv_tau: ``1 / (resistance C)`` [1/s] of the thermal node. t_stop: the temperature
             that stops the run [°C] (``inf``: none).
@@ -52,6 +54,9 @@ class Drive(NamedTuple):
         di_max: [A/s] (``inf``: no limit).
         cog_r: the cogging amplitude at the joint, ``amplitude / r`` [N m]. cog_k: ``poles /
             r`` [1/rad]. cog_phase: [rad].
+        inv_r: ``1 / r``, motor speed per joint speed. lg_s0, lg_s1, lg_fc, lg_fs, lg_vs: the
+            LuGre stiffness [N m/rad], damping [N m s/rad], Coulomb and static torques [N m]
+            and Stribeck speed [rad/s], at the motor shaft.
     """
 
     km_r: np.ndarray
@@ -74,22 +79,50 @@ class Drive(NamedTuple):
     cog_r: np.ndarray
     cog_k: np.ndarray
     cog_phase: np.ndarray
+    inv_r: np.ndarray
+    lg_s0: np.ndarray
+    lg_s1: np.ndarray
+    lg_fc: np.ndarray
+    lg_fs: np.ndarray
+    lg_vs: np.ndarray
+
+
+@no_alloc_inline
+def extra_blocks(x: np.ndarray, n: int, drive: Drive) -> tuple[bool, int]:  # pragma: no cover
+    """Whether x holds the winding temperatures (at ``3 n``), and where the bristle
+    deflections start (``-1``: not in x). A ``3 n`` state (the linearised loop's, the
+    record's ``psi``) has neither: the resistance is ``R`` and no LuGre friction acts."""
+    thermal = drive.flags[0] != 0 and x.shape[0] >= 4 * n
+    start = 3 * n + (n if thermal else 0)
+    if drive.flags[3] != 0 and x.shape[0] >= start + n:
+        return thermal, start
+    return thermal, -1
 
 
 @no_alloc_inline
 def electric_derivative_into(
-    x: np.ndarray, u: np.ndarray, tree: Tree, drive: Drive, ws: Workspace, out: np.ndarray
+    x: np.ndarray,
+    u: np.ndarray,
+    tree: Tree,
+    drive: Drive,
+    ws: Workspace,
+    out: np.ndarray,
+    h_mean: float = 0.0,
 ) -> None:  # pragma: no cover - compiled
     """``out = xdot`` of the electric arm for the circuit input ``u = v - phi`` (docs/model.md).
     The friction is ``fv qd + fc tanh(qd / FRICTION_EPS)``, as
-    :meth:`voltarm.plants.ElectricModel.friction`. With the temperatures in x (``4 n``), the
-    resistance is the hot winding's and ``out[3 n:]`` the temperature's rate (a ``3 n`` state,
-    as the linearised loop's, has ``R``); with ``flags[1]`` the drive's limits
+    :meth:`voltarm.plants.ElectricModel.friction`. With the temperatures in x, the
+    resistance is the hot winding's and ``out[3 n:4 n]`` the temperature's rate
+    (:func:`extra_blocks`); with ``flags[1]`` the drive's limits
     bound the torque ``Km I``, the current and its rate (:meth:`~voltarm.plants.
-    ElectricModel.current_rate`); with ``flags[2]`` the cogging torque adds to the joints'."""
+    ElectricModel.current_rate`); with ``flags[2]`` the cogging torque adds to the joints'.
+    With the bristle deflections in x, the LuGre torque is the mean over a step of
+    ``h_mean`` from x's deflection at x's speed (:func:`voltarm.kernels.bristle.mean_torque`)
+    and the deflection's rate is 0 (:func:`rk4_into` advances it after the step); with
+    ``h_mean = 0`` the torque is the instantaneous one and the rate ``dz/dt``."""
     n = u.shape[0]
     tau = ws.tau
-    thermal = x.shape[0] > 3 * n  # the windings' temperatures follow [q, qd, I]
+    thermal, zoff = extra_blocks(x, n, drive)
     limited = drive.flags[1] != 0
     cogging = drive.flags[2] != 0
     for k in range(n):
@@ -118,8 +151,24 @@ def electric_derivative_into(
             tau[k] = drive.km_r[k] * current - drive.b_r2[k] * w - friction
         if cogging:
             tau[k] += drive.cog_r[k] * np.sin(drive.cog_k[k] * x[k] + drive.cog_phase[k])
+        if zoff >= 0:
+            _lugre_into(x, k, zoff, h_mean, drive, tau, out)
         out[2 * n + k] = di
     aba_into(x, tau, tree, ws, out)
+
+
+@no_alloc_inline
+def _lugre_into(
+    x: np.ndarray, k: int, zoff: int, h_mean: float, drive: Drive, tau: np.ndarray,
+    out: np.ndarray,
+) -> None:  # fmt: skip  # pragma: no cover - compiled
+    """Joint k's LuGre torque off ``tau[k]`` (its motor torque over ``r``) and its deflection's
+    rate into ``out`` (0 over a step: :func:`rk4_into` advances it)."""
+    z = x[zoff + k]
+    w = x[tau.shape[0] + k] * drive.inv_r[k]  # the motor's speed
+    s0, fc, fs, vs = drive.lg_s0[k], drive.lg_fc[k], drive.lg_fs[k], drive.lg_vs[k]
+    tau[k] -= bristle.mean_torque(z, w, h_mean, s0, drive.lg_s1[k], fc, fs, vs) * drive.inv_r[k]
+    out[zoff + k] = 0.0 if h_mean > 0.0 else bristle.rate(z, w, s0, fc, fs, vs)
 
 
 @njit(cache=True, error_model="numpy")
@@ -138,7 +187,7 @@ def electric_derivative(
     first run).
     """
     out = np.empty(x.shape[0])
-    electric_derivative_into(x, u, Tree(*tree), Drive(*drive), Workspace(*ws), out)
+    electric_derivative_into(x, u, Tree(*tree), Drive(*drive), Workspace(*ws), out, 0.0)
     return out
 
 
@@ -154,27 +203,36 @@ def rk4_into(
 ) -> None:  # pragma: no cover - compiled
     """Advance y in place by ``substeps`` classic RK4 steps of length h, u held; with the
     drive's limits, each step ends with the currents within the current limit (the drive's
-    current loop does not let one overshoot, as RK4's last stage would by up to h dI/dt)."""
+    current loop does not let one overshoot, as RK4's last stage would by up to h dI/dt).
+    The bristle deflections (LuGre) are held through the stages, whose friction is the
+    step's mean at each stage's speed, and advance after the step at its mean speed
+    (:mod:`voltarm.actuators.lugre`)."""
     m = y.shape[0]
+    n = u.shape[0]
+    _, zoff = extra_blocks(y, n, drive)
     stage = ws.stage
     k1, k2, k3, k4 = ws.k[0], ws.k[1], ws.k[2], ws.k[3]
     half = 0.5 * h
     sixth = h / 6.0
     for _ in range(substeps):
-        electric_derivative_into(y, u, tree, drive, ws, k1)
+        electric_derivative_into(y, u, tree, drive, ws, k1, h)
         for i in range(m):
             stage[i] = y[i] + half * k1[i]
-        electric_derivative_into(stage, u, tree, drive, ws, k2)
+        electric_derivative_into(stage, u, tree, drive, ws, k2, h)
         for i in range(m):
             stage[i] = y[i] + half * k2[i]
-        electric_derivative_into(stage, u, tree, drive, ws, k3)
+        electric_derivative_into(stage, u, tree, drive, ws, k3, h)
         for i in range(m):
             stage[i] = y[i] + h * k3[i]
-        electric_derivative_into(stage, u, tree, drive, ws, k4)
+        electric_derivative_into(stage, u, tree, drive, ws, k4, h)
         for i in range(m):
             y[i] += sixth * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+        if zoff >= 0:  # the bristles, at the step's mean motor speed (its dq / h)
+            for i in range(n):
+                w = (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) / 6.0 * drive.inv_r[i]
+                y[zoff + i] = bristle.advance(y[zoff + i], w, h, drive.lg_s0[i], drive.lg_fc[i],
+                                              drive.lg_fs[i], drive.lg_vs[i])  # fmt: skip
         if drive.flags[1] != 0:  # the drive's current limit holds, step by step
-            n = u.shape[0]
             for i in range(n):
                 y[2 * n + i] = min(max(y[2 * n + i], -drive.i_max[i]), drive.i_max[i])
 
@@ -221,7 +279,8 @@ def advance_period_into(
     for k in range(n):
         if y[k] < lower[k] - LIMIT_TOLERANCE or y[k] > upper[k] + LIMIT_TOLERANCE:
             return _JOINT_LIMIT
-    if y.shape[0] > 3 * n:
+    thermal, _ = extra_blocks(y, n, drive)
+    if thermal:
         for k in range(n):
             if y[3 * n + k] > drive.t_stop[k]:
                 return _OVERHEATED

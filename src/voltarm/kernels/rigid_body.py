@@ -48,7 +48,7 @@ __all__ = [
 
 
 #: The most blocks of n a plant state has: ``q, qd, I`` and the winding temperature.
-STATE_BLOCKS_MAX = 4
+STATE_BLOCKS_MAX = 5
 
 
 class Workspace(NamedTuple):

@@ -30,7 +30,7 @@ from voltarm.errors import (
     StateError,
 )
 from voltarm.plants.backend import choose_backend
-from voltarm.plants.electric import STATE_BLOCKS, ElectricModel
+from voltarm.plants.electric import ElectricModel
 from voltarm.plants.protocol import PlantDescription
 from voltarm.robot import Robot
 
@@ -127,8 +127,14 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
 
     @property
     def state_size(self) -> int:
-        """Length of x: ``3 n``, ``4 n`` with the winding temperatures (``motors.thermal``)."""
+        """Length of x: ``3 n``, plus n with the winding temperatures (``motors.thermal``) and
+        n with the bristle deflections (``motors.lugre``)."""
         return self.electric.blocks * self.n
+
+    @property
+    def state_blocks(self) -> tuple[str, ...]:
+        """The state's blocks of n (:attr:`ElectricModel.state_blocks`)."""
+        return self.electric.state_blocks
 
     @property
     def description(self) -> PlantDescription:
@@ -165,8 +171,8 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
         qd: Sequence[float] | FloatArray | None = None,
         current: Sequence[float] | FloatArray | None = None,
     ) -> FloatArray:
-        """Stack ``[q, qd, I]`` (zeros where not given), and the windings at ambient with the
-        thermal model, and check it.
+        """Stack ``[q, qd, I]`` (zeros where not given), the windings at ambient with the
+        thermal model and the bristles relaxed with LuGre friction, and check it.
 
         Raises:
             StateError: On a wrong shape or a non-finite value.
@@ -179,6 +185,8 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
         ]
         if self.electric.thermal is not None:
             blocks.append(np.array(self.electric.thermal.ambient))
+        if self.electric.lugre is not None:
+            blocks.append(np.zeros(n))  # the bristles relaxed
         return self.check_state(np.concatenate(blocks))
 
     def check_state(self, x: FloatArray) -> FloatArray:
@@ -191,7 +199,7 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
         if x.shape != (self.state_size,):
             raise StateError(
                 f"state must have shape ({self.state_size},) = "
-                f"[{', '.join(STATE_BLOCKS[: self.electric.blocks])}] for {self.n} joints, "
+                f"[{', '.join(self.electric.state_blocks)}] for {self.n} joints, "
                 f"got {x.shape}"
             )
         bad = np.flatnonzero(~np.isfinite(x))
@@ -210,7 +218,12 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
 
     def temperature(self, x: FloatArray) -> FloatArray | None:
         """The winding temperatures [°C] of a state, or None without the thermal model."""
-        return None if self.electric.thermal is None else x[3 * self.n : 4 * self.n]
+        return self.electric.block(x, "T")
+
+    def bristle(self, x: FloatArray) -> FloatArray | None:
+        """The LuGre bristle deflections [rad, at the motor shafts] of a state, or None without
+        LuGre friction."""
+        return self.electric.block(x, "z")
 
     def overheated(self, x: FloatArray) -> int | None:
         """The first motor whose winding is above the temperature that stops the run
@@ -313,18 +326,29 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
         cog = self.electric.cogging
         if cog is not None:  # the cogging torque's potential, at the motor angles q / r
             potential += cog.energy(q / np.asarray(self.electric.gear))
+        z = self.bristle(np.asarray(x, dtype=float))
+        if self.electric.lugre is not None and z is not None:  # the bristles' spring
+            potential += self.electric.lugre.energy(z)
         return kinetic + rotor + potential + magnetic
 
     def power(self, x: FloatArray, v: FloatArray, phi: FloatArray) -> dict[str, float]:
         """Power flows [W], summed over the motors: supplied ``v I``, resistive ``R(T) I^2``,
-        damping ``B qd^2 / r^2`` plus friction, and absorbed by the disturbance ``phi I``."""
+        damping ``B qd^2 / r^2`` plus friction (LuGre's: its torque's work less what its
+        bristles store), and absorbed by the disturbance ``phi I``."""
         x = np.asarray(x, dtype=float)
         _, qd, current = self.split(x)
         e = self.electric
+        damping = float(np.sum(e.b_r2 * qd**2) + np.sum(self.friction(qd) * qd))
+        z = self.bristle(x)
+        if e.lugre is not None and z is not None:  # its work F w less the bristles' spring's
+            assert e.gear is not None
+            w = qd / e.gear
+            damping += float(np.sum(e.lugre.mean_torque(z, w, 0.0) * w
+                                    - e.lugre.stiffness * z * e.lugre.rate(z, w)))  # fmt: skip
         return {
             "input": float(np.sum(v * current)),
             "resistive": float(np.sum(e.winding_resistance(self.temperature(x)) * current**2)),
-            "damping": float(np.sum(e.b_r2 * qd**2) + np.sum(self.friction(qd) * qd)),
+            "damping": damping,
             "disturbance": float(np.sum(phi * current)),
         }
 

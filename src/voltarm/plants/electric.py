@@ -27,6 +27,7 @@ import numpy as np
 from voltarm.actuators import MotorBank
 from voltarm.actuators.cogging import Cogging
 from voltarm.actuators.limits import DriveLimits
+from voltarm.actuators.lugre import LuGre
 from voltarm.actuators.thermal import Thermal
 from voltarm.kernels.amplifier import amplify
 from voltarm.kernels.plant import FRICTION_EPS, LIMIT_TOLERANCE, Drive
@@ -36,9 +37,10 @@ FloatArray = np.ndarray
 
 __all__ = ["FRICTION_EPS", "LIMIT_TOLERANCE", "ElectricModel"]
 
-#: The blocks of the state ``x = [q, qd, I]``, in order, and the winding temperature ``T``
-#: [°C] after them when the motors heat (``motors.thermal``).
-STATE_BLOCKS = ("q", "qd", "I", "T")
+#: The blocks of the state ``x = [q, qd, I]``, in order, then the winding temperature ``T``
+#: [°C] when the motors heat (``motors.thermal``) and the bristle deflection ``z`` [rad, at
+#: the motor shaft] with LuGre friction (``motors.lugre``): :attr:`ElectricModel.state_blocks`.
+STATE_BLOCKS = ("q", "qd", "I", "T", "z")
 
 
 def _frozen(values: float | FloatArray, n: int) -> FloatArray:
@@ -67,6 +69,7 @@ class ElectricModel:
         thermal: The windings' heating, or None (the resistance stays ``R``; state ``3 n``).
         limits: The drive's torque, current and current-rate limits, or None.
         cogging: The motors' cogging torque, or None.
+        lugre: LuGre friction at the motor shafts, or None.
     """
 
     joint_names: tuple[str, ...]
@@ -88,6 +91,7 @@ class ElectricModel:
     thermal: Thermal | None = None
     limits: DriveLimits | None = None
     cogging: Cogging | None = None
+    lugre: LuGre | None = None
 
     @classmethod
     def from_motors(
@@ -118,6 +122,7 @@ class ElectricModel:
             thermal=motors.thermal,
             limits=motors.limits,
             cogging=motors.cogging,
+            lugre=motors.lugre,
         )
 
     @property
@@ -142,9 +147,25 @@ class ElectricModel:
         return self.viscous * qd + self.coulomb * np.tanh(qd / self.friction_eps)
 
     @property
+    def state_blocks(self) -> tuple[str, ...]:
+        """The state's blocks of n, in order: ``q, qd, I``, then ``T`` with the winding
+        temperatures and ``z`` with the bristle deflections."""
+        return ("q", "qd", "I") + ("T",) * (self.thermal is not None) + (
+            ("z",) * (self.lugre is not None))  # fmt: skip
+
+    @property
     def blocks(self) -> int:
-        """Blocks of n in the state: 3 (``q, qd, I``), 4 with the winding temperature."""
-        return 3 if self.thermal is None else 4
+        """Blocks of n in the state (:attr:`state_blocks`)."""
+        return len(self.state_blocks)
+
+    def block(self, x: FloatArray, name: str) -> FloatArray | None:
+        """The block ``name`` of :attr:`state_blocks` in x, or None when the state has none (a
+        ``3 n`` state, as the linearised loop's, has only ``q, qd, I``)."""
+        blocks = self.state_blocks
+        if name not in blocks or x.shape[0] < (blocks.index(name) + 1) * self.n:
+            return None
+        start = blocks.index(name) * self.n
+        return x[start : start + self.n]
 
     def winding_resistance(self, temperature: FloatArray | None) -> FloatArray:
         """``R(T)`` [ohm] (``R`` itself without the thermal model)."""
@@ -162,15 +183,26 @@ class ElectricModel:
                        self.limits.torque / self.gear)  # fmt: skip
 
     def joint_torque(
-        self, qd: FloatArray, current: FloatArray, q: FloatArray | None = None
+        self,
+        qd: FloatArray,
+        current: FloatArray,
+        q: FloatArray | None = None,
+        bristle: FloatArray | None = None,
+        h_mean: float = 0.0,
     ) -> FloatArray:
-        """Torque the drive applies to the joints: ``Km I / r - B qd / r^2 - friction``, and
-        with cogging (which needs ``q``) ``+ cogging(q / r) / r``."""
+        """Torque the drive applies to the joints: ``Km I / r - B qd / r^2 - friction``; with
+        cogging (which needs ``q``) ``+ cogging(q / r) / r``; with LuGre friction (which needs
+        the bristle deflections) ``- F / r``, F the torque at the shaft averaged over a step
+        of ``h_mean`` (0: the instantaneous torque; :meth:`~voltarm.actuators.lugre.LuGre.
+        mean_torque`)."""
         tau = self.motor_torque(current) - self.b_r2 * qd - self.friction(qd)
-        if self.cogging is None or q is None:
-            return tau
-        assert self.gear is not None
-        return tau + self.cogging.torque(q / self.gear) / self.gear
+        if self.cogging is not None and q is not None:
+            assert self.gear is not None
+            tau = tau + self.cogging.torque(q / self.gear) / self.gear
+        if self.lugre is not None and bristle is not None:
+            assert self.gear is not None
+            tau = tau - self.lugre.mean_torque(bristle, qd / self.gear, h_mean) / self.gear
+        return tau
 
     def current_rate(
         self, u: FloatArray, qd: FloatArray, current: FloatArray,
@@ -207,7 +239,7 @@ class ElectricModel:
         parts = []
         for i in list(np.asarray(idx, dtype=int).reshape(-1))[:limit]:
             block, j = divmod(int(i), n)
-            parts.append(f"{STATE_BLOCKS[block]}[{self.joint_names[j]}]")
+            parts.append(f"{self.state_blocks[block]}[{self.joint_names[j]}]")
         return ", ".join(parts)
 
     def drive(self) -> Drive:
@@ -234,13 +266,19 @@ class ElectricModel:
             cogs = (cog.amplitude / self.gear, cog.poles / self.gear, cog.phase)
         else:
             cogs = (zero, zero, zero)
-        flags = np.array([int(th is not None), int(lim is not None), int(cog is not None)],
-                         dtype=np.int64)  # fmt: skip
+        lg = self.lugre
+        if lg is not None:
+            lugre = (lg.stiffness, lg.damping, lg.coulomb, lg.static, lg.stribeck)
+        else:
+            lugre = (zero, zero, zero + 1.0, zero + 1.0, zero + 1.0)
+        flags = np.array([int(th is not None), int(lim is not None), int(cog is not None),
+                          int(lg is not None)], dtype=np.int64)  # fmt: skip
+        inv_r = zero + 1.0 if self.gear is None else 1.0 / self.gear
         return Drive(  # type: ignore[call-arg]
             *(np.array(a, dtype=float) for a in (
                 self.km_r, self.b_r2, self.kb_r, self.resistance, self.inv_inductance,
                 self.viscous, self.coulomb,
             )),
             flags,
-            *(np.array(a, dtype=float) for a in (*heat, *bounds, *cogs)),
+            *(np.array(a, dtype=float) for a in (*heat, *bounds, *cogs, inv_r, *lugre)),
         )  # fmt: skip

@@ -22,34 +22,49 @@ class PinocchioArm(ElectricArm, backend="pinocchio"):
         """State derivative ``xdot = [qd, qdd, dI/dt]`` (:meth:`ElectricArm.derivative`)."""
         return self.derivative_for_input(np.asarray(x, dtype=float), v - phi)
 
-    def derivative_for_input(self, x: FloatArray, u: FloatArray) -> FloatArray:
+    def derivative_for_input(self, x: FloatArray, u: FloatArray, h_mean: float = 0.0) -> (
+        FloatArray
+    ):  # fmt: skip
         """``xdot`` for the circuit input ``u = v - phi``: the drive's torque, one ABA with the
-        rotors as armature, and the circuit's ``dI/dt``."""
+        rotors as armature, and the circuit's ``dI/dt``; with the winding temperatures their
+        rate, with the bristle deflections theirs (0 and the LuGre torque averaged over a step
+        of ``h_mean > 0``, as the kernels' :func:`~voltarm.kernels.plant.
+        electric_derivative_into`). A ``3 n`` state has ``R`` and no LuGre, as the kernels'."""
         n = self.n
         qd = x[n : 2 * n]
         current = x[2 * n : 3 * n]
         electric = self.electric
-        qdd = pin.aba(self._model, self._data, x[:n], qd, electric.joint_torque(qd, current, x[:n]))
-        if electric.thermal is None or x.shape[0] == 3 * n:  # a 3 n state: R, as the kernels
-            return np.concatenate((qd, qdd, electric.current_rate(u, qd, current)))
-        temp = x[3 * n :]
-        return np.concatenate((qd, qdd, electric.current_rate(u, qd, current, temp),
-                               electric.temperature_rate(current, temp)))  # fmt: skip
+        temp, z = electric.block(x, "T"), electric.block(x, "z")
+        tau = electric.joint_torque(qd, current, x[:n], z, h_mean)
+        parts = [qd, pin.aba(self._model, self._data, x[:n], qd, tau),
+                 electric.current_rate(u, qd, current, temp)]  # fmt: skip
+        if temp is not None:
+            parts.append(electric.temperature_rate(current, temp))
+        if z is not None:
+            assert electric.lugre is not None and electric.gear is not None
+            rate = electric.lugre.rate(z, qd / electric.gear)
+            parts.append(np.zeros(n) if h_mean > 0.0 else rate)
+        return np.concatenate(parts)
 
     def _rk4(self, x: FloatArray, u: FloatArray, h: float, substeps: int) -> FloatArray:
         half = 0.5 * h
         sixth = h / 6.0
         f = self.derivative_for_input
-        limits = self.electric.limits
+        e = self.electric
+        n = self.n
+        lugre = None if self.bristle(x) is None else e.lugre
         for _ in range(substeps):
-            k1 = f(x, u)
-            k2 = f(x + half * k1, u)
-            k3 = f(x + half * k2, u)
-            k4 = f(x + h * k3, u)
+            k1 = f(x, u, h)
+            k2 = f(x + half * k1, u, h)
+            k3 = f(x + half * k2, u, h)
+            k4 = f(x + h * k3, u, h)
             x = x + sixth * (k1 + 2.0 * (k2 + k3) + k4)
-            if limits is not None:  # the current limit holds step by step, as the kernels'
-                n = self.n
-                x[2 * n : 3 * n] = np.clip(x[2 * n : 3 * n], -limits.current, limits.current)
+            if lugre is not None:  # the bristles, at the step's mean motor speed (its dq / h)
+                assert e.gear is not None
+                w = (k1[:n] + 2.0 * (k2[:n] + k3[:n]) + k4[:n]) / 6.0 / e.gear
+                x[-n:] = lugre.advance(x[-n:], w, h)
+            if e.limits is not None:  # the current limit holds step by step, as the kernels'
+                x[2 * n : 3 * n] = np.clip(x[2 * n : 3 * n], -e.limits.current, e.limits.current)
         return x
 
     def advance(

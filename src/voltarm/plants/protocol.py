@@ -67,7 +67,9 @@ class Plant(Protocol):
     """An electrically driven arm as the simulation loop sees it.
 
     State layout: ``x = [q, qd, I]``, ``3 n`` floats: joint positions [rad or m], velocities
-    [rad/s or m/s] and motor currents [A], in the order of ``description.joint_names``.
+    [rad/s or m/s] and motor currents [A], in the order of ``description.joint_names``; then,
+    as :attr:`state_blocks` names them, n winding temperatures ``T`` [°C] and n bristle
+    deflections ``z`` [rad] (LuGre friction) when the motors have them.
     """
 
     #: Number of driven joints (and motors).
@@ -75,7 +77,13 @@ class Plant(Protocol):
 
     @property
     def state_size(self) -> int:
-        """Length of the state, ``3 n``."""
+        """Length of the state, ``3 n`` and n more per block after ``I``."""
+        ...
+
+    @property
+    def state_blocks(self) -> tuple[str, ...]:
+        """The state's blocks of n, in order: ``("q", "qd", "I")``, then ``"T"`` and ``"z"``
+        when the state has them."""
         ...
 
     @property

@@ -122,7 +122,7 @@ def simulate(
     controller.reset()
     if sensor is not None:
         sensor.reset()
-    heats = plant.state_size > 3 * plant.n  # the winding temperatures follow [q, qd, I]
+    heats = "T" in plant.state_blocks  # the winding temperatures follow [q, qd, I]
     rec = Recorder(plant.n, controller.telemetry, N, record_every, segment_ticks,
                    THERMAL_SIGNALS if heats else ())  # fmt: skip
     cursor = Cursor()

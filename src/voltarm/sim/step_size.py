@@ -155,10 +155,12 @@ class StepChoice:
 def plant_eigenvalues(plant: Any, x0: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Eigenvalues and eigenvectors of the plant's Jacobian ``d xdot / d x`` at ``x0`` (central
     differences of ``plant.derivative``; the derivative is affine in the voltage, so none is
-    applied)."""
+    applied). The LuGre bristles' own decay ``d(dz/dt)/dz`` is left out: the plant advances
+    the bristles exactly over a step (:mod:`voltarm.actuators.lugre`), so it does not bound the
+    step; their coupling to the shafts (spring and damper) is kept."""
     x0 = np.asarray(x0, dtype=float)
     size = x0.shape[0]
-    n = int(getattr(plant, "n", size // 3))  # 3 n or, with the winding temperatures, 4 n
+    n = int(getattr(plant, "n", size // 3))  # 3 n, and n more per block after I
     zero = np.zeros(n)
     A = np.empty((size, size))
     for j in range(size):
@@ -168,6 +170,11 @@ def plant_eigenvalues(plant: Any, x0: FloatArray) -> tuple[FloatArray, FloatArra
         A[:, j] = (
             plant.derivative(x0 + dx, zero, zero) - plant.derivative(x0 - dx, zero, zero)
         ) / (2 * h)
+    blocks = tuple(getattr(plant, "state_blocks", ()))
+    if "z" in blocks:
+        start = blocks.index("z") * n
+        for k in range(start, start + n):
+            A[k, k] = 0.0
     values, vectors = np.linalg.eig(A)
     return values, vectors
 
@@ -211,7 +218,7 @@ def choose_step(
     rate = float(abs(values[fastest]))
     entry_index = int(owner[fastest])
     joint = int(entry_index % n)
-    entry = ("q", "qd", "I", "T")[entry_index // n]
+    entry = tuple(getattr(plant, "state_blocks", ("q", "qd", "I", "T")))[entry_index // n]
     T = float(sampling_period)
     stable_min = smallest_stable_substeps(values, T)
     auto_n = accurate_substeps(values, T)
