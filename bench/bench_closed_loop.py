@@ -294,11 +294,17 @@ MOTOR_FEATURES: dict[str, list[str]] = {
         "motors.thermal={resistance: 10.0, timeconst: 30.0}",
         "motors.saturation={torque: 0.5, current: 3.0, current_rate: 2e4}",
     ],
+    "cogging": ["motors.cogging={amplitude: 0.05, poles: 6, phase: 0.3}"],
+    "lugre": [
+        "motors.lugre={stiffness: 1000.0, damping: 0.5, coulomb: 0.005, static: 0.008, "
+        "stribeck: 1.0}"
+    ],
 }
 
 
 def motor_features(repeat: int) -> None:
-    """Simulation 1's wall time with each motor feature (heating, drive limits) on."""
+    """Simulation 1's wall time with each motor feature (heating, drive limits, cogging, LuGre)
+    on."""
     print(f"\n== Simulation 1 with the motor features: Experiment.run, median of {repeat}")
     print(f"  {'features':<14}{'loop':<10}{'wall [s]':>10}{'vs off':>9}")
     base = None

@@ -29,9 +29,11 @@ class RecordingArm(PinocchioArm):
         super().__init__(*args)
         self.inputs: list[np.ndarray] = []
 
-    def derivative_for_input(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def derivative_for_input(self, x: np.ndarray, u: np.ndarray, h_mean: float = 0.0) -> (
+        np.ndarray
+    ):  # fmt: skip
         self.inputs.append(np.array(u))
-        return super().derivative_for_input(x, u)
+        return super().derivative_for_input(x, u, h_mean)
 
 
 def _experiment(*overrides: str) -> Experiment:

@@ -18,6 +18,7 @@ from conftest import CONFIGS, ROOT
 from voltarm import MotorBank
 from voltarm.actuators.cogging import Cogging
 from voltarm.actuators.limits import DriveLimits
+from voltarm.actuators.lugre import LuGre
 from voltarm.actuators.thermal import Thermal
 from voltarm.config import load_config
 from voltarm.experiment import Experiment
@@ -112,6 +113,49 @@ def test_cogging_agrees_with_mujoco_over_2_s() -> None:
     plain, _ = _open_loop(_motors(), 2.0)
     assert np.max(np.abs(ours[:, :3] - theirs[:, :3])) < 1e-4
     assert np.max(np.abs(ours[:, :3] - plain[:, :3])) > 1e-3  # the cogging moved the arm
+
+
+def _lugre(**keys: Any) -> LuGre:
+    exp, _ = _recorded()
+    return LuGre.create(exp.robot.joint_names, **keys)
+
+
+def test_lugre_friction_agrees_with_mujoco_over_2_s() -> None:
+    """A mild LuGre (stiffness 50 N m/rad, damping 0.05 N m s/rad at the shafts), where
+    MuJoCo's RK4 stages, which take the bristle explicitly, hold."""
+    lugre = _lugre(stiffness=50.0, damping=0.05, coulomb=5e-3, static=8e-3, stribeck=1.0)
+    ours, theirs = _open_loop(_motors(lugre=lugre), 2.0)
+    plain, _ = _open_loop(_motors(), 2.0)
+    assert np.max(np.abs(ours[:, :3] - theirs[:, :3])) < 1e-4  # [rad, m]
+    assert np.max(np.abs(ours[:, :3] - plain[:, :3])) > 1e-3  # the friction moved the arm
+    assert np.max(np.abs(ours[:, 9:])) > 0.5 * 5e-3 / 50.0  # [rad]: the bristles were loaded
+
+
+@pytest.mark.slow
+def test_where_mujoco_s_explicit_stages_fail_voltarm_agrees_with_mujoco_at_a_finer_step() -> None:
+    """docs/model.md: MuJoCo's RK4 stages evaluate ``dz/dt = w - stiffness |w| z / g`` explicitly,
+    so at stiffness 1e3 N m/rad (bristle rates of 1e8 1/s) its 4 substeps of Simulation 1 go
+    wrong (off by 1.49 rad in 2 s when measured), while voltarm's exact bristle step is within
+    1e-4 rad of MuJoCo at 16 times finer steps, where MuJoCo holds."""
+    exp, volts = _recorded()
+    motors = _motors(lugre=_lugre(stiffness=1e3, damping=0.5, coulomb=5e-3, static=8e-3,
+                                  stribeck=1.0))  # fmt: skip
+    T, sub = exp.loaded.config.sampling_period, exp.substeps
+    arm = electric_arm(exp.robot, motors, backend="compiled")
+    coarse, fine = MujocoArm(exp.robot, motors, T, sub), MujocoArm(exp.robot, motors, T, 16 * sub)
+    xa = arm.initial_state(exp.x0[:3])
+    xc, xf = coarse.check_state(xa.copy()), fine.check_state(xa.copy())
+    zero = np.zeros(arm.n)
+    ours_vs_fine, coarse_vs_fine = 0.0, 0.0
+    for k in range(2000):
+        xa, _ = arm.advance(xa, volts[k], zero, T, sub, False)
+        xc, _ = coarse.advance(xc, volts[k], zero, T, sub, False)
+        xf, _ = fine.advance(xf, volts[k], zero, T, 16 * sub, False)
+        ours_vs_fine = max(ours_vs_fine, float(np.max(np.abs(xa[:3] - xf[:3]))))
+        coarse_vs_fine = max(coarse_vs_fine, float(np.nan_to_num(np.max(np.abs(xc[:3] - xf[:3])),
+                                                                 nan=np.inf)))  # fmt: skip
+    assert ours_vs_fine < 1e-4, ours_vs_fine
+    assert coarse_vs_fine > 0.1, coarse_vs_fine
 
 
 def test_mujoco_s_current_limit_is_a_torque_limit_and_voltarm_s_limits_the_current() -> None:

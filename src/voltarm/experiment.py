@@ -30,7 +30,7 @@ from voltarm.robot import Robot, Task
 from voltarm.robot.reach import PathCheck, check_path, path_indices, ready_configurations
 from voltarm.sim import SimResult, compute_ticks, simulate
 from voltarm.sim.loop import SEGMENT_TICKS, ProgressFn, SegmentFn, TickFn
-from voltarm.sim.recorder import THERMAL_SIGNALS, record_row_bytes
+from voltarm.sim.recorder import record_row_bytes, state_signals
 from voltarm.sim.step_size import StepChoice, plant_step
 from voltarm.sim.timing import requested_substeps
 from voltarm.trajectories import Trajectory, starting_at
@@ -323,9 +323,9 @@ class Experiment:
         """
         every = self.loaded.config.outputs.record_every
         n = self.robot.nv
-        heats = len(THERMAL_SIGNALS) if "T" in self.arm.state_blocks else 0
+        extra = len(state_signals(self.arm.state_blocks))  # temperature, bristle
         lumped = callable(getattr(self.controller, "lumped_law", None))  # psi: n more
-        full = self.ticks * record_row_bytes(n, self.controller.telemetry, heats + lumped)
+        full = self.ticks * record_row_bytes(n, self.controller.telemetry, extra + lumped)
         r = max(1, -(-full // RECORD_BUDGET_BYTES)) if every == "auto" else int(every)
         kept = -(-self.ticks // r) * (full // max(1, self.ticks))
         if kept > RECORD_MAX_BYTES:

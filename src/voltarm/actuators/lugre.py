@@ -133,6 +133,13 @@ class LuGre:
         a = self.decay(w)
         return z0 + h * phi1(a * h) * (a * z0 + w)
 
+    def stage_damping(self, h: float) -> FloatArray:
+        """The damping the RK4 stages of a step of h see while the shafts stick [N m s/rad]:
+        ``damping + stiffness h / 2`` (:meth:`mean_torque` at ``a = 0``; the step is stable
+        while ``h`` times it over the shaft's inertia is within RK4's real bound, which
+        :func:`voltarm.sim.step_size.choose_step` checks)."""
+        return self.damping + 0.5 * self.stiffness * h
+
     def energy(self, z: FloatArray) -> float:
         """The bristles' potential ``sum stiffness z^2 / 2`` [J]."""
         return float(0.5 * np.sum(self.stiffness * np.asarray(z) ** 2))

@@ -47,7 +47,7 @@ __all__ = [
 ]
 
 
-#: The most blocks of n a plant state has: ``q, qd, I`` and the winding temperature.
+#: The most blocks of n a plant state has: ``q, qd, I``, the winding temperature, the bristle.
 STATE_BLOCKS_MAX = 5
 
 

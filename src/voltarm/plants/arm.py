@@ -234,6 +234,17 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
         hot = np.flatnonzero(temp > th.stop_above)
         return int(hot[0]) if hot.size else None
 
+    def lugre_stage_rates(self, x: FloatArray, h: float) -> FloatArray | None:
+        """Per motor, the rate [1/s] at which the stages of an RK4 step of h damp a sticking
+        shaft: :meth:`~voltarm.actuators.lugre.LuGre.stage_damping` over the inertia the shaft
+        carries at x's ``q``, ``(D_jj(q) + J / r^2) r^2`` (None without LuGre friction)."""
+        e = self.electric
+        if e.lugre is None:
+            return None
+        assert e.gear is not None
+        D = pin.crba(self._model, self._data, np.asarray(x[: self.n], dtype=float))
+        return np.asarray(e.lugre.stage_damping(h) / (np.diag(D) * e.gear**2), dtype=float)
+
     def limit_violation(self, q: FloatArray, check_limits: bool = True) -> int | None:
         """The first joint outside its limits (:meth:`ElectricModel.limit_violation`)."""
         return self.electric.limit_violation(q, check_limits)

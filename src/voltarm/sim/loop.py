@@ -32,7 +32,7 @@ from voltarm.kernels import loop as compiled_loop
 from voltarm.plants import CompiledPlant, Plant
 from voltarm.sim.controller import Controller
 from voltarm.sim.lumped import lumped_truth
-from voltarm.sim.recorder import THERMAL_SIGNALS, Recorder
+from voltarm.sim.recorder import Recorder, state_signals
 from voltarm.sim.result import SimResult
 from voltarm.sim.ticks import (
     Callbacks,
@@ -122,9 +122,8 @@ def simulate(
     controller.reset()
     if sensor is not None:
         sensor.reset()
-    heats = "T" in plant.state_blocks  # the winding temperatures follow [q, qd, I]
     rec = Recorder(plant.n, controller.telemetry, N, record_every, segment_ticks,
-                   THERMAL_SIGNALS if heats else ())  # fmt: skip
+                   state_signals(plant.state_blocks))  # fmt: skip
     cursor = Cursor()
     ticks = _driver(plant, controller, sensor, x, T, substeps, check_joint_limits,
                     singular_value_min, rec, cursor, compiled)  # fmt: skip
@@ -160,7 +159,9 @@ def _driver(
     if kernel is not None:
         assert isinstance(plant, CompiledPlant)
         temperature = rec.logs.get("temperature", rec.logs["I"])  # unused without heating
-        state_log = (rec.logs["q"], rec.logs["qd"], rec.logs["I"], rec.logs["v"], temperature)
+        bristle = rec.logs.get("bristle", rec.logs["I"])  # unused without LuGre
+        state_log = (rec.logs["q"], rec.logs["qd"], rec.logs["I"], rec.logs["v"], temperature,
+                     bristle)  # fmt: skip
         return CompiledTicks(plant, kernel, x, T, substeps, check_joint_limits,
                              singular_value_min, state_log)  # fmt: skip
     return PythonTicks(plant, controller, measure, x, T, substeps, check_joint_limits,

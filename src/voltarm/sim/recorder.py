@@ -27,16 +27,24 @@ FloatArray = np.ndarray
 #: What the tick drivers write per tick, (n,) each: the state at the tick, the commanded and
 #: the applied voltage over the period.
 PLANT_SIGNALS = ("q", "qd", "I", "v_cmd", "v")
-#: What the tick drivers write too when the plant's state has the winding temperatures
-#: (``motors.thermal``): ``temperature`` [°C], (n,).
-THERMAL_SIGNALS = ("temperature",)
+#: What the tick drivers write too for the state's blocks after ``I``, (n,) each: the winding
+#: temperatures (``motors.thermal``) as ``temperature`` [°C], the LuGre bristle deflections
+#: (``motors.lugre``) as ``bristle`` [rad, at the motor shafts].
+BLOCK_SIGNALS = {"T": "temperature", "z": "bristle"}
+
+
+def state_signals(state_blocks: tuple[str, ...]) -> tuple[str, ...]:
+    """The record's names of a plant's state blocks after ``q, qd, I`` (:data:`BLOCK_SIGNALS`)."""
+    return tuple(BLOCK_SIGNALS[b] for b in state_blocks[3:])
+
+
 #: What the path and the disturbances give per tick: (3,) each, and ``phi`` (n,).
 PATH_SIGNALS = ("X_d", "V_d", "A_d", "phi")
 
 
 def record_row_bytes(n: int, telemetry: dict[str, FloatArray], extra_plant: int = 0) -> int:
     """Bytes of one recorded row: t, X_d, V_d, A_d, phi, q, qd, I, v_cmd, v, ``extra_plant``
-    more signals of n (:data:`THERMAL_SIGNALS`, the lumped uncertainty ``psi``) and the
+    more signals of n (:func:`state_signals`, the lumped uncertainty ``psi``) and the
     controller's telemetry."""
     floats = 1 + 9 + (6 + extra_plant) * n + sum(int(np.size(a)) for a in telemetry.values())
     return 8 * floats
@@ -49,7 +57,7 @@ class Recorder:
         n: Joints. telemetry: The controller's telemetry arrays (a row of each per tick).
         ticks: Ticks in the run. record_every: Keep every this many-th tick (>= 1).
         segment_ticks: Ticks per segment. extra_plant: Plant signals (n,) the drivers write
-            beside :data:`PLANT_SIGNALS` (:data:`THERMAL_SIGNALS`).
+            beside :data:`PLANT_SIGNALS` (:func:`state_signals`).
 
     Attributes:
         logs: The drivers' per-tick arrays of :data:`PLANT_SIGNALS`, (segment, n).

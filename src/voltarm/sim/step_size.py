@@ -36,6 +36,13 @@ FloatArray = np.ndarray
 
 #: RK4's stability limit on the negative real axis, ``|R(-2.7853)| = 1``.
 RK4_REAL_BOUND = 2.785293563405282
+#: A step holds a sticking shaft under LuGre friction while h times its stage rate (the
+#: damping its RK4 stages see, ``damping + stiffness h / 2``, over the shaft's inertia) is
+#: within this. Measured, not derived: on the SCARA at 60 random (stiffness 1e3-3e5 N m/rad,
+#: damping 0.1-10 N m s/rad, 2-11 substeps) every step at or below 2.18 brought the nudged arm
+#: to rest with the bristles carrying gravity exactly, every one at 2.35 or above did not (a
+#: false rest or a limit cycle); docs/model.md, "LuGre friction".
+LUGRE_STAGE_BOUND = 2.0
 #: ``substeps: auto`` keeps every mode at ``|h lambda| <= ACCURACY``: a tenth of a percent of
 #: amplitude error per step on a real mode (``|R(-0.5) - e^-0.5| = 2.8e-4``), and well inside
 #: the stability region in every direction (its boundary is nowhere closer than 2.5).
@@ -222,10 +229,23 @@ def choose_step(
     T = float(sampling_period)
     stable_min = smallest_stable_substeps(values, T)
     auto_n = accurate_substeps(values, T)
+    stages = getattr(plant, "lugre_stage_rates", None)
+    if stages is not None and stages(x0, T) is not None:  # LuGre: what its stages see
+        stable_min = _lugre_substeps(stages, x0, T, stable_min, LUGRE_STAGE_BOUND)
+        auto_n = _lugre_substeps(stages, x0, T, max(auto_n, stable_min), ACCURACY)
     chosen = auto_n if substeps is None else int(substeps)
     gain = float(np.max(_excess(values, T / chosen)))
     choice = StepChoice(chosen, T / chosen, substeps is None, rate, str(joint_names[joint]),
                         entry, float(tau_e[joint]), stable_min, auto_n, gain)  # fmt: skip
+    if stages is not None and chosen < stable_min and choice.stable:
+        raise ConfigError(
+            f"integration.substeps: {chosen} RK4 steps per sampling period (h = "
+            f"{1e6 * choice.step:.4g} us) cannot hold a sticking shaft under this plant's "
+            f"LuGre friction: its stages see the damping (damping + stiffness h / 2) over the "
+            f"shaft's inertia at {max(stages(x0, choice.step)) * choice.step:.3g} / h, past "
+            f"the {LUGRE_STAGE_BOUND:g} / h a step holds; the smallest stable value is "
+            f"substeps: {stable_min} (substeps: auto takes {auto_n})"
+        )
     if not choice.stable:
         raise ConfigError(
             f"integration.substeps: {chosen} RK4 steps per sampling period (h = "
@@ -236,6 +256,24 @@ def choose_step(
             f"substeps: {stable_min} (substeps: auto takes {auto_n})"
         )
     return choice
+
+
+def _lugre_substeps(stages: Any, x0: FloatArray, T: float, n: int, bound: float) -> int:
+    """The fewest substeps from n up at which every motor's LuGre stage rate (an ``ElectricArm``'s
+    ``lugre_stage_rates``) times h is within ``bound``.
+
+    Raises:
+        ConfigError: If more than :data:`MAX_SUBSTEPS` would be needed.
+    """
+    n = max(1, int(n))
+    while float(np.max(stages(x0, T / n))) * T / n > bound:
+        n += 1
+        if n > MAX_SUBSTEPS:
+            raise ConfigError(
+                f"integration.substeps: the LuGre friction's stiffness and damping need more "
+                f"than {MAX_SUBSTEPS} RK4 steps per sampling period; check motors.lugre"
+            )
+    return n
 
 
 def plant_step(

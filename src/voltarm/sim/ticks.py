@@ -19,6 +19,7 @@ from voltarm.kernels import loop as compiled_loop
 from voltarm.kernels.rigid_body import new_workspace
 from voltarm.plants import CompiledPlant, Plant
 from voltarm.sim.controller import Controller
+from voltarm.sim.recorder import state_signals
 from voltarm.sim.stops import stop_error
 from voltarm.status import Status
 
@@ -96,7 +97,8 @@ class PythonTicks:
         plant, measure, T, n = self.plant, self.measure, self.T, self.plant.n
         logs = self.logs
         q_log, qd_log, i_log, vc_log, v_log = (logs[k] for k in ("q", "qd", "I", "v_cmd", "v"))
-        t_log = logs.get("temperature")
+        blocks = [(logs[name], (3 + k) * n) for k, name in
+                  enumerate(state_signals(plant.state_blocks))]  # fmt: skip
         X_d, V_d, A_d, phi = self.X_d, self.V_d, self.A_d, self.phi
         advance, amplifier, ctrl_step = plant.advance, plant.amplifier, self.ctrl_step
         sigma, sigma_min = self.sigma_now, self.singular_value_min
@@ -110,8 +112,8 @@ class PythonTicks:
             q_log[j] = q
             qd_log[j] = qd
             i_log[j] = x[2 * n : 3 * n]
-            if t_log is not None:
-                t_log[j] = x[3 * n : 4 * n]
+            for log, start in blocks:
+                log[j] = x[start : start + n]
             if measure is not None:
                 q_m, qd_m = measure(q, qd)
                 v_cmd = ctrl_step(k * T, q_m, qd_m, X_d[j], V_d[j], A_d[j])
@@ -151,7 +153,7 @@ class CompiledTicks:
         substeps: int,
         check_joint_limits: bool,
         singular_value_min: float,
-        state_log: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray],
+        state_log: tuple[FloatArray, ...],
     ) -> None:
         self.x = x
         self.kernel = kernel
