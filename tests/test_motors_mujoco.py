@@ -134,9 +134,10 @@ def test_lugre_friction_agrees_with_mujoco_over_2_s() -> None:
 @pytest.mark.slow
 def test_where_mujoco_s_explicit_stages_fail_voltarm_agrees_with_mujoco_at_a_finer_step() -> None:
     """docs/model.md: MuJoCo's RK4 stages evaluate ``dz/dt = w - stiffness |w| z / g`` explicitly,
-    so at stiffness 1e3 N m/rad (bristle rates of 1e8 1/s) its 4 substeps of Simulation 1 go
-    wrong (off by 1.49 rad in 2 s when measured), while voltarm's exact bristle step is within
-    1e-4 rad of MuJoCo at 16 times finer steps, where MuJoCo holds."""
+    so at stiffness 1e3 N m/rad (bristle rates of 1e8 1/s) its 4 substeps of Simulation 1 blow
+    up within the first ticks (MuJoCo warns that the simulation is unstable and resets its
+    state), while voltarm's exact bristle step is within 1e-4 rad of MuJoCo at 16 times finer
+    steps, where MuJoCo holds."""
     exp, volts = _recorded()
     motors = _motors(lugre=_lugre(stiffness=1e3, damping=0.5, coulomb=5e-3, static=8e-3,
                                   stribeck=1.0))  # fmt: skip
@@ -156,6 +157,55 @@ def test_where_mujoco_s_explicit_stages_fail_voltarm_agrees_with_mujoco_at_a_fin
                                                                  nan=np.inf)))  # fmt: skip
     assert ours_vs_fine < 1e-4, ours_vs_fine
     assert coarse_vs_fine > 0.1, coarse_vs_fine
+
+
+def _mujoco_lugre_rules(arm: ElectricArm, x: np.ndarray, v: np.ndarray, h: float, steps: int) -> (
+    np.ndarray
+):  # fmt: skip
+    """docs/model.md's account of MuJoCo's LuGre on voltarm's continuous derivative: RK4 stages
+    with the bristle's ``dz/dt`` explicit, the current advanced as in :func:`_mujoco_rules`, and
+    the bristle after the step by the exact held-speed update at the step's starting speed."""
+    n, zero = arm.n, np.zeros(arm.n)
+    e = arm.electric
+    assert e.lugre is not None and e.gear is not None
+    te = e.inductance / e.resistance
+    for _ in range(steps):
+        k1 = arm.derivative(x, v, zero)
+        k2 = arm.derivative(x + h / 2 * k1, v, zero)
+        k3 = arm.derivative(x + h / 2 * k2, v, zero)
+        k4 = arm.derivative(x + h * k3, v, zero)
+        slope = (k1 + 2 * k2 + 2 * k3 + k4) / 6
+        step = np.full(x.shape, h)
+        step[2 * n : 3 * n] = te * (1 - np.exp(-h / te))
+        z = e.lugre.advance(x[3 * n :], x[n : 2 * n] / e.gear, h)
+        x = x + step * slope
+        x[3 * n :] = z
+    return x
+
+
+def test_where_mujoco_s_lugre_differs_the_difference_is_the_documented_one() -> None:
+    """Stiffness 50 N m/rad (where MuJoCo's explicit stages hold; at 200 they blow up within
+    0.3 s, the rules with them) under the recorded voltages for 0.3 s: MuJoCo follows the rules
+    of :func:`_mujoco_lugre_rules` to rounding, while voltarm (its exact bristle step) differs
+    from MuJoCo by far more, and by less than the 1e-4 rad they agree to."""
+    exp, volts = _recorded()
+    motors = _motors(lugre=_lugre(stiffness=50.0, damping=0.05, coulomb=5e-3, static=8e-3,
+                                  stribeck=1.0))  # fmt: skip
+    T, sub = exp.loaded.config.sampling_period, exp.substeps
+    arm = electric_arm(exp.robot, motors, backend="pinocchio")
+    mj = MujocoArm(exp.robot, motors, T, sub)
+    x0 = arm.initial_state(exp.x0[:3])
+    xr, xm, xa = x0.copy(), mj.check_state(x0.copy()), x0.copy()
+    zero = np.zeros(3)
+    rules, ours = 0.0, 0.0
+    for k in range(300):
+        xr = _mujoco_lugre_rules(arm, xr, volts[k], T / sub, sub)
+        xm, _ = mj.advance(xm, volts[k], zero, T, sub, False)
+        xa, _ = arm.advance(xa, volts[k], zero, T, sub, False)
+        rules = max(rules, float(np.max(np.abs(xr[:3] - xm[:3]))))
+        ours = max(ours, float(np.max(np.abs(xa[:3] - xm[:3]))))
+    assert rules < 1e-9, rules  # [rad, m], rounding
+    assert 1e3 * rules < ours < 1e-4, (rules, ours)
 
 
 def test_mujoco_s_current_limit_is_a_torque_limit_and_voltarm_s_limits_the_current() -> None:
