@@ -4,6 +4,7 @@ independent integration, the energy and heat balances, the derivative written ou
 from __future__ import annotations
 
 import dataclasses
+import re
 from typing import Any
 
 import numpy as np
@@ -306,6 +307,15 @@ def test_an_overheating_run_stops_or_is_flagged() -> None:
     out = summary(flagged)
     assert flagged.completed and out["overheated"] is True
     assert out["winding_temperature_max_c"] > 30.0
+    from voltarm.analysis.figures import FigureStyle, figure_names, windings
+    from voltarm.analysis.metrics import format_table
+
+    assert re.search(r"overheated\s+yes\s+-\s+a winding passed monitor", format_table(out))
+    assert "windings" in figure_names(flagged)
+    (ax,) = windings(flagged, FigureStyle()).axes  # each motor's recorded temperature, the limit
+    for i in range(3):
+        np.testing.assert_array_equal(ax.lines[i].get_ydata(), flagged["temperature"][:, i])
+    assert list(ax.lines[3].get_ydata()) == [30.0, 30.0]
     assert (
         summary(_heating_run(hot[0], "monitor.max_winding_temperature=900").run())["overheated"]
         is False

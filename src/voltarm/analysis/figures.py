@@ -166,6 +166,27 @@ def currents(result: SimResult, style: FigureStyle) -> Figure:
     return fig
 
 
+def windings(result: SimResult, style: FigureStyle) -> Figure:
+    """Winding temperatures (``motors.thermal``), all motors on one axis, with the temperature
+    that stops or flags the run (``monitor.max_winding_temperature``) when there is one."""
+    t, temp = result.t, result["temperature"]
+    names = _joint_names(result, temp.shape[1])
+    fig = Figure(figsize=(7.0, 3.2), layout="constrained")
+    ax = fig.add_subplot()
+    for i in range(temp.shape[1]):
+        ax.plot(t, temp[:, i], lw=1.2, color=f"C{i}", label=f"T{i + 1} ({names[i]})")
+    limit = (result.meta.get("monitor") or {}).get("max_winding_temperature")
+    if limit is not None:
+        ax.axhline(float(limit), color="k", ls="--", lw=0.8,
+                   label="monitor.max_winding_temperature")  # fmt: skip
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("winding temperature [°C]")
+    ax.legend(loc="lower right", fontsize=8)
+    ax.grid(alpha=0.3)
+    _axes_title(ax, result, "Winding temperatures", style)
+    return fig
+
+
 def joints(result: SimResult, style: FigureStyle) -> Figure:
     """Joint positions, one panel per joint, in rad or m (``meta["joint_units"]``)."""
     t, q = result.t, result["q"]
@@ -316,6 +337,7 @@ def estimator(result: SimResult, style: FigureStyle) -> Figure:
 FIGURES: tuple[tuple[str, tuple[str, ...], Callable[[SimResult, FigureStyle], Figure]], ...] = (
     ("voltages", ("v",), voltages),
     ("currents", ("I",), currents),
+    ("windings", ("temperature",), windings),
     ("joints", ("q",), joints),
     ("path_xy", ("X", "X_d"), path_xy),
     ("z", ("X", "X_d"), z_over_time),

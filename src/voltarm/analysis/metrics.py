@@ -27,6 +27,7 @@ METRICS: dict[str, tuple[str, str]] = {
     "saturation_fraction": ("share of ticks with a motor at the limit", "-"),
     "energy_j": ("energy supplied, integral of v . I", "J"),
     "winding_temperature_max_c": ("hottest winding temperature, whole run", "°C"),
+    "overheated": ("a winding passed monitor.max_winding_temperature", "-"),
     "torque_limit_fraction": ("share of ticks with a motor at its torque limit", "-"),
     "current_limit_fraction": ("share of ticks with a motor at its current limit", "-"),
     "current_rate_limit_fraction": ("share of periods with a current at its rate limit", "-"),
@@ -272,9 +273,12 @@ def format_table(metrics: dict[str, Any]) -> str:
         if key not in metrics:
             continue
         value = metrics[key]
-        shown = (
-            "-" if value is None else (f"{value:d}" if isinstance(value, int) else f"{value:.4g}")
-        )
+        if value is None:
+            shown = "-"
+        elif isinstance(value, bool):
+            shown = "yes" if value else "no"
+        else:
+            shown = f"{value:d}" if isinstance(value, int) else f"{value:.4g}"
         rows.append(f"  {key:<34}{shown:>12}  {unit:<3} {desc}")
     width = max((len(r) for r in rows), default=40)
     line = "-" * width
