@@ -315,7 +315,7 @@ def test_an_overheating_run_stops_or_is_flagged() -> None:
     (ax,) = windings(flagged, FigureStyle()).axes  # each motor's recorded temperature, the limit
     for i in range(3):
         np.testing.assert_array_equal(ax.lines[i].get_ydata(), flagged["temperature"][:, i])
-    assert list(ax.lines[3].get_ydata()) == [30.0, 30.0]
+    assert np.asarray(ax.lines[3].get_ydata()).tolist() == [30.0, 30.0]
     assert (
         summary(_heating_run(hot[0], "monitor.max_winding_temperature=900").run())["overheated"]
         is False

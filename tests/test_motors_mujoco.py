@@ -9,6 +9,7 @@ import dataclasses
 import sys
 from collections.abc import Callable
 from functools import cache
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -132,12 +133,15 @@ def test_lugre_friction_agrees_with_mujoco_over_2_s() -> None:
 
 
 @pytest.mark.slow
-def test_where_mujoco_s_explicit_stages_fail_voltarm_agrees_with_mujoco_at_a_finer_step() -> None:
+def test_where_mujoco_s_explicit_stages_fail_voltarm_agrees_with_mujoco_at_a_finer_step(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """docs/model.md: MuJoCo's RK4 stages evaluate ``dz/dt = w - stiffness |w| z / g`` explicitly,
     so at stiffness 1e3 N m/rad (bristle rates of 1e8 1/s) its 4 substeps of Simulation 1 blow
     up within the first ticks (MuJoCo warns that the simulation is unstable and resets its
     state), while voltarm's exact bristle step is within 1e-4 rad of MuJoCo at 16 times finer
     steps, where MuJoCo holds."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to MUJOCO_LOG.TXT here
     exp, volts = _recorded()
     motors = _motors(lugre=_lugre(stiffness=1e3, damping=0.5, coulomb=5e-3, static=8e-3,
                                   stribeck=1.0))  # fmt: skip
