@@ -132,6 +132,20 @@ def test_lugre_friction_agrees_with_mujoco_over_2_s() -> None:
     assert np.max(np.abs(ours[:, 9:])) > 0.5 * 5e-3 / 50.0  # [rad]: the bristles were loaded
 
 
+def test_heating_and_lugre_together_agree_with_mujoco_over_2_s() -> None:
+    """State ``[q, qd, I, T, z]`` (MuJoCo's activations per motor: temperature, bristle,
+    current)."""
+    lugre = _lugre(stiffness=50.0, damping=0.05, coulomb=5e-3, static=8e-3, stribeck=1.0)
+    ours, theirs = _open_loop(_motors(thermal=_thermal(**HEATING), lugre=lugre), 2.0)
+    assert ours.shape[1] == 15
+    assert np.max(np.abs(ours[:, :3] - theirs[:, :3])) < 1e-4  # [rad, m]
+    assert np.max(np.abs(ours[:, 9:12] - theirs[:, 9:12])) < 0.05  # [K]
+    # the bristles [rad]: the two steps differ while they load (1.5e-5 in the first tick, and
+    # at reversals; the deflection is up to 1.6e-4), and agree to 1e-9 while the shafts slide
+    bristles = np.abs(ours[:, 12:] - theirs[:, 12:])
+    assert np.max(bristles) < 2e-5 and np.median(bristles) < 1e-8, np.median(bristles)
+
+
 @pytest.mark.slow
 def test_where_mujoco_s_explicit_stages_fail_voltarm_agrees_with_mujoco_at_a_finer_step(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
