@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from voltarm.actuators import MotorBank
-from voltarm.errors import StateError, UnsupportedJointError
+from voltarm.errors import MotorParameterError, StateError, UnsupportedJointError
 from voltarm.plants import ElectricModel, PlantDescription
 from voltarm.robot import Robot
 from voltarm.robot.joints import classify_joint
@@ -134,6 +134,9 @@ class MujocoArm:
         self.motors = motors
         self.n = robot.nv
         self.electric = ElectricModel.from_motors(robot, motors)
+        if motors.thermal is not None and motors.thermal.two_node:
+            raise MotorParameterError("motors.thermal", "MuJoCo's dcmotor has one thermal node",
+                                      "leave out the housing_* keys")  # fmt: skip
         self.xml = mjcf(robot, motors, sampling_period / substeps)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         # dcmotor computes its force from the current at the end of the step ("actearly"); the

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from scipy.linalg import expm
 
 from conftest import CONFIGS
 from voltarm import ElectricArm, MotorBank, Robot
@@ -17,7 +18,7 @@ from voltarm.actuators.cogging import Cogging
 from voltarm.actuators.limits import DriveLimits
 from voltarm.actuators.thermal import Thermal
 from voltarm.config import load_config
-from voltarm.errors import OverheatingError
+from voltarm.errors import MotorParameterError, OverheatingError
 from voltarm.experiment import Experiment
 from voltarm.sim import simulate
 
@@ -66,6 +67,61 @@ def test_winding_temperature_follows_the_first_order_closed_form(
     np.testing.assert_allclose(x[6:9], v / R, rtol=1e-5)  # the back-EMF of a creeping rotor
     assert x[9] - ambient > 0.95 * power[0] * rth  # heated by 3 time constants: 30 K of 31.25
     assert worst < 1e-4, worst  # [K], of a 30 K rise
+
+
+@pytest.mark.parametrize("backend", ["compiled", "pinocchio"])
+def test_winding_and_housing_follow_the_two_node_closed_form(
+    scara: Robot, scara_motors: MotorBank, backend: str
+) -> None:
+    """Two nodes, tempcoef 0, the rotor locked: after the current's rise (ms) the power
+    P = V^2 / R is constant and ``d[T, Th]/dt = A [T, Th] + b`` is linear, solved here by
+    scipy's matrix exponential; the steady rise is P (R1 + R2), as one node of R1 + R2.
+    Measured: within 4.6e-4 K over 60 s of a rise heading for 180 K."""
+    r1, tau_w, r2, tau_h, ambient = 2.0, 3.0, 6.0, 40.0, 20.0
+    cw, ch = tau_w / r1, tau_h / r2
+    thermal = Thermal.create(scara.joint_names, resistance=r1, timeconst=tau_w,
+                             housing_resistance=r2, housing_timeconst=tau_h, tempcoef=0.0,
+                             ambient=ambient)  # fmt: skip
+    heavy = _locked(scara_motors, resistance=1.0, timeconst=1.0)
+    arm = ElectricArm(scara, dataclasses.replace(heavy, thermal=thermal), backend=backend)
+    assert arm.state_blocks == ("q", "qd", "I", "T", "Th")
+    v = np.array([6.0, 3.0, -4.0])
+    x = arm.initial_state(np.array([0.2, 0.8, 0.15]))
+    assert x[9:].tolist() == [ambient] * 6
+    x = arm.integrate(x, v, np.zeros(3), 0.05, substeps=40)  # the current has risen (te 3 ms)
+    power = v**2 / R
+    A = np.array([[-1 / (r1 * cw), 1 / (r1 * cw)], [1 / (r1 * ch), -1 / (r1 * ch) - 1 / (r2 * ch)]])
+    start = x[9:].copy()
+    worst = 0.0
+    for k in range(1, 601 if backend == "compiled" else 201):  # 60 s (20 s in numpy)
+        x = arm.integrate(x, v, np.zeros(3), 0.1, substeps=40)  # h 2.5 ms, te 3 ms
+        for j in range(3):
+            b = np.array([power[j] / cw, ambient / (r2 * ch)])
+            steady = np.linalg.solve(A, -b)
+            y0 = np.array([start[j], start[3 + j]])
+            y = steady + expm(A * (k * 0.1)) @ (y0 - steady)
+            worst = max(worst, abs(x[9 + j] - y[0]), abs(x[12 + j] - y[1]))
+    # [K]: the locked rotor creeps (2.5e-6 rad/s), its back-EMF lowering the current by 2.5e-6
+    assert worst < 5e-6 * float(np.max(power)) * (r1 + r2), worst  # and the power by 5e-6
+    steady_rise = np.linalg.solve(A, -np.array([power[0] / cw, ambient / (r2 * ch)]))[0] - ambient
+    assert steady_rise == pytest.approx(power[0] * (r1 + r2), rel=1e-12)
+    assert x[9] - ambient > 0.3 * steady_rise and x[12] < x[9]  # the housing lags the winding
+
+
+def test_a_catalogue_motor_s_two_nodes_are_its_datasheet_s() -> None:
+    sets = ["motors={motor: brushed_26mm_12v, r: 0.01, thermal: {nodes: 2}}", "duration=0.2"]
+    exp = _heating_run(*sets)
+    th = exp.motors.thermal
+    assert th is not None and th.two_node and th.housing_resistance is not None
+    np.testing.assert_allclose(th.resistance, 4.5)  # [K/W] winding-housing (the datasheet's)
+    np.testing.assert_allclose(th.resistance * th.capacitance, 8.9)  # [s] the winding's
+    np.testing.assert_allclose(th.housing_resistance, 16.0)  # [K/W] housing-ambient
+    assert th.housing_capacitance is not None
+    np.testing.assert_allclose(th.housing_resistance * th.housing_capacitance, 790.0)  # [s]
+    res = exp.run()
+    assert res["housing_temperature"].shape == res["temperature"].shape
+    with pytest.raises(MotorParameterError, match=r"thermal.nodes.*catalogue motors"):
+        _heating_run("motors={R: 1.6, thermal: {nodes: 2}}")
 
 
 def test_hot_resistance_against_an_independent_integration(

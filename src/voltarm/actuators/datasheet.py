@@ -133,21 +133,24 @@ class Datasheet(StrictModel):
             "v_max": float(self.nominal_voltage),
         }
 
-    def thermal(self) -> dict[str, float]:
-        """The single-node thermal model's keys (docs/model.md): ``resistance`` winding to
+    def thermal(self, nodes: int = 1) -> dict[str, float]:
+        """The thermal model's keys (docs/model.md). One node: ``resistance`` winding to
         ambient, the sum of the two datasheet resistances [K/W]; ``timeconst`` the motor's
-        thermal time constant [s] (the slow, dominant one); copper's ``tempcoef``; ``reftemp``
-        25 °C, where datasheets give R. Empty when the datasheet has no thermal data."""
+        thermal time constant [s] (the slow, dominant one). Two nodes: the winding's
+        ``resistance`` (to the housing) and ``timeconst``, and the housing's
+        ``housing_resistance`` (to ambient) and ``housing_timeconst`` (the motor's). Both:
+        copper's ``tempcoef``; ``reftemp`` 25 °C, where datasheets give R. Empty when the
+        datasheet has no thermal data (or, for two nodes, no winding time constant)."""
         r1, r2 = self.thermal_resistance_winding_housing, self.thermal_resistance_housing_ambient
-        tau = self.thermal_time_constant_motor
-        if r1 is None or r2 is None or tau is None:
+        tau, tau_w = self.thermal_time_constant_motor, self.thermal_time_constant_winding
+        if r1 is None or r2 is None or tau is None or (nodes == 2 and tau_w is None):
             return {}
-        return {
-            "resistance": r1 + r2,
-            "timeconst": float(tau),
-            "tempcoef": COPPER_TEMPCOEF,
-            "reftemp": DATASHEET_TEMPERATURE,
-        }
+        copper = {"tempcoef": COPPER_TEMPCOEF, "reftemp": DATASHEET_TEMPERATURE}
+        if nodes == 2:
+            assert tau_w is not None
+            return {"resistance": r1, "timeconst": float(tau_w), "housing_resistance": r2,
+                    "housing_timeconst": float(tau), **copper}  # fmt: skip
+        return {"resistance": r1 + r2, "timeconst": float(tau), **copper}
 
     def check(self, source: str) -> None:
         """Refuse a datasheet whose entries disagree by more than :data:`CONSISTENCY`: the

@@ -7,6 +7,15 @@ Per motor (docs/model.md, "Heating"), the winding temperature ``T`` [°C] is a p
 and ``R(T)`` is the armature circuit's resistance. ``resistance`` [K/W] is the thermal
 resistance winding to ambient, ``capacitance`` [J/K] the heat capacity, ``timeconst =
 resistance x capacitance`` [s]: two of the three give the third.
+
+With a housing (``housing_resistance`` and ``housing_capacitance`` or ``housing_timeconst``, as
+a datasheet's two nodes give them) the winding loses its heat to the housing, and the housing
+to ambient; its temperature ``T_h`` is a plant state too:
+
+    C dT/dt = R(T) I^2 - (T - T_h) / resistance
+    C_h dT_h/dt = (T - T_h) / resistance - (T_h - ambient) / housing_resistance
+
+``resistance`` is then the winding-to-housing resistance, ``capacitance`` the winding's.
 """
 
 from __future__ import annotations
@@ -30,6 +39,9 @@ THERMAL_KEYS: dict[str, tuple[str, str, float, float]] = {
     "tempcoef": ("temperature coefficient of the resistance", "1/K", 0.0, 0.1),
     "reftemp": ("temperature at which R is given", "°C", -273.15, 1000.0),
     "ambient": ("ambient temperature", "°C", -273.15, 1000.0),
+    "housing_resistance": ("thermal resistance housing to ambient (two nodes)", "K/W", 1e-6, 1e6),
+    "housing_capacitance": ("thermal capacitance of the housing (two nodes)", "J/K", 1e-6, 1e9),
+    "housing_timeconst": ("housing_resistance x housing_capacitance", "s", 1e-6, 1e12),
 }
 
 #: Two of ``resistance, capacitance, timeconst`` given as three must agree to this share.
@@ -91,16 +103,19 @@ def joint_array(
 
 @dataclass(frozen=True)
 class Thermal:
-    """The single-node thermal model of each motor, read-only (n,) arrays.
+    """The thermal model of each motor, one node (the winding) or two (winding and housing),
+    read-only (n,) arrays.
 
     Attributes:
-        resistance: Thermal resistance winding to ambient [K/W].
-        capacitance: Heat capacity of the node [J/K].
+        resistance: Thermal resistance winding to ambient [K/W] (to the housing with two).
+        capacitance: Heat capacity of the winding's node [J/K].
         tempcoef: Temperature coefficient of the armature resistance [1/K].
         reftemp: Temperature at which the motor table's ``R`` holds [°C].
         ambient: Ambient temperature, and the winding's at t = 0 [°C].
         stop_above: The run stops when a winding passes this (``monitor.
             max_winding_temperature`` with ``overheating: stop``) [°C]; None: never.
+        housing_resistance: Housing to ambient [K/W], or None: one node.
+        housing_capacitance: The housing's heat capacity [J/K], or None.
     """
 
     resistance: FloatArray
@@ -109,6 +124,13 @@ class Thermal:
     reftemp: FloatArray
     ambient: FloatArray
     stop_above: float | None = None
+    housing_resistance: FloatArray | None = None
+    housing_capacitance: FloatArray | None = None
+
+    @property
+    def two_node(self) -> bool:
+        """Whether the winding heats a housing (a second node) rather than ambient directly."""
+        return self.housing_resistance is not None
 
     @property
     def timeconst(self) -> FloatArray:
@@ -138,7 +160,7 @@ class Thermal:
         arrays = {}
         for key, value in {**defaults, **given}.items():
             _, unit, low, high = THERMAL_KEYS[key]
-            strict = key in ("resistance", "capacitance", "timeconst")
+            strict = key.removeprefix("housing_") in ("resistance", "capacitance", "timeconst")
             arrays[key] = joint_array(
                 value,
                 f"thermal.{key}",
@@ -149,43 +171,66 @@ class Thermal:
                 unit,
                 strict,
             )
-        three = [k for k in ("resistance", "capacitance", "timeconst") if k in arrays]
-        if len(three) < 2:
-            raise MotorParameterError(
-                "thermal",
-                f"only {', '.join(three) or 'none'} given",
-                "give two of resistance [K/W], capacitance [J/K] and timeconst [s]",
-                source,
-            )
-        R_th = arrays.get("resistance")
-        C_th = arrays.get("capacitance")
-        tau = arrays.get("timeconst")
-        if R_th is None:
-            assert tau is not None and C_th is not None
-            R_th = tau / C_th
-        elif C_th is None:
-            assert tau is not None
-            C_th = tau / R_th
-        elif tau is not None and np.any(np.abs(R_th * C_th - tau) > TIMECONST_AGREEMENT * tau):
-            raise MotorParameterError(
-                "thermal.timeconst",
-                "differs from resistance x capacitance",
-                "give two of the three",
-                source,
-            )
+        R_th, C_th = _node(arrays, "", source)
+        housing = [k for k in arrays if k.startswith("housing_")]
+        R_h, C_h = _node(arrays, "housing_", source) if housing else (None, None)
         return cls(
-            resistance=np.asarray(R_th),
-            capacitance=np.asarray(C_th),
+            resistance=R_th,
+            capacitance=C_th,
             tempcoef=arrays["tempcoef"],
             reftemp=arrays["reftemp"],
             ambient=arrays["ambient"],
+            housing_resistance=R_h,
+            housing_capacitance=C_h,
         )
 
     def winding_resistance(self, R: FloatArray, temperature: FloatArray) -> FloatArray:
         """``R(T) = R (1 + tempcoef (T - reftemp))`` [ohm]."""
         return R * (1.0 + self.tempcoef * (temperature - self.reftemp))
 
-    def rate(self, R: FloatArray, temperature: FloatArray, current: FloatArray) -> FloatArray:
-        """``dT/dt = (R(T) I^2 - (T - ambient) / resistance) / capacitance`` [K/s]."""
+    def rate(
+        self, R: FloatArray, temperature: FloatArray, current: FloatArray,
+        housing: FloatArray | None = None,
+    ) -> FloatArray:  # fmt: skip
+        """``dT/dt = (R(T) I^2 - (T - sink) / resistance) / capacitance`` [K/s], the sink the
+        housing's temperature with two nodes, else ambient."""
         heat = self.winding_resistance(R, temperature) * current**2
-        return (heat - (temperature - self.ambient) / self.resistance) / self.capacitance
+        sink = self.ambient if housing is None else housing
+        return (heat - (temperature - sink) / self.resistance) / self.capacitance
+
+    def housing_rate(self, temperature: FloatArray, housing: FloatArray) -> FloatArray:
+        """``dT_h/dt = ((T - T_h) / resistance - (T_h - ambient) / housing_resistance) /
+        housing_capacitance`` [K/s] (two nodes)."""
+        assert self.housing_resistance is not None and self.housing_capacitance is not None
+        flow = (temperature - housing) / self.resistance
+        return (flow - (housing - self.ambient) / self.housing_resistance) / (
+            self.housing_capacitance)  # fmt: skip
+
+
+def _node(arrays: dict[str, FloatArray], prefix: str, source: str) -> tuple[FloatArray, FloatArray]:
+    """A node's ``(resistance, capacitance)`` from two of ``resistance, capacitance,
+    timeconst`` (with ``prefix``), which must agree when all three are given.
+
+    Raises:
+        MotorParameterError: With fewer than two, or three that disagree.
+    """
+    names = [prefix + k for k in ("resistance", "capacitance", "timeconst")]
+    given = [k for k in names if k in arrays]
+    if len(given) < 2:
+        raise MotorParameterError(
+            f"thermal{'.' + prefix.rstrip('_') if prefix else ''}",
+            f"only {', '.join(given) or 'none'} given",
+            f"give two of {names[0]} [K/W], {names[1]} [J/K] and {names[2]} [s]",
+            source,
+        )
+    R_th, C_th, tau = (arrays.get(k) for k in names)
+    if R_th is None:
+        assert tau is not None and C_th is not None
+        R_th = tau / C_th
+    elif C_th is None:
+        assert tau is not None
+        C_th = tau / R_th
+    elif tau is not None and np.any(np.abs(R_th * C_th - tau) > TIMECONST_AGREEMENT * tau):
+        raise MotorParameterError(f"thermal.{names[2]}", f"differs from {names[0]} x {names[1]}",
+                                  "give two of the three", source)  # fmt: skip
+    return np.asarray(R_th), np.asarray(C_th)

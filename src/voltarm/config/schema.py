@@ -99,7 +99,11 @@ class ThermalSection(Section):
     state (recorded as ``temperature`` [°C]): ``C dT/dt = R(T) I^2 - (T - ambient) /
     resistance``, and ``R(T) = R (1 + tempcoef (T - reftemp))`` is the armature's resistance.
     Two of ``resistance``, ``capacitance``, ``timeconst`` are needed (a catalogue ``motor``'s
-    datasheet gives ``resistance`` and ``timeconst``); the winding starts at ``ambient``."""
+    datasheet gives ``resistance`` and ``timeconst``); the winding starts at ``ambient``. Two of
+    ``housing_resistance``, ``housing_capacitance``, ``housing_timeconst`` add a second node, the
+    housing (state ``housing_temperature``, starting at ambient): the winding then loses its heat
+    to the housing through ``resistance`` and the housing to ambient through
+    ``housing_resistance``; ``nodes: 2`` takes both nodes from a catalogue motor's datasheet."""
 
     resistance: PerJoint | None = None  # [K/W] winding to ambient
     capacitance: PerJoint | None = None  # [J/K]
@@ -107,6 +111,10 @@ class ThermalSection(Section):
     tempcoef: PerJoint | None = None  # [1/K], default 0.0039 (copper)
     reftemp: PerJoint | None = None  # [°C] where R holds, default 25
     ambient: PerJoint | None = None  # [°C], default 25
+    housing_resistance: PerJoint | None = None  # [K/W] housing to ambient: a second node
+    housing_capacitance: PerJoint | None = None  # [J/K]
+    housing_timeconst: PerJoint | None = None  # [s] = housing_resistance x capacitance
+    nodes: Literal[1, 2] = 1  # a catalogue motor's datasheet as one node or two
 
 
 class SaturationSection(Section):

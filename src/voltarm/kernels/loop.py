@@ -78,14 +78,15 @@ class Reference(NamedTuple):
 
 class StateLog(NamedTuple):
     """The plant side of the record, (N, n) each: ``q, qd, I`` at the tick, the voltage ``v``
-    the amplifier applied over the period, the winding temperature and the bristle deflection
-    (each written when the state has it; else any array)."""
+    the amplifier applied over the period, the winding and housing temperatures and the
+    bristle deflection (each written when the state has it; else any array)."""
 
     q: np.ndarray
     qd: np.ndarray
     current: np.ndarray
     v: np.ndarray
     temperature: np.ndarray
+    housing: np.ndarray
     bristle: np.ndarray
 
 
@@ -109,7 +110,7 @@ def closed_loop(
     """
     n = plant.v_max.shape[0]
     log = ctrl.log
-    thermal, zoff = extra_blocks(x, n, plant.circuit)
+    thermal, hoff, zoff = extra_blocks(x, n, plant.circuit)
     for k in range(k0, k1):
         for i in range(n):
             record.q[k, i] = x[i]
@@ -118,6 +119,9 @@ def closed_loop(
         if thermal:
             for i in range(n):
                 record.temperature[k, i] = x[3 * n + i]
+        if hoff >= 0:
+            for i in range(n):
+                record.housing[k, i] = x[hoff + i]
         if zoff >= 0:
             for i in range(n):
                 record.bristle[k, i] = x[zoff + i]

@@ -44,9 +44,10 @@ class Drive(NamedTuple):
         km_r: ``Km / r`` [N m/A]. b_r2: ``B / r^2`` [N m s/rad]. kb_r: ``Kb / r`` [V s/rad].
         res: ``R`` [ohm]. inv_l: ``1 / L`` [1/H]. fv: viscous friction [N m s/rad].
         fc: Coulomb friction [N m], smoothed with :data:`FRICTION_EPS`.
-        flags: ``[thermal, limited, cogging, lugre]`` (0 or 1): the motors heat (the winding
-            temperatures follow ``[q, qd, I]`` in the state); the drive's limits apply; the
-            motors cog; LuGre friction acts (the bristle deflections come last in the state).
+        flags: ``[thermal, limited, cogging, lugre, housing]`` (0 or 1): the motors heat (the
+            winding temperatures follow ``[q, qd, I]`` in the state); the drive's limits apply;
+            the motors cog; LuGre friction acts (the bristle deflections come last in the
+            state); the windings heat a housing (its temperatures follow the windings').
         tempcoef: [1/K]. reftemp: [°C]. ambient: [°C]. inv_c: ``1 / C`` [K/J].
         inv_tau: ``1 / (resistance C)`` [1/s] of the thermal node. t_stop: the temperature
             that stops the run [°C] (``inf``: none).
@@ -57,6 +58,8 @@ class Drive(NamedTuple):
         inv_r: ``1 / r``, motor speed per joint speed. lg_s0, lg_s1, lg_fc, lg_fs, lg_vs: the
             LuGre stiffness [N m/rad], damping [N m s/rad], Coulomb and static torques [N m]
             and Stribeck speed [rad/s], at the motor shaft.
+        hs_in: ``1 / (resistance C_h)`` [1/s]: the housing's warming per kelvin the winding is
+            above it. hs_out: ``1 / (housing_resistance C_h)`` [1/s]: its cooling (two nodes).
     """
 
     km_r: np.ndarray
@@ -85,18 +88,24 @@ class Drive(NamedTuple):
     lg_fc: np.ndarray
     lg_fs: np.ndarray
     lg_vs: np.ndarray
+    hs_in: np.ndarray
+    hs_out: np.ndarray
 
 
 @no_alloc_inline
-def extra_blocks(x: np.ndarray, n: int, drive: Drive) -> tuple[bool, int]:  # pragma: no cover
-    """Whether x holds the winding temperatures (at ``3 n``), and where the bristle
-    deflections start (``-1``: not in x). A ``3 n`` state (the linearised loop's, the
-    record's ``psi``) has neither: the resistance is ``R`` and no LuGre friction acts."""
+def extra_blocks(x: np.ndarray, n: int, drive: Drive) -> tuple[bool, int, int]:  # pragma: no cover
+    """Whether x holds the winding temperatures (at ``3 n``), where the housings' start and
+    where the bristle deflections start (``-1``: not in x). A ``3 n`` state (the linearised
+    loop's) has none: the resistance is ``R`` and no LuGre friction acts."""
     thermal = drive.flags[0] != 0 and x.shape[0] >= 4 * n
+    housing = -1
     start = 3 * n + (n if thermal else 0)
+    if thermal and drive.flags[4] != 0 and x.shape[0] >= 5 * n:
+        housing = 4 * n
+        start = 5 * n
     if drive.flags[3] != 0 and x.shape[0] >= start + n:
-        return thermal, start
-    return thermal, -1
+        return thermal, housing, start
+    return thermal, housing, -1
 
 
 @no_alloc_inline
@@ -122,7 +131,7 @@ def electric_derivative_into(
     ``h_mean = 0`` the torque is the instantaneous one and the rate ``dz/dt``."""
     n = u.shape[0]
     tau = ws.tau
-    thermal, zoff = extra_blocks(x, n, drive)
+    thermal, hoff, zoff = extra_blocks(x, n, drive)
     limited = drive.flags[1] != 0
     cogging = drive.flags[2] != 0
     for k in range(n):
@@ -135,8 +144,12 @@ def electric_derivative_into(
         if thermal:
             temp = x[3 * n + k]
             res = res * (1.0 + drive.tempcoef[k] * (temp - drive.reftemp[k]))
+            sink = drive.ambient[k] if hoff < 0 else x[hoff + k]  # the housing, with two nodes
             out[3 * n + k] = (res * current * current * drive.inv_c[k]
-                              - (temp - drive.ambient[k]) * drive.inv_tau[k])  # fmt: skip
+                              - (temp - sink) * drive.inv_tau[k])  # fmt: skip
+            if hoff >= 0:
+                out[hoff + k] = ((temp - sink) * drive.hs_in[k]
+                                 - (sink - drive.ambient[k]) * drive.hs_out[k])  # fmt: skip
         out[k] = w
         di = (u[k] - res * current - drive.kb_r[k] * w) * drive.inv_l[k]
         if limited:
@@ -209,7 +222,7 @@ def rk4_into(
     (:mod:`voltarm.actuators.lugre`)."""
     m = y.shape[0]
     n = u.shape[0]
-    _, zoff = extra_blocks(y, n, drive)
+    _, _, zoff = extra_blocks(y, n, drive)
     stage = ws.stage
     k1, k2, k3, k4 = ws.k[0], ws.k[1], ws.k[2], ws.k[3]
     half = 0.5 * h
@@ -279,7 +292,7 @@ def advance_period_into(
     for k in range(n):
         if y[k] < lower[k] - LIMIT_TOLERANCE or y[k] > upper[k] + LIMIT_TOLERANCE:
             return _JOINT_LIMIT
-    thermal, _ = extra_blocks(y, n, drive)
+    thermal, _, _ = extra_blocks(y, n, drive)
     if thermal:
         for k in range(n):
             if y[3 * n + k] > drive.t_stop[k]:

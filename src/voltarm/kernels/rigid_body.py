@@ -47,8 +47,9 @@ __all__ = [
 ]
 
 
-#: The most blocks of n a plant state has: ``q, qd, I``, the winding temperature, the bristle.
-STATE_BLOCKS_MAX = 5
+#: The most blocks of n a plant state has: ``q, qd, I``, the winding and housing temperatures,
+#: the bristle.
+STATE_BLOCKS_MAX = 6
 
 
 class Workspace(NamedTuple):

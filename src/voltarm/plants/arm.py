@@ -183,8 +183,9 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
             np.zeros(n) if qd is None else np.asarray(qd, dtype=float).reshape(-1),
             np.zeros(n) if current is None else np.asarray(current, dtype=float).reshape(-1),
         ]
-        if self.electric.thermal is not None:
-            blocks.append(np.array(self.electric.thermal.ambient))
+        th = self.electric.thermal
+        if th is not None:  # the winding, and the housing with two nodes, at ambient
+            blocks.extend([np.array(th.ambient)] * (2 if th.two_node else 1))
         if self.electric.lugre is not None:
             blocks.append(np.zeros(n))  # the bristles relaxed
         return self.check_state(np.concatenate(blocks))

@@ -38,9 +38,10 @@ FloatArray = np.ndarray
 __all__ = ["FRICTION_EPS", "LIMIT_TOLERANCE", "ElectricModel"]
 
 #: The blocks of the state ``x = [q, qd, I]``, in order, then the winding temperature ``T``
-#: [°C] when the motors heat (``motors.thermal``) and the bristle deflection ``z`` [rad, at
-#: the motor shaft] with LuGre friction (``motors.lugre``): :attr:`ElectricModel.state_blocks`.
-STATE_BLOCKS = ("q", "qd", "I", "T", "z")
+#: [°C] when the motors heat (``motors.thermal``), the housing temperature ``Th`` [°C] with two
+#: thermal nodes, and the bristle deflection ``z`` [rad, at the motor shaft] with LuGre friction
+#: (``motors.lugre``): :attr:`ElectricModel.state_blocks`.
+STATE_BLOCKS = ("q", "qd", "I", "T", "Th", "z")
 
 
 def _frozen(values: float | FloatArray, n: int) -> FloatArray:
@@ -149,9 +150,11 @@ class ElectricModel:
     @property
     def state_blocks(self) -> tuple[str, ...]:
         """The state's blocks of n, in order: ``q, qd, I``, then ``T`` with the winding
-        temperatures and ``z`` with the bristle deflections."""
-        return ("q", "qd", "I") + ("T",) * (self.thermal is not None) + (
-            ("z",) * (self.lugre is not None))  # fmt: skip
+        temperatures, ``Th`` with the housings' (two thermal nodes) and ``z`` with the bristle
+        deflections."""
+        th = self.thermal
+        heat = () if th is None else ("T", "Th") if th.two_node else ("T",)
+        return ("q", "qd", "I", *heat) + ("z",) * (self.lugre is not None)
 
     @property
     def blocks(self) -> int:
@@ -220,10 +223,13 @@ class ElectricModel:
         held = ((current >= lim.current) & (rate > 0)) | ((current <= -lim.current) & (rate < 0))
         return np.where(held, 0.0, rate)
 
-    def temperature_rate(self, current: FloatArray, temperature: FloatArray) -> FloatArray:
-        """``dT/dt`` of the windings [K/s] (:meth:`voltarm.actuators.thermal.Thermal.rate`)."""
+    def temperature_rate(
+        self, current: FloatArray, temperature: FloatArray, housing: FloatArray | None = None
+    ) -> FloatArray:
+        """``dT/dt`` of the windings [K/s] (:meth:`voltarm.actuators.thermal.Thermal.rate`;
+        ``housing``: the housings' temperatures, with two nodes)."""
         assert self.thermal is not None
-        return self.thermal.rate(self.resistance, temperature, current)
+        return self.thermal.rate(self.resistance, temperature, current, housing)
 
     def limit_violation(self, q: FloatArray, check_limits: bool = True) -> int | None:
         """The first joint outside its limits by more than the tolerance, or None."""
@@ -271,8 +277,16 @@ class ElectricModel:
             lugre = (lg.stiffness, lg.damping, lg.coulomb, lg.static, lg.stribeck)
         else:
             lugre = (zero, zero, zero + 1.0, zero + 1.0, zero + 1.0)
+        two = th is not None and th.two_node
+        if two:
+            assert th is not None and th.housing_resistance is not None
+            assert th.housing_capacitance is not None
+            housing = (1.0 / (th.resistance * th.housing_capacitance),
+                       1.0 / (th.housing_resistance * th.housing_capacitance))  # fmt: skip
+        else:
+            housing = (zero, zero)
         flags = np.array([int(th is not None), int(lim is not None), int(cog is not None),
-                          int(lg is not None)], dtype=np.int64)  # fmt: skip
+                          int(lg is not None), int(two)], dtype=np.int64)  # fmt: skip
         inv_r = zero + 1.0 if self.gear is None else 1.0 / self.gear
         return Drive(  # type: ignore[call-arg]
             *(np.array(a, dtype=float) for a in (
@@ -280,5 +294,6 @@ class ElectricModel:
                 self.viscous, self.coulomb,
             )),
             flags,
-            *(np.array(a, dtype=float) for a in (*heat, *bounds, *cogs, inv_r, *lugre)),
+            *(np.array(a, dtype=float) for a in (*heat, *bounds, *cogs, inv_r, *lugre,
+                                                 *housing)),
         )  # fmt: skip

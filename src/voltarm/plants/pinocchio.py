@@ -34,12 +34,15 @@ class PinocchioArm(ElectricArm, backend="pinocchio"):
         qd = x[n : 2 * n]
         current = x[2 * n : 3 * n]
         electric = self.electric
-        temp, z = electric.block(x, "T"), electric.block(x, "z")
+        temp, housing, z = (electric.block(x, b) for b in ("T", "Th", "z"))
         tau = electric.joint_torque(qd, current, x[:n], z, h_mean)
         parts = [qd, pin.aba(self._model, self._data, x[:n], qd, tau),
                  electric.current_rate(u, qd, current, temp)]  # fmt: skip
         if temp is not None:
-            parts.append(electric.temperature_rate(current, temp))
+            parts.append(electric.temperature_rate(current, temp, housing))
+        if housing is not None:
+            assert temp is not None and electric.thermal is not None
+            parts.append(electric.thermal.housing_rate(temp, housing))
         if z is not None:
             assert electric.lugre is not None and electric.gear is not None
             rate = electric.lugre.rate(z, qd / electric.gear)

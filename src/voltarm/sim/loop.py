@@ -159,9 +159,10 @@ def _driver(
     if kernel is not None:
         assert isinstance(plant, CompiledPlant)
         temperature = rec.logs.get("temperature", rec.logs["I"])  # unused without heating
+        housing = rec.logs.get("housing_temperature", rec.logs["I"])  # unused with one node
         bristle = rec.logs.get("bristle", rec.logs["I"])  # unused without LuGre
         state_log = (rec.logs["q"], rec.logs["qd"], rec.logs["I"], rec.logs["v"], temperature,
-                     bristle)  # fmt: skip
+                     housing, bristle)  # fmt: skip
         return CompiledTicks(plant, kernel, x, T, substeps, check_joint_limits,
                              singular_value_min, state_log)  # fmt: skip
     return PythonTicks(plant, controller, measure, x, T, substeps, check_joint_limits,

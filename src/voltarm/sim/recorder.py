@@ -28,9 +28,10 @@ FloatArray = np.ndarray
 #: the applied voltage over the period.
 PLANT_SIGNALS = ("q", "qd", "I", "v_cmd", "v")
 #: What the tick drivers write too for the state's blocks after ``I``, (n,) each: the winding
-#: temperatures (``motors.thermal``) as ``temperature`` [°C], the LuGre bristle deflections
+#: temperatures (``motors.thermal``) as ``temperature`` [°C], the housings' (two thermal
+#: nodes) as ``housing_temperature`` [°C], the LuGre bristle deflections
 #: (``motors.lugre``) as ``bristle`` [rad, at the motor shafts].
-BLOCK_SIGNALS = {"T": "temperature", "z": "bristle"}
+BLOCK_SIGNALS = {"T": "temperature", "Th": "housing_temperature", "z": "bristle"}
 
 
 def state_signals(state_blocks: tuple[str, ...]) -> tuple[str, ...]:
