@@ -14,7 +14,8 @@ import numpy as np
 import pinocchio as pin
 
 from voltarm.actuators import MotorBank
-from voltarm.kernels.plant import Drive, advance_period, electric_derivative, rk4
+from voltarm.kernels.lumped import NO_FRAME, plant_rows
+from voltarm.kernels.plant import Drive, advance_period, rk4
 from voltarm.kernels.rigid_body import new_workspace
 from voltarm.kernels.tree import KinematicTree, Tree
 from voltarm.plants.arm import ElectricArm
@@ -53,6 +54,7 @@ class CompiledArm(ElectricArm, backend="compiled"):
         self._upper = np.array(self.electric.upper)
         self._no_lower = np.full(self.n, -np.inf)
         self._no_upper = np.full(self.n, np.inf)
+        self._no_motion = (np.empty((0, 6)), np.empty((0, 6, self.n)))  # plant_rows' acc, jac
 
     @property
     def kernel_model(self) -> tuple[Tree, Drive]:
@@ -60,11 +62,14 @@ class CompiledArm(ElectricArm, backend="compiled"):
         return self.tree, self.drive
 
     def derivative(self, x: FloatArray, v: FloatArray, phi: FloatArray) -> FloatArray:
-        """State derivative ``xdot = [qd, qdd, dI/dt]`` (:meth:`ElectricArm.derivative`)."""
-        return electric_derivative(
-            np.asarray(x, dtype=float), np.asarray(v - phi, dtype=float), *self._tuples,
-            tuple(new_workspace(self.n)),
-        )  # fmt: skip
+        """State derivative ``xdot = [qd, qdd, dI/dt]`` (:meth:`ElectricArm.derivative`), by
+        the kernel that also serves the record's ``psi`` (one compilation for both)."""
+        x = np.array(x, dtype=float, ndmin=2)
+        out = np.empty_like(x)
+        plant_rows(x, np.array(v - phi, dtype=float, ndmin=2), *self._tuples,
+                   tuple(new_workspace(self.n)), out, NO_FRAME, self._no_motion[0],
+                   self._no_motion[1])  # fmt: skip
+        return out[0]
 
     def _rk4(self, x: FloatArray, u: FloatArray, h: float, substeps: int) -> FloatArray:
         return rk4(x, np.asarray(u, dtype=float), h, substeps, *self._tuples)

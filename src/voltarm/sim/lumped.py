@@ -17,7 +17,7 @@ the known terms of its voltage); the paper's controller does. The record then ha
 beside ``f`` at every kept tick, computed from the plant, not from what the controller
 measured: the task frame's acceleration and Jacobian at the true ``q, qd, I`` with the applied
 ``v`` and ``phi`` (the plant's payload, motor parameters and friction;
-:func:`voltarm.kernels.lumped.task_motion`, or Pinocchio's frame acceleration of the plant's
+:func:`voltarm.kernels.lumped.plant_rows`, or Pinocchio's frame acceleration of the plant's
 derivative for a plant without compiled kernels), and the applied voltage on the left (the
 circuit's ``R I + L dI/dt + Kb qd / r + phi``, exactly). ``s - (psi - f)`` is what the law's
 backward difference (and a sensor, and the amplifier's saturation) leave: it vanishes as the
@@ -32,7 +32,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from voltarm.kernels.lumped import task_motion
+from voltarm.kernels.lumped import plant_rows
+from voltarm.kernels.rigid_body import new_workspace
 from voltarm.plants import Plant
 
 FloatArray = np.ndarray
@@ -109,6 +110,9 @@ class LumpedTruth:
         self.law = law
         model = getattr(plant, "kernel_model", None)
         self._model = None if model is None else (tuple(model[0]), tuple(model[1]))
+        joint, rot, pos = law.frame  # the layouts of plant_rows' one compilation
+        self._frame = (int(joint), np.asfortranarray(rot, dtype=float),
+                       np.ascontiguousarray(pos, dtype=float))  # fmt: skip
         if model is None:
             robot = plant.robot
             self._derivative = plant.derivative
@@ -140,9 +144,12 @@ class LumpedTruth:
         if self._model is None:
             acc, jac = self._pinocchio_motion(q, qd, current, v, phi)
         else:
-            acc, jac = np.empty((q.shape[0], 6)), np.empty((q.shape[0], 6, self.n))
-            motion: Any = task_motion
-            motion(q, qd, current, v, phi, *self._model, self.law.frame, acc, jac)
+            N, n = q.shape
+            acc, jac = np.empty((N, 6)), np.empty((N, 6, n))
+            x = np.concatenate([q, qd, current], axis=1)  # the 3 n state: the resistance R
+            rows: Any = plant_rows
+            rows(x, v - phi, *self._model, tuple(new_workspace(n)), np.empty_like(x),
+                 self._frame, acc, jac)  # fmt: skip
         return np.asarray(v - self.law.known(q, qd, acc, jac))
 
 
