@@ -16,7 +16,11 @@ load average is printed with them, since shared machines make single timings noi
 ``bench/results/startup_{before,after}.json`` are issue 14's measurements (before: the
 checkout at 3f89613; after: this branch), on a 2-core machine shared with other jobs;
 ``bench/results/startup_issue19.json`` issue 19's (before: 7bf9de6, after: its start-up
-branch, measured in turn; ``--compare`` prints them).
+branch, measured in turn; ``--compare`` prints them). ``bench/results/startup_issue19b.json``:
+issue 19 item 7 again, measured in turn at a load of 1.3 to 2.3 (main at 27e1b02; the branch
+issue19-startup, one kernel for the derivative and ``psi``; and a throwaway experiment on that
+branch with ``electric_derivative_into`` compiled once as a kernel of its own instead of inlined
+five times, not committed).
     python bench/bench_startup.py --tests="-q -n auto"                   # also the test suite
 
 Each command's CPU time (user + system, of the command and its children) is kept beside its wall
