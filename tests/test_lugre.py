@@ -18,8 +18,9 @@ from voltarm import ElectricArm, MotorBank, Robot
 from voltarm.actuators.lugre import LuGre
 from voltarm.config import load_config
 from voltarm.errors import ConfigError, MotorParameterError
-from voltarm.experiment import Experiment
+from voltarm.experiment import Experiment, build_motors, build_plant, build_robot
 from voltarm.kernels import bristle
+from voltarm.sim.lumped import lumped_truth
 from voltarm.sim.step_size import choose_step
 
 GEAR = 0.01  # docs/scara.md, written out here
@@ -244,3 +245,23 @@ def test_a_bad_lugre_section_is_refused_in_one_line(sets: list[str], words: str)
         Experiment.build(load_config(CONFIGS / "scara_sim1.yaml", sets))
     message = str(info.value)
     assert words in message and "\n" not in message, message
+
+
+def test_psi_sees_the_lugre_torque_of_the_recorded_bristles() -> None:
+    """The record's lumped uncertainty takes the plant's whole state, bristles included: the
+    Pinocchio backend's psi of the recorded rows (its own LuGre torque, in numpy) is the
+    compiled run's, and without the bristles it would be off by more than rounding."""
+    sets = [f"motors.lugre.{k}={v}" for k, v in MILD.items()]
+    exp = Experiment.build(load_config(CONFIGS / "scara_sim1.yaml", ["duration=0.3", *sets]))
+    result = exp.run()
+    loaded = load_config(CONFIGS / "scara_sim1.yaml",
+                         ["duration=0.3", "integration.backend=pinocchio", *sets])  # fmt: skip
+    robot = build_robot(loaded)
+    arm, _ = build_plant(loaded, robot, build_motors(loaded, robot))
+    lumped = lumped_truth(arm, exp.controller)
+    assert lumped is not None and arm.backend == "pinocchio"
+    q, qd, current, v, phi = (result[k] for k in ("q", "qd", "I", "v", "phi"))
+    psi = lumped.fill(q, qd, current, v, phi, (result["bristle"],))
+    np.testing.assert_allclose(psi, result["psi"], rtol=1e-9, atol=1e-9)
+    without = lumped.fill(q, qd, current, v, phi)  # a 3 n state: no LuGre torque
+    assert np.max(np.abs(without - result["psi"])) > 1e-4  # [V]

@@ -184,26 +184,6 @@ def _lugre_into(
     out[zoff + k] = 0.0 if h_mean > 0.0 else bristle.rate(z, w, s0, fc, fs, vs)
 
 
-@njit(cache=True, error_model="numpy")
-def electric_derivative(
-    x: np.ndarray, u: np.ndarray, tree: tuple, drive: tuple, ws: tuple
-) -> np.ndarray:  # pragma: no cover - compiled
-    """``xdot`` of the electric arm for the circuit input ``u = v - phi`` (docs/model.md).
-
-    The entry points called from Python (this one, :func:`rk4`, :func:`advance_period`) take
-    the :class:`Tree` and the :class:`Drive` as plain tuples:
-    numba types a named tuple argument in Python, at about 0.4 us per field and call. This one
-    also takes the :class:`~voltarm.kernels.rigid_body.Workspace` (a tuple of
-    :func:`~voltarm.kernels.rigid_body.new_workspace`), allocated in Python: a run calls it
-    (for its step size) before the compiled loop, which allocates nothing, so that the compiled
-    allocator :func:`~voltarm.kernels.rigid_body.workspace` is not compiled for it (0.9 s of a
-    first run).
-    """
-    out = np.empty(x.shape[0])
-    electric_derivative_into(x, u, Tree(*tree), Drive(*drive), Workspace(*ws), out, 0.0)
-    return out
-
-
 @no_alloc_inline
 def rk4_into(
     y: np.ndarray,

@@ -118,35 +118,39 @@ class LumpedTruth:
             self._derivative = plant.derivative
             self._pin = (robot.model, robot.model.createData(), robot.frame_id)
 
-    def _pinocchio_motion(
-        self, q: FloatArray, qd: FloatArray, current: FloatArray, v: FloatArray, phi: FloatArray
-    ) -> tuple[FloatArray, FloatArray]:
-        """The frame's accelerations and Jacobians of a plant without compiled kernels: its
-        derivative's ``qdd``, then Pinocchio's classical frame acceleration."""
+    def _pinocchio_motion(self, x: FloatArray, v: FloatArray, phi: FloatArray) -> (
+        tuple[FloatArray, FloatArray]
+    ):  # fmt: skip
+        """The frame's accelerations and Jacobians at rows x of the plant's state, for a plant
+        without compiled kernels: its derivative's ``qdd``, then Pinocchio's classical frame
+        acceleration."""
         n, (model, data, frame) = self.n, self._pin
-        acc, jac = np.empty((q.shape[0], 6)), np.empty((q.shape[0], 6, n))
+        acc, jac = np.empty((x.shape[0], 6)), np.empty((x.shape[0], 6, n))
         world = pin.LOCAL_WORLD_ALIGNED
-        for j in range(q.shape[0]):
-            x = np.concatenate([q[j], qd[j], current[j]])
-            qdd = np.asarray(self._derivative(x, v[j], phi[j]))[n : 2 * n]
-            pin.forwardKinematics(model, data, q[j], qd[j], qdd)
+        for j in range(x.shape[0]):
+            q, qd = x[j, :n], x[j, n : 2 * n]
+            qdd = np.asarray(self._derivative(x[j], v[j], phi[j]))[n : 2 * n]
+            pin.forwardKinematics(model, data, q, qd, qdd)
             pin.updateFramePlacements(model, data)
             a = pin.getFrameClassicalAcceleration(model, data, frame, world)
             acc[j, :3], acc[j, 3:] = a.linear, a.angular
-            jac[j] = pin.computeFrameJacobian(model, data, q[j], frame, world)
+            jac[j] = pin.computeFrameJacobian(model, data, q, frame, world)
         return acc, jac
 
     def fill(self, q: FloatArray, qd: FloatArray, current: FloatArray, v: FloatArray,
-             phi: FloatArray) -> FloatArray:  # fmt: skip
-        """``psi`` (N, n) [V] of rows of the true ``q, qd, I``, the applied ``v`` and ``phi``."""
+             phi: FloatArray, extra: tuple[FloatArray, ...] = ()) -> FloatArray:  # fmt: skip
+        """``psi`` (N, n) [V] of rows of the true ``q, qd, I``, the applied ``v`` and ``phi``;
+        ``extra``: the rows of the state's blocks after ``I`` (the plant's ``state_blocks``:
+        the winding and housing temperatures, the LuGre bristles, whose torque moves the
+        joints)."""
         q, qd, current, v, phi = (np.ascontiguousarray(a, dtype=float)
                                   for a in (q, qd, current, v, phi))  # fmt: skip
+        x = np.concatenate([q, qd, current, *extra], axis=1)  # the plant's whole state
         if self._model is None:
-            acc, jac = self._pinocchio_motion(q, qd, current, v, phi)
+            acc, jac = self._pinocchio_motion(x, v, phi)
         else:
             N, n = q.shape
             acc, jac = np.empty((N, 6)), np.empty((N, 6, n))
-            x = np.concatenate([q, qd, current], axis=1)  # the 3 n state: the resistance R
             rows: Any = plant_rows
             rows(x, v - phi, *self._model, tuple(new_workspace(n)), np.empty_like(x),
                  self._frame, acc, jac)  # fmt: skip

@@ -75,7 +75,8 @@ class Recorder:
         self.segment_ticks = max(1, min(ticks, int(segment_ticks)))
         self.telemetry = telemetry
         S, M = self.segment_ticks, -(-ticks // self.every)
-        plant = PLANT_SIGNALS + tuple(extra_plant)
+        self.extra_plant = tuple(extra_plant)
+        plant = PLANT_SIGNALS + self.extra_plant
         self.logs: dict[str, FloatArray] = {name: np.empty((S, n)) for name in plant}
         self.tel_logs = {name: np.empty((S, *np.shape(a))) for name, a in telemetry.items()}
         self.kept: dict[str, FloatArray] = {
@@ -128,9 +129,10 @@ class Recorder:
             self.kept[name][dest] = arr[rows]
         if self.lumped is not None:  # of the rows kept only: psi at a tick needs that tick
             logs = self.logs
+            extra = tuple(logs[name][rows] for name in self.extra_plant)
             self.kept[PSI][dest] = self.lumped.fill(logs["q"][rows], logs["qd"][rows],
                                                     logs["I"][rows], logs["v"][rows],
-                                                    seg["phi"][rows])  # fmt: skip
+                                                    seg["phi"][rows], extra)  # fmt: skip
 
     def kept_rows(self, k0: int, k1: int) -> tuple[int, dict[str, FloatArray]]:
         """The first row of the record kept from ticks ``k0 .. k1 - 1`` and those rows of every
