@@ -208,16 +208,15 @@ def rk4_into(
     half = 0.5 * h
     sixth = h / 6.0
     for _ in range(substeps):
-        electric_derivative_into(y, u, tree, drive, ws, k1, h)
         for i in range(m):
-            stage[i] = y[i] + half * k1[i]
-        electric_derivative_into(stage, u, tree, drive, ws, k2, h)
-        for i in range(m):
-            stage[i] = y[i] + half * k2[i]
-        electric_derivative_into(stage, u, tree, drive, ws, k3, h)
-        for i in range(m):
-            stage[i] = y[i] + h * k3[i]
-        electric_derivative_into(stage, u, tree, drive, ws, k4, h)
+            stage[i] = y[i]
+        for s in range(4):  # one call site: numba inlines the derivative once, not four times
+            slope = ws.k[s]
+            electric_derivative_into(stage, u, tree, drive, ws, slope, h)
+            if s < 3:
+                c = h if s == 2 else half
+                for i in range(m):
+                    stage[i] = y[i] + c * slope[i]
         for i in range(m):
             y[i] += sixth * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
         if zoff >= 0:  # the bristles, at the step's mean motor speed (its dq / h)
