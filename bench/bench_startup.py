@@ -20,7 +20,8 @@ branch, measured in turn; ``--compare`` prints them). ``bench/results/startup_is
 issue 19 item 7 again, measured in turn at a load of 1.3 to 2.3 (main at 27e1b02; the branch
 issue19-startup, one kernel for the derivative and ``psi``; and a throwaway experiment on that
 branch with ``electric_derivative_into`` compiled once as a kernel of its own instead of inlined
-five times, not committed).
+five times, not committed). ``bench/results/startup_issue19c.json``: 27e1b02 against 5226d4a
+(LuGre and the housing node added, RK4's derivative from one call site) in turn at a load of 1.
     python bench/bench_startup.py --tests="-q -n auto"                   # also the test suite
 
 Each command's CPU time (user + system, of the command and its children) is kept beside its wall
