@@ -14,6 +14,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from conftest import CONFIGS
+from power_balance import energy_balance
 from voltarm import ElectricArm, MotorBank, Robot
 from voltarm.actuators.lugre import LuGre
 from voltarm.config import load_config
@@ -149,23 +150,13 @@ def test_energy_balance_with_lugre(scara: Robot, scara_motors: MotorBank) -> Non
     slide, integrated by LSODA (the bristle equation is stiff)."""
     arm = ElectricArm(scara, _stiff(scara_motors, tuple(scara.joint_names), **MILD),
                       backend="pinocchio")  # fmt: skip
-    zero = np.zeros(3)
 
-    def aug(t: float, y: np.ndarray) -> np.ndarray:
-        x = y[:12]
-        v = np.array([12 * np.sin(9 * t), -8 * np.cos(7 * t) + 2, 3 * np.sin(11 * t + 0.3)])
-        p = arm.power(x, v, zero)
-        return np.concatenate([arm.derivative(x, v, zero),
-                               [p["input"], p["resistive"] + p["damping"]]])  # fmt: skip
+    def volts(t: float) -> np.ndarray:
+        return np.array([12 * np.sin(9 * t), -8 * np.cos(7 * t) + 2, 3 * np.sin(11 * t + 0.3)])
 
-    x0 = arm.initial_state(np.array([0.2, 0.8, 0.15]))
-    sol = solve_ivp(aug, (0.0, 0.3), np.concatenate([x0, np.zeros(2)]), method="LSODA",
-                    rtol=1e-10, atol=1e-13)  # fmt: skip
-    assert sol.status == 0
-    y = sol.y[:, -1]
-    stored = arm.stored_energy(y[:12]) - arm.stored_energy(x0)
-    assert np.max(np.abs(sol.y[9:12])) > 0.5 * FC / S0  # the bristles were loaded
-    assert abs(y[12] - y[13] - stored) < 1e-6 * abs(y[12]), (y[12], y[13], stored)
+    run = energy_balance(arm, arm.initial_state(np.array([0.2, 0.8, 0.15])), volts, 0.3, None)
+    assert np.max(run.peak[9:12]) > 0.5 * FC / S0  # the bristles were loaded
+    assert run.error < 1e-6, run
 
 
 @pytest.mark.parametrize("backend", ["compiled", "pinocchio"])

@@ -13,6 +13,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from conftest import CONFIGS
+from power_balance import energy_balance
 from voltarm import ElectricArm, MotorBank, Robot
 from voltarm.actuators.cogging import Cogging
 from voltarm.actuators.limits import DriveLimits
@@ -233,28 +234,13 @@ def test_energy_balance_with_hot_windings(scara: Robot, scara_motors: MotorBank)
     + d/dt(kinetic + potential + magnetic), over 1 s of varying voltages."""
     th = Thermal.create(scara.joint_names, resistance=20.0, capacitance=0.05, ambient=25.0)
     arm = ElectricArm(scara, dataclasses.replace(scara_motors, thermal=th))
-    zero = np.zeros(3)
 
-    def aug(t: float, y: np.ndarray) -> np.ndarray:
-        x = y[:12]
-        v = np.array([30 * np.sin(3 * t), -25 * np.cos(2 * t) + 4, 20 * np.sin(5 * t + 0.3)])
-        p = arm.power(x, v, zero)
-        return np.concatenate([arm.derivative(x, v, zero),
-                               [p["input"], p["resistive"] + p["damping"]]])  # fmt: skip
+    def volts(t: float) -> np.ndarray:
+        return np.array([30 * np.sin(3 * t), -25 * np.cos(2 * t) + 4, 20 * np.sin(5 * t + 0.3)])
 
-    x0 = arm.initial_state(np.array([0.2, 0.8, 0.15]))
-    y = np.concatenate([x0, np.zeros(2)])
-    h = 1e-4
-    for k in range(10_000):
-        t = k * h
-        k1 = aug(t, y)
-        k2 = aug(t + h / 2, y + h / 2 * k1)
-        k3 = aug(t + h / 2, y + h / 2 * k2)
-        k4 = aug(t + h, y + h * k3)
-        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    stored = arm.stored_energy(y[:12]) - arm.stored_energy(x0)
-    assert y[9:12].max() - 25.0 > 20.0  # hot: R up by more than 8 %
-    assert abs(y[12] - y[13] - stored) < 1e-6 * abs(y[12]), (y[12], y[13], stored)
+    run = energy_balance(arm, arm.initial_state(np.array([0.2, 0.8, 0.15])), volts, 1.0)
+    assert run.final[9:12].max() - 25.0 > 20.0  # hot: R up by more than 8 %
+    assert run.error < 1e-6, run
 
 
 COG: dict[str, Any] = {
@@ -291,29 +277,14 @@ def test_cogging_is_conservative(scara: Robot, scara_motors: MotorBank) -> None:
     phase) included, over 1 s."""
     cog = Cogging.create(scara.joint_names, **COG)
     arm = ElectricArm(scara, dataclasses.replace(scara_motors, cogging=cog))
-    zero = np.zeros(3)
 
-    def aug(t: float, y: np.ndarray) -> np.ndarray:
-        x = y[:9]
-        v = np.array([12 * np.sin(3 * t), -8 * np.cos(2 * t) + 4, 10 * np.sin(5 * t + 0.3)])
-        p = arm.power(x, v, zero)
-        return np.concatenate([arm.derivative(x, v, zero),
-                               [p["input"], p["resistive"] + p["damping"]]])  # fmt: skip
+    def volts(t: float) -> np.ndarray:
+        return np.array([12 * np.sin(3 * t), -8 * np.cos(2 * t) + 4, 10 * np.sin(5 * t + 0.3)])
 
-    x0 = arm.initial_state(np.array([0.2, 0.8, 0.15]))
-    y = np.concatenate([x0, np.zeros(2)])
-    h = 1e-4
-    for k in range(10_000):
-        t = k * h
-        k1 = aug(t, y)
-        k2 = aug(t + h / 2, y + h / 2 * k1)
-        k3 = aug(t + h / 2, y + h / 2 * k2)
-        k4 = aug(t + h, y + h * k3)
-        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    stored = arm.stored_energy(y[:9]) - arm.stored_energy(x0)
+    run = energy_balance(arm, arm.initial_state(np.array([0.2, 0.8, 0.15])), volts, 1.0)
     cogging_swing = float(np.sum(2 * np.array(COG["amplitude"]) / np.array(COG["poles"])))
-    assert abs(y[9]) > 10 * cogging_swing  # [J]
-    assert abs(y[9] - y[10] - stored) < 1e-6 * abs(y[9]), (y[9], y[10], stored)
+    assert abs(run.supplied) > 10 * cogging_swing  # [J]
+    assert run.error < 1e-6, run
 
 
 def _heating_run(*overrides: str) -> Experiment:

@@ -206,22 +206,12 @@ def test_where_mujoco_s_lugre_differs_the_difference_is_the_documented_one() -> 
     0.3 s, the rules with them) under the recorded voltages for 0.3 s: MuJoCo follows the rules
     of :func:`_mujoco_lugre_rules` to rounding, while voltarm (its exact bristle step) differs
     from MuJoCo by far more, and by less than the 1e-4 rad they agree to."""
-    exp, volts = _recorded()
+    exp, _ = _recorded()
     motors = _motors(lugre=_lugre(stiffness=50.0, damping=0.05, coulomb=5e-3, static=8e-3,
                                   stribeck=1.0))  # fmt: skip
-    T, sub = exp.loaded.config.sampling_period, exp.substeps
     arm = electric_arm(exp.robot, motors, backend="pinocchio")
-    mj = MujocoArm(exp.robot, motors, T, sub)
-    x0 = arm.initial_state(exp.x0[:3])
-    xr, xm, xa = x0.copy(), mj.check_state(x0.copy()), x0.copy()
-    zero = np.zeros(3)
-    rules, ours = 0.0, 0.0
-    for k in range(300):
-        xr = _mujoco_lugre_rules(arm, xr, volts[k], T / sub, sub)
-        xm, _ = mj.advance(xm, volts[k], zero, T, sub, False)
-        xa, _ = arm.advance(xa, volts[k], zero, T, sub, False)
-        rules = max(rules, float(np.max(np.abs(xr[:3] - xm[:3]))))
-        ours = max(ours, float(np.max(np.abs(xa[:3] - xm[:3]))))
+    rules, ours = _rules_against_mujoco(_mujoco_lugre_rules, arm, arm.initial_state(exp.x0[:3]),
+                                        300, slice(0, 3))  # fmt: skip
     assert rules < 1e-9, rules  # [rad, m], rounding
     assert 1e3 * rules < ours < 1e-4, (rules, ours)
 
@@ -240,6 +230,28 @@ def test_mujoco_s_current_limit_is_a_torque_limit_and_voltarm_s_limits_the_curre
     held, _ = _open_loop(mj_current, 2.0)
     assert np.max(np.abs(held[:, 6:9])) <= 1.5
     assert np.mean(np.any(np.abs(held[:, 6:9]) >= 1.5 - 1e-6, axis=1)) > 0.01
+
+
+def _rules_against_mujoco(
+    rules: Callable[[ElectricArm, np.ndarray, np.ndarray, float, int], np.ndarray],
+    arm: ElectricArm, x0: np.ndarray, ticks: int, entries: slice,
+) -> tuple[float, float]:  # fmt: skip
+    """Under the recorded voltages from x0 for ``ticks``: the largest difference in ``entries``
+    of MuJoCo's state from the documented ``rules`` (integrated on voltarm's derivative), and
+    from voltarm's own plant."""
+    exp, volts = _recorded()
+    T, sub = exp.loaded.config.sampling_period, exp.substeps
+    mj = MujocoArm(exp.robot, arm.motors, T, sub)
+    xr, xm, xa = x0.copy(), mj.check_state(x0.copy()), x0.copy()
+    zero = np.zeros(arm.n)
+    by_rules, ours = 0.0, 0.0
+    for k in range(ticks):
+        xr = rules(arm, xr, volts[k], T / sub, sub)
+        xm, _ = mj.advance(xm, volts[k], zero, T, sub, False)
+        xa, _ = arm.advance(xa, volts[k], zero, T, sub, False)
+        by_rules = max(by_rules, float(np.max(np.abs(xr[entries] - xm[entries]))))
+        ours = max(ours, float(np.max(np.abs(xa[entries] - xm[entries]))))
+    return by_rules, ours
 
 
 def _mujoco_rules(arm: ElectricArm, x: np.ndarray, v: np.ndarray, h: float, steps: int) -> (
@@ -274,21 +286,11 @@ def test_where_mujoco_differs_the_difference_is_the_documented_one() -> None:
     """A hot winding (100 °C, R(T) 29 % above R) under the recorded voltages for 0.5 s: MuJoCo
     follows the rules of :func:`_mujoco_rules` to rounding; voltarm's currents differ from
     MuJoCo's by far more than that."""
-    exp, volts = _recorded()
+    exp, _ = _recorded()
     motors = _motors(thermal=_thermal(**HEATING))
-    T, sub = exp.loaded.config.sampling_period, exp.substeps
     arm = electric_arm(exp.robot, motors, backend="pinocchio")
-    mj = MujocoArm(exp.robot, motors, T, sub)
     x0 = arm.initial_state(exp.x0[:3])
     x0[9:] = 100.0
-    xr, xm, xa = x0.copy(), mj.check_state(x0.copy()), x0.copy()
-    zero = np.zeros(3)
-    rules, ours = 0.0, 0.0
-    for k in range(500):
-        xr = _mujoco_rules(arm, xr, volts[k], T / sub, sub)
-        xm, _ = mj.advance(xm, volts[k], zero, T, sub, False)
-        xa, _ = arm.advance(xa, volts[k], zero, T, sub, False)
-        rules = max(rules, float(np.max(np.abs(xr[6:9] - xm[6:9]))))
-        ours = max(ours, float(np.max(np.abs(xa[6:9] - xm[6:9]))))
+    rules, ours = _rules_against_mujoco(_mujoco_rules, arm, x0, 500, slice(6, 9))
     assert rules < 1e-7, rules  # [A], rounding
     assert ours > 1e5 * rules and ours > 0.05, ours

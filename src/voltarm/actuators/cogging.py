@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from voltarm.actuators.thermal import joint_array
+from voltarm.actuators.thermal import given_keys, joint_array
 from voltarm.errors import MotorParameterError
 
 FloatArray = np.ndarray
@@ -49,12 +49,7 @@ class Cogging:
         Raises:
             MotorParameterError: On an unknown or missing key, or a value out of range.
         """
-        unknown = sorted(set(keys) - set(COGGING_KEYS))
-        if unknown:
-            raise MotorParameterError(
-                f"cogging.{unknown[0]}", "unknown key", f"valid: {', '.join(COGGING_KEYS)}", source
-            )
-        given = {k: v for k, v in keys.items() if v is not None}
+        given = given_keys("cogging", keys, tuple(COGGING_KEYS), source)
         for key in ("amplitude", "poles"):
             if key not in given:
                 raise MotorParameterError(f"cogging.{key}", "missing",

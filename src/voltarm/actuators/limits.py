@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from voltarm.actuators.thermal import joint_array
+from voltarm.actuators.thermal import given_keys, joint_array
 from voltarm.errors import MotorParameterError
 
 FloatArray = np.ndarray
@@ -49,11 +49,7 @@ class DriveLimits:
         Raises:
             MotorParameterError: On an unknown key, no key, or a value not positive.
         """
-        unknown = sorted(set(keys) - set(LIMIT_KEYS))
-        if unknown:
-            raise MotorParameterError(
-                f"saturation.{unknown[0]}", "unknown key", f"valid: {', '.join(LIMIT_KEYS)}", source
-            )
+        given_keys("saturation", keys, tuple(LIMIT_KEYS), source)
         if all(keys.get(k) is None for k in LIMIT_KEYS):
             raise MotorParameterError(
                 "saturation",

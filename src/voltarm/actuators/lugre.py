@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from voltarm.actuators.thermal import joint_array
+from voltarm.actuators.thermal import given_keys, joint_array
 from voltarm.errors import MotorParameterError
 
 FloatArray = np.ndarray
@@ -76,12 +76,7 @@ class LuGre:
             MotorParameterError: On an unknown or missing key, a value out of range, or
                 ``static`` below ``coulomb``.
         """
-        unknown = sorted(set(keys) - set(LUGRE_KEYS))
-        if unknown:
-            raise MotorParameterError(
-                f"lugre.{unknown[0]}", "unknown key", f"valid: {', '.join(LUGRE_KEYS)}", source
-            )
-        given = {k: v for k, v in keys.items() if v is not None}
+        given = given_keys("lugre", keys, tuple(LUGRE_KEYS), source)
         for key in ("stiffness", "coulomb"):
             if key not in given:
                 raise MotorParameterError(f"lugre.{key}", "missing",

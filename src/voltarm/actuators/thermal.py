@@ -48,6 +48,23 @@ THERMAL_KEYS: dict[str, tuple[str, str, float, float]] = {
 TIMECONST_AGREEMENT = 1e-6
 
 
+def given_keys(
+    section: str, keys: dict[str, Any], valid: Sequence[str], source: str
+) -> dict[str, Any]:
+    """The keys of a motor feature's section that are given (not None), after refusing one
+    that is not in ``valid``.
+
+    Raises:
+        MotorParameterError: Naming the first unknown key and the valid ones.
+    """
+    unknown = sorted(set(keys) - set(valid))
+    if unknown:
+        raise MotorParameterError(
+            f"{section}.{unknown[0]}", "unknown key", f"valid: {', '.join(valid)}", source
+        )
+    return {k: v for k, v in keys.items() if v is not None}
+
+
 def joint_array(
     values: Any,
     key: str,
@@ -149,13 +166,8 @@ class Thermal:
             MotorParameterError: On a missing or unknown key, a value out of range, or three
                 that disagree.
         """
-        unknown = sorted(set(keys) - set(THERMAL_KEYS))
-        if unknown:
-            raise MotorParameterError(
-                f"thermal.{unknown[0]}", "unknown key", f"valid: {', '.join(THERMAL_KEYS)}", source
-            )
+        given = given_keys("thermal", keys, tuple(THERMAL_KEYS), source)
         n = len(joint_names)
-        given = {k: v for k, v in keys.items() if v is not None}
         defaults = {"tempcoef": 0.0039, "reftemp": 25.0, "ambient": 25.0}
         arrays = {}
         for key, value in {**defaults, **given}.items():
