@@ -121,8 +121,9 @@ def mjcf(robot: Robot, motors: MotorBank, timestep: float) -> str:
 class MujocoArm:
     """A :class:`voltarm.plants.Plant` backed by MuJoCo's ``dcmotor`` (state ``[q, qd, I]``:
     qpos, qvel and the actuators' activation, the armature current; with the motors' thermal
-    model ``[q, qd, I, T]``, T the winding temperature [°C], MuJoCo's temperature state being
-    the rise above ambient, stored before the current in each actuator's activations).
+    model and LuGre friction ``[q, qd, I, T, z]``, T the winding temperature [°C] and z the
+    bristle deflection [rad], stored per actuator in MuJoCo's order, temperature (its rise
+    above ambient), bristle, current).
 
     Where MuJoCo's ``dcmotor`` differs from voltarm's motor on purpose (docs/model.md): its
     current limit (``saturation`` current) bounds the torque ``K I`` and not the current; its
@@ -186,7 +187,8 @@ class MujocoArm:
         return self.check_state(np.concatenate(blocks))
 
     def check_state(self, x: FloatArray) -> FloatArray:
-        """x checked, and loaded into MuJoCo's data (qpos, qvel, act = current)."""
+        """x checked, and loaded into MuJoCo's data (qpos, qvel, and per motor the activations:
+        temperature rise, bristle, current)."""
         x = np.asarray(x, dtype=float)
         if x.shape != (self.state_size,):
             raise StateError(f"state must have shape ({self.state_size},), got {x.shape}")

@@ -17,6 +17,7 @@ from conftest import CONFIGS
 from power_balance import energy_balance
 from voltarm import ElectricArm, MotorBank, Robot
 from voltarm.actuators.lugre import LuGre
+from voltarm.actuators.thermal import Thermal
 from voltarm.config import load_config
 from voltarm.errors import ConfigError, MotorParameterError
 from voltarm.experiment import Experiment, build_motors, build_plant, build_robot
@@ -117,10 +118,11 @@ def test_below_the_break_away_the_bristles_hold_gravity_as_a_spring(
 def test_a_step_that_cannot_hold_a_sticking_shaft_is_refused_and_the_smallest_that_can_does(
     scara: Robot, scara_motors: MotorBank
 ) -> None:
-    """Stiffness 1e4, damping 2: the plant's linearisation alone allows 3 substeps, but joint2's
-    stages (0.3e-3 kg m^2 at its motor) damp a sticking shaft at (2 + 1e4 h / 2) / 3e-4 1/s,
-    h times which is 2.71 at 4 substeps and 2.0 at 5. 4 are refused; run anyway (the check
-    bypassed) the nudged arm never comes to rest, at 5 it does, its bristles carrying gravity."""
+    """Stiffness 1e4, damping 2: the plant's linearisation alone allows 3 substeps, but the
+    stages damp the sticking shafts (``2 + 1e4 h / 2`` through the joint inertia) at rates h
+    times which reach 3.35 at 4 substeps and 2.47 at 5, against RK4's 2.785. 4 are refused;
+    run anyway (the check bypassed) the nudged arm never comes to rest, at 5 it does, its
+    bristles carrying gravity."""
     motors = _stiff(scara_motors, tuple(scara.joint_names), stiffness=1e4, damping=2.0,
                     coulomb=1.0, static=2.0, stribeck=0.1)  # fmt: skip
     arm = ElectricArm(scara, motors, backend="compiled")
@@ -256,3 +258,21 @@ def test_psi_sees_the_lugre_torque_of_the_recorded_bristles() -> None:
     np.testing.assert_allclose(psi, result["psi"], rtol=1e-9, atol=1e-9)
     without = lumped.fill(q, qd, current, v, phi)  # a 3 n state: no LuGre torque
     assert np.max(np.abs(without - result["psi"])) > 1e-4  # [V]
+
+
+def test_a_3n_state_has_neither_heating_nor_lugre_on_either_backend(
+    scara: Robot, scara_motors: MotorBank
+) -> None:
+    """The linearised loop's ``[q, qd, I]``: both backends take the resistance R and no bristles,
+    as the plain plant does (the compiled RK4 works on x's length of its workspace)."""
+    th = Thermal.create(scara.joint_names, resistance=10.0, timeconst=30.0)
+    motors = dataclasses.replace(_stiff(scara_motors, tuple(scara.joint_names), **MILD),
+                                 thermal=th)  # fmt: skip
+    x = np.array([0.2, 0.8, 0.15, 1.0, -0.5, 0.02, 2.0, -1.0, 0.5])
+    v, zero = np.array([10.0, -4.0, 3.0]), np.zeros(3)
+    plain = ElectricArm(scara, scara_motors, backend="pinocchio").integrate(x, v, zero, 1e-3, 4)
+    for backend in ("compiled", "pinocchio"):
+        arm = ElectricArm(scara, motors, backend=backend)
+        assert arm.state_size == 15
+        np.testing.assert_allclose(arm.integrate(x, v, zero, 1e-3, 4), plain, rtol=1e-11,
+                                   atol=1e-14)  # fmt: skip

@@ -104,9 +104,13 @@ def test_winding_and_housing_follow_the_two_node_closed_form(
             worst = max(worst, abs(x[9 + j] - y[0]), abs(x[12 + j] - y[1]))
     # [K]: the locked rotor creeps (2.5e-6 rad/s), its back-EMF lowering the current by 2.5e-6
     assert worst < 5e-6 * float(np.max(power)) * (r1 + r2), worst  # and the power by 5e-6
-    steady_rise = np.linalg.solve(A, -np.array([power[0] / cw, ambient / (r2 * ch)]))[0] - ambient
-    assert steady_rise == pytest.approx(power[0] * (r1 + r2), rel=1e-12)
-    assert x[9] - ambient > 0.3 * steady_rise and x[12] < x[9]  # the housing lags the winding
+    # the steady state of the closed form, P (R1 + R2) above ambient and P R2 for the housing,
+    # is a rest of the code's derivative
+    steady, heat = x.copy(), R * x[6:9] ** 2  # at the state's own current
+    steady[9:12], steady[12:] = ambient + heat * (r1 + r2), ambient + heat * r2
+    rates = arm.derivative(steady, v, np.zeros(3))[9:]
+    assert np.max(np.abs(rates)) < 1e-9 * float(np.max(power)) / min(cw, ch), rates  # [K/s]
+    assert x[9] - ambient > 0.3 * power[0] * (r1 + r2) and x[12] < x[9]  # the housing lags
 
 
 def test_a_catalogue_motor_s_two_nodes_are_its_datasheet_s() -> None:
@@ -121,6 +125,15 @@ def test_a_catalogue_motor_s_two_nodes_are_its_datasheet_s() -> None:
     np.testing.assert_allclose(th.housing_resistance * th.housing_capacitance, 790.0)  # [s]
     res = exp.run()
     assert res["housing_temperature"].shape == res["temperature"].shape
+    # a housing given beside a catalogue motor makes two nodes: the winding's the datasheet's
+    mixed = _heating_run(
+        "motors={motor: brushed_26mm_12v, r: 0.01, thermal: "
+        "{housing_resistance: 10.0, housing_timeconst: 500.0}}"
+    ).motors.thermal
+    assert mixed is not None and mixed.housing_resistance is not None
+    np.testing.assert_allclose(mixed.resistance, 4.5)
+    np.testing.assert_allclose(mixed.resistance * mixed.capacitance, 8.9)
+    np.testing.assert_allclose(mixed.housing_resistance, 10.0)
     with pytest.raises(MotorParameterError, match=r"thermal.nodes.*catalogue motors"):
         _heating_run("motors={R: 1.6, thermal: {nodes: 2}}")
 

@@ -88,17 +88,18 @@ def _catalogue_table(sheets: list[Datasheet], given: dict[str, Any]) -> dict[str
 def _thermal(motors: MotorTable, sheets: list[Datasheet] | None, names: Sequence[str]) -> Thermal:
     assert motors.thermal is not None
     keys: dict[str, Any] = {}
-    nodes = motors.thermal.nodes
+    given = {k: v for k, v in motors.thermal.model_dump().items()
+             if v is not None and k != "nodes"}  # fmt: skip
+    housing = any(k.startswith("housing_") for k in given)
+    nodes = 2 if housing else motors.thermal.nodes  # a housing given is the second node
     if sheets is not None and all(s.thermal(nodes) for s in sheets):
         for key in sheets[0].thermal(nodes):
             keys[key] = [s.thermal(nodes)[key] for s in sheets]
-    elif nodes == 2:
+    elif nodes == 2 and not housing:
         raise MotorParameterError("thermal.nodes", "2 needs catalogue motors whose datasheets "
                                   "give both thermal resistances and time constants",
                                   "name such motors in motors.motor, or give the housing_* keys",
                                   "motors")  # fmt: skip
-    given = {k: v for k, v in motors.thermal.model_dump().items()
-             if v is not None and k != "nodes"}  # fmt: skip
     for prefix in ("", "housing_"):  # the config's own pair replaces the datasheet's
         node = [prefix + k for k in ("resistance", "capacitance", "timeconst")]
         if set(node) & set(given):

@@ -105,7 +105,7 @@ class ThermalSection(Section):
     to the housing through ``resistance`` and the housing to ambient through
     ``housing_resistance``; ``nodes: 2`` takes both nodes from a catalogue motor's datasheet."""
 
-    resistance: PerJoint | None = None  # [K/W] winding to ambient
+    resistance: PerJoint | None = None  # [K/W] winding to ambient (to the housing with two)
     capacitance: PerJoint | None = None  # [J/K]
     timeconst: PerJoint | None = None  # [s] = resistance x capacitance
     tempcoef: PerJoint | None = None  # [1/K], default 0.0039 (copper)

@@ -54,6 +54,8 @@ def advance(
 
 
 @no_alloc_inline
-def rate(z: float, w: float, s0: float, fc: float, fs: float, vs: float) -> float:
-    """``dz/dt = a z + w`` [rad/s]."""  # pragma: no cover - compiled
+def rate(
+    z: float, w: float, s0: float, fc: float, fs: float, vs: float
+) -> float:  # pragma: no cover - compiled
+    """``dz/dt = a z + w`` [rad/s]."""
     return _decay(w, s0, fc, fs, vs) * z + w

@@ -203,15 +203,15 @@ def rk4_into(
     m = y.shape[0]
     n = u.shape[0]
     _, _, zoff = extra_blocks(y, n, drive)
-    stage = ws.stage
-    k1, k2, k3, k4 = ws.k[0], ws.k[1], ws.k[2], ws.k[3]
+    stage = ws.stage[:m]  # the workspace's arrays hold the longest state: x's length of them
+    k1, k2, k3, k4 = ws.k[0, :m], ws.k[1, :m], ws.k[2, :m], ws.k[3, :m]
     half = 0.5 * h
     sixth = h / 6.0
     for _ in range(substeps):
         for i in range(m):
             stage[i] = y[i]
         for s in range(4):  # one call site: numba inlines the derivative once, not four times
-            slope = ws.k[s]
+            slope = ws.k[s, :m]
             electric_derivative_into(stage, u, tree, drive, ws, slope, h)
             if s < 3:
                 c = h if s == 2 else half

@@ -127,8 +127,9 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
 
     @property
     def state_size(self) -> int:
-        """Length of x: ``3 n``, plus n with the winding temperatures (``motors.thermal``) and
-        n with the bristle deflections (``motors.lugre``)."""
+        """Length of x: ``3 n``, plus n with the winding temperatures (``motors.thermal``), n
+        with the housings' (two thermal nodes) and n with the bristle deflections
+        (``motors.lugre``)."""
         return self.electric.blocks * self.n
 
     @property
@@ -236,15 +237,21 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
         return int(hot[0]) if hot.size else None
 
     def lugre_stage_rates(self, x: FloatArray, h: float) -> FloatArray | None:
-        """Per motor, the rate [1/s] at which the stages of an RK4 step of h damp a sticking
-        shaft: :meth:`~voltarm.actuators.lugre.LuGre.stage_damping` over the inertia the shaft
-        carries at x's ``q``, ``(D_jj(q) + J / r^2) r^2`` (None without LuGre friction)."""
+        """The rates [1/s] at which the stages of an RK4 step of h damp the sticking shafts:
+        the eigenvalues of ``D(q)^-1 diag(c / r^2)``, ``c`` the damping the stages see
+        (:meth:`~voltarm.actuators.lugre.LuGre.stage_damping`) and D the joint inertia with the
+        rotors at x's ``q`` (the joints coupled, as they stick together); None without LuGre
+        friction."""
         e = self.electric
         if e.lugre is None:
             return None
         assert e.gear is not None
         D = pin.crba(self._model, self._data, np.asarray(x[: self.n], dtype=float))
-        return np.asarray(e.lugre.stage_damping(h) / (np.diag(D) * e.gear**2), dtype=float)
+        D = np.triu(D) + np.triu(D, 1).T  # crba fills the upper triangle
+        damping = np.asarray(e.lugre.stage_damping(h) / e.gear**2, dtype=float)
+        root = np.sqrt(damping)  # D^-1 C is similar to the symmetric C^1/2 D^-1 C^1/2
+        sym = root[:, None] * np.linalg.inv(D) * root[None, :]
+        return np.asarray(np.linalg.eigvalsh(sym), dtype=float)
 
     def limit_violation(self, q: FloatArray, check_limits: bool = True) -> int | None:
         """The first joint outside its limits (:meth:`ElectricModel.limit_violation`)."""
@@ -265,7 +272,8 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
     # --- dynamics (each backend) ------------------------------------------------------------
 
     def derivative(self, x: FloatArray, v: FloatArray, phi: FloatArray) -> FloatArray:
-        """State derivative ``xdot = [qd, qdd, dI/dt]`` (docs/model.md; paper eq. 6, corrected).
+        """State derivative ``xdot = [qd, qdd, dI/dt, ...]``, the rates of every block of x
+        (docs/model.md; paper eq. 6, corrected).
 
         Args:
             x: State ``[q, qd, I]`` (rad or m, rad/s or m/s, A). Not checked: hot path.

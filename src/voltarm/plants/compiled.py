@@ -62,8 +62,9 @@ class CompiledArm(ElectricArm, backend="compiled"):
         return self.tree, self.drive
 
     def derivative(self, x: FloatArray, v: FloatArray, phi: FloatArray) -> FloatArray:
-        """State derivative ``xdot = [qd, qdd, dI/dt]`` (:meth:`ElectricArm.derivative`), by
-        the kernel that also serves the record's ``psi`` (one compilation for both)."""
+        """State derivative ``xdot = [qd, qdd, dI/dt, ...]``, the rates of every block of x
+        (:meth:`ElectricArm.derivative`), by the kernel that also serves the record's ``psi``
+        (one compilation for both)."""
         x = np.array(x, dtype=float, ndmin=2)
         out = np.empty_like(x)
         plant_rows(x, np.array(v - phi, dtype=float, ndmin=2), *self._tuples,

@@ -19,7 +19,8 @@ class PinocchioArm(ElectricArm, backend="pinocchio"):
     """The electric arm with Pinocchio's articulated-body algorithm, RK4 in numpy."""
 
     def derivative(self, x: FloatArray, v: FloatArray, phi: FloatArray) -> FloatArray:
-        """State derivative ``xdot = [qd, qdd, dI/dt]`` (:meth:`ElectricArm.derivative`)."""
+        """State derivative ``xdot = [qd, qdd, dI/dt, ...]``, the rates of every block of x
+        (:meth:`ElectricArm.derivative`)."""
         return self.derivative_for_input(np.asarray(x, dtype=float), v - phi)
 
     def derivative_for_input(self, x: FloatArray, u: FloatArray, h_mean: float = 0.0) -> (

@@ -68,8 +68,9 @@ class Plant(Protocol):
 
     State layout: ``x = [q, qd, I]``, ``3 n`` floats: joint positions [rad or m], velocities
     [rad/s or m/s] and motor currents [A], in the order of ``description.joint_names``; then,
-    as :attr:`state_blocks` names them, n winding temperatures ``T`` [°C] and n bristle
-    deflections ``z`` [rad] (LuGre friction) when the motors have them.
+    as :attr:`state_blocks` names them, n winding temperatures ``T`` [°C], n housing
+    temperatures ``Th`` [°C] (two thermal nodes) and n bristle deflections ``z`` [rad] (LuGre
+    friction) when the motors have them.
     """
 
     #: Number of driven joints (and motors).
@@ -82,8 +83,8 @@ class Plant(Protocol):
 
     @property
     def state_blocks(self) -> tuple[str, ...]:
-        """The state's blocks of n, in order: ``("q", "qd", "I")``, then ``"T"`` and ``"z"``
-        when the state has them."""
+        """The state's blocks of n, in order: ``("q", "qd", "I")``, then ``"T"``, ``"Th"`` and
+        ``"z"`` when the state has them."""
         ...
 
     @property

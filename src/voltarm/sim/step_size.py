@@ -36,13 +36,14 @@ FloatArray = np.ndarray
 
 #: RK4's stability limit on the negative real axis, ``|R(-2.7853)| = 1``.
 RK4_REAL_BOUND = 2.785293563405282
-#: A step holds a sticking shaft under LuGre friction while h times its stage rate (the
-#: damping its RK4 stages see, ``damping + stiffness h / 2``, over the shaft's inertia) is
-#: within this. Measured, not derived: on the SCARA at 60 random (stiffness 1e3-3e5 N m/rad,
-#: damping 0.1-10 N m s/rad, 2-11 substeps) every step at or below 2.18 brought the nudged arm
-#: to rest with the bristles carrying gravity exactly, every one at 2.35 or above did not (a
-#: false rest or a limit cycle); docs/model.md, "LuGre friction".
-LUGRE_STAGE_BOUND = 2.0
+#: A step holds the sticking shafts under LuGre friction while h times their fastest stage rate
+#: (the damping their RK4 stages see, ``damping + stiffness h / 2``, through the joint
+#: inertia: ``ElectricArm.lugre_stage_rates``) is within RK4's real bound: a real mode RK4
+#: integrates. Measured (``bench/lugre_stage_bound.py``, the SCARA at 60 random settings): every
+#: step at or below 2.698 brought the nudged arm to rest with the bristles carrying gravity
+#: exactly, every one at 2.905 or above did not (a false rest or a limit cycle, never a
+#: non-finite state); docs/model.md, "LuGre friction".
+LUGRE_STAGE_BOUND = RK4_REAL_BOUND
 #: ``substeps: auto`` keeps every mode at ``|h lambda| <= ACCURACY``: a tenth of a percent of
 #: amplitude error per step on a real mode (``|R(-0.5) - e^-0.5| = 2.8e-4``), and well inside
 #: the stability region in every direction (its boundary is nowhere closer than 2.5).
@@ -199,7 +200,7 @@ def choose_step(
     Args:
         plant: The plant (anything with ``derivative(x, v, phi)``; without it, only the
             armature rates ``R/L`` are used).
-        x0: The initial state ``[q, qd, I]``.
+        x0: The initial state (``[q, qd, I]`` and the blocks after it, ``state_blocks``).
         sampling_period: T [s].
         substeps: The configured number of steps per period, or None for ``auto``.
         joint_names: The joints, in state order.
@@ -240,10 +241,10 @@ def choose_step(
     if stages is not None and chosen < stable_min and choice.stable:
         raise ConfigError(
             f"integration.substeps: {chosen} RK4 steps per sampling period (h = "
-            f"{1e6 * choice.step:.4g} us) cannot hold a sticking shaft under this plant's "
-            f"LuGre friction: its stages see the damping (damping + stiffness h / 2) over the "
-            f"shaft's inertia at {max(stages(x0, choice.step)) * choice.step:.3g} / h, past "
-            f"the {LUGRE_STAGE_BOUND:g} / h a step holds; the smallest stable value is "
+            f"{1e6 * choice.step:.4g} us) cannot hold the sticking shafts under this plant's "
+            f"LuGre friction: their stages see the damping (damping + stiffness h / 2) through "
+            f"the joint inertia at {max(stages(x0, choice.step)) * choice.step:.3g} / h, past "
+            f"RK4's stability bound ({LUGRE_STAGE_BOUND:.3g} / h); the smallest stable value is "
             f"substeps: {stable_min} (substeps: auto takes {auto_n})"
         )
     if not choice.stable:
