@@ -1,5 +1,5 @@
 """Where a step stops holding a sticking shaft under LuGre friction (docs/model.md, "LuGre
-friction"; ``voltarm.sim.step_size.LUGRE_STAGE_BOUND``).
+friction"; ``voltarm.sim.step_size.choose_step`` checks it against RK4's real bound).
 
 The SCARA, no voltage, its horizontal joints nudged (0.01 and -0.02 rad/s, joint3 0.003 m/s)
 with LuGre friction whose static torque (2 N m at the shafts) far exceeds every load: in the

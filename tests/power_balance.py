@@ -31,6 +31,18 @@ class Balance:
         return abs(self.supplied - self.dissipated - self.stored) / abs(self.supplied)
 
 
+def rk4_step(f: Callable[[float, np.ndarray], np.ndarray], t: float, y: np.ndarray, h: float) -> (
+    np.ndarray
+):  # fmt: skip
+    """One classic RK4 step of ``dy/dt = f(t, y)`` from t (the tests' own integrator, written
+    apart from the plant's)."""
+    k1 = f(t, y)
+    k2 = f(t + h / 2, y + h / 2 * k1)
+    k3 = f(t + h / 2, y + h / 2 * k2)
+    k4 = f(t + h, y + h * k3)
+    return y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
 def energy_balance(
     arm: ElectricArm, x0: np.ndarray, voltage: Callable[[float], np.ndarray], seconds: float,
     h: float | None = 1e-4,
@@ -53,12 +65,7 @@ def energy_balance(
         y, peak = sol.y[:, -1], np.max(np.abs(sol.y), axis=1)
     else:
         for k in range(round(seconds / h)):
-            t = k * h
-            k1 = aug(t, y)
-            k2 = aug(t + h / 2, y + h / 2 * k1)
-            k3 = aug(t + h / 2, y + h / 2 * k2)
-            k4 = aug(t + h, y + h * k3)
-            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            y = rk4_step(aug, k * h, y, h)
             peak = np.maximum(peak, np.abs(y))
     stored = arm.stored_energy(y[:m]) - arm.stored_energy(x0)
     return Balance(float(y[m]), float(y[m + 1]), float(stored), y[:m], peak[:m])

@@ -13,7 +13,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from conftest import CONFIGS
-from power_balance import energy_balance
+from power_balance import energy_balance, rk4_step
 from voltarm import ElectricArm, MotorBank, Robot
 from voltarm.actuators.cogging import Cogging
 from voltarm.actuators.limits import DriveLimits
@@ -227,12 +227,7 @@ def test_heat_balance_with_a_hot_limited_drive(scara: Robot, scara_motors: Motor
     y = np.concatenate([x0, np.zeros(2)])
     h, held = 1e-4, 0
     for k in range(20_000):
-        t = k * h
-        k1 = aug(t, y)
-        k2 = aug(t + h / 2, y + h / 2 * k1)
-        k3 = aug(t + h / 2, y + h / 2 * k2)
-        k4 = aug(t + h, y + h * k3)
-        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        y = rk4_step(aug, k * h, y, h)
         held += int(np.any(np.abs(y[6:9]) >= 4.0 - 1e-3))
     copper, to_ambient = y[12:]
     heat = float(np.sum(0.5 * (y[9:12] - 25.0)))  # C (T - Ta)

@@ -128,42 +128,48 @@ def _error_values(values: np.ndarray, style: FigureStyle) -> np.ndarray:
     return np.where(size > 0, size, np.nan)
 
 
-def voltages(result: SimResult, style: FigureStyle) -> Figure:
-    """Applied motor voltages, one panel per motor, with the amplifier limits and ``phi``."""
-    t, v = result.t, result["v"]
-    n = v.shape[1]
+def _motor_panels(
+    result: SimResult, signal: str, symbol: str, ylabel: str, what: str, style: FigureStyle,
+    height: float = 1.9, extra: Callable[[int, Axes], None] | None = None,
+) -> Figure:  # fmt: skip
+    """One panel per motor of the record's ``signal``, labelled ``symbol<i> (joint)``;
+    ``extra(i, ax)`` draws more on panel i before its legend."""
+    t, values = result.t, result[signal]
+    n = values.shape[1]
     names = _joint_names(result, n)
-    v_max = np.asarray(result.meta.get("v_max", [np.nan] * n), dtype=float)
-    phi = result["phi"] if "phi" in result else np.zeros_like(v)
-    fig, axes = _panels(n)
+    fig, axes = _panels(n, height)
     for i, ax in enumerate(axes):
-        ax.plot(t, v[:, i], lw=1.0, color=f"C{i}", label=f"v{i + 1} ({names[i]})")
-        if np.any(phi[:, i]):
-            ax.plot(t, phi[:, i], lw=0.8, color="0.4", ls=":", label=f"disturbance phi{i + 1}")
-        for s in (1, -1):
-            ax.axhline(s * v_max[i], color="0.6", lw=0.8, ls="--")
-        ax.set_ylabel("voltage [V]")
+        ax.plot(t, values[:, i], lw=1.0, color=f"C{i}", label=f"{symbol}{i + 1} ({names[i]})")
+        if extra is not None:
+            extra(i, ax)
+        ax.set_ylabel(ylabel)
         ax.legend(loc="upper right", fontsize=8)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s]")
-    _suptitle(fig, result, "Motor voltages (control efforts)", style)
+    _suptitle(fig, result, what, style)
     return fig
+
+
+def voltages(result: SimResult, style: FigureStyle) -> Figure:
+    """Applied motor voltages, one panel per motor, with the amplifier limits and ``phi``."""
+    v = result["v"]
+    v_max = np.asarray(result.meta.get("v_max", [np.nan] * v.shape[1]), dtype=float)
+    phi = result["phi"] if "phi" in result else np.zeros_like(v)
+
+    def limits(i: int, ax: Axes) -> None:
+        if np.any(phi[:, i]):
+            ax.plot(result.t, phi[:, i], lw=0.8, color="0.4", ls=":",
+                    label=f"disturbance phi{i + 1}")  # fmt: skip
+        for s in (1, -1):
+            ax.axhline(s * v_max[i], color="0.6", lw=0.8, ls="--")
+
+    return _motor_panels(result, "v", "v", "voltage [V]", "Motor voltages (control efforts)",
+                         style, extra=limits)  # fmt: skip
 
 
 def currents(result: SimResult, style: FigureStyle) -> Figure:
     """Armature currents, one panel per motor."""
-    t, current = result.t, result["I"]
-    n = current.shape[1]
-    names = _joint_names(result, n)
-    fig, axes = _panels(n, 1.6)
-    for i, ax in enumerate(axes):
-        ax.plot(t, current[:, i], lw=1.0, color=f"C{i}", label=f"I{i + 1} ({names[i]})")
-        ax.set_ylabel("current [A]")
-        ax.legend(loc="upper right", fontsize=8)
-        ax.grid(alpha=0.3)
-    axes[-1].set_xlabel("time [s]")
-    _suptitle(fig, result, "Armature currents", style)
-    return fig
+    return _motor_panels(result, "I", "I", "current [A]", "Armature currents", style, 1.6)
 
 
 def windings(result: SimResult, style: FigureStyle) -> Figure:

@@ -37,12 +37,6 @@ FloatArray = np.ndarray
 
 __all__ = ["FRICTION_EPS", "LIMIT_TOLERANCE", "ElectricModel"]
 
-#: The blocks of the state ``x = [q, qd, I]``, in order, then the winding temperature ``T``
-#: [°C] when the motors heat (``motors.thermal``), the housing temperature ``Th`` [°C] with two
-#: thermal nodes, and the bristle deflection ``z`` [rad, at the motor shaft] with LuGre friction
-#: (``motors.lugre``): :attr:`ElectricModel.state_blocks`.
-STATE_BLOCKS = ("q", "qd", "I", "T", "Th", "z")
-
 
 def _frozen(values: float | FloatArray, n: int) -> FloatArray:
     arr = np.broadcast_to(np.asarray(values, dtype=float), (n,)).copy()
@@ -150,8 +144,8 @@ class ElectricModel:
     @property
     def state_blocks(self) -> tuple[str, ...]:
         """The state's blocks of n, in order: ``q, qd, I``, then ``T`` with the winding
-        temperatures, ``Th`` with the housings' (two thermal nodes) and ``z`` with the bristle
-        deflections."""
+        temperatures [°C] (``motors.thermal``), ``Th`` with the housings' (two thermal nodes)
+        and ``z`` with the bristle deflections [rad, at the motor shafts] (``motors.lugre``)."""
         th = self.thermal
         heat = () if th is None else ("T", "Th") if th.two_node else ("T",)
         return ("q", "qd", "I", *heat) + ("z",) * (self.lugre is not None)

@@ -36,14 +36,6 @@ FloatArray = np.ndarray
 
 #: RK4's stability limit on the negative real axis, ``|R(-2.7853)| = 1``.
 RK4_REAL_BOUND = 2.785293563405282
-#: A step holds the sticking shafts under LuGre friction while h times their fastest stage rate
-#: (the damping their RK4 stages see, ``damping + stiffness h / 2``, through the joint
-#: inertia: ``ElectricArm.lugre_stage_rates``) is within RK4's real bound: a real mode RK4
-#: integrates. Measured (``bench/lugre_stage_bound.py``, the SCARA at 60 random settings): every
-#: step at or below 2.698 brought the nudged arm to rest with the bristles carrying gravity
-#: exactly, every one at 2.905 or above did not (a false rest or a limit cycle, never a
-#: non-finite state); docs/model.md, "LuGre friction".
-LUGRE_STAGE_BOUND = RK4_REAL_BOUND
 #: ``substeps: auto`` keeps every mode at ``|h lambda| <= ACCURACY``: a tenth of a percent of
 #: amplitude error per step on a real mode (``|R(-0.5) - e^-0.5| = 2.8e-4``), and well inside
 #: the stability region in every direction (its boundary is nowhere closer than 2.5).
@@ -232,7 +224,7 @@ def choose_step(
     auto_n = accurate_substeps(values, T)
     stages = getattr(plant, "lugre_stage_rates", None)
     if stages is not None and stages(x0, T) is not None:  # LuGre: what its stages see
-        stable_min = _lugre_substeps(stages, x0, T, stable_min, LUGRE_STAGE_BOUND)
+        stable_min = _lugre_substeps(stages, x0, T, stable_min, RK4_REAL_BOUND)
         auto_n = _lugre_substeps(stages, x0, T, max(auto_n, stable_min), ACCURACY)
     chosen = auto_n if substeps is None else int(substeps)
     gain = float(np.max(_excess(values, T / chosen)))
@@ -244,7 +236,7 @@ def choose_step(
             f"{1e6 * choice.step:.4g} us) cannot hold the sticking shafts under this plant's "
             f"LuGre friction: their stages see the damping (damping + stiffness h / 2) through "
             f"the joint inertia at {max(stages(x0, choice.step)) * choice.step:.3g} / h, past "
-            f"RK4's stability bound ({LUGRE_STAGE_BOUND:.3g} / h); the smallest stable value is "
+            f"RK4's stability bound ({RK4_REAL_BOUND:.3g} / h); the smallest stable value is "
             f"substeps: {stable_min} (substeps: auto takes {auto_n})"
         )
     if not choice.stable:
@@ -260,8 +252,15 @@ def choose_step(
 
 
 def _lugre_substeps(stages: Any, x0: FloatArray, T: float, n: int, bound: float) -> int:
-    """The fewest substeps from n up at which every motor's LuGre stage rate (an ``ElectricArm``'s
+    """The fewest substeps from n up at which every LuGre stage rate (an ``ElectricArm``'s
     ``lugre_stage_rates``) times h is within ``bound``.
+
+    A step holds the sticking shafts while h times their fastest stage rate (the damping their
+    RK4 stages see, ``damping + stiffness h / 2``, through the joint inertia) is within RK4's
+    real bound: a real mode RK4 integrates. Measured (``bench/lugre_stage_bound.py``, the SCARA
+    at 60 random settings): every step at or below 2.698 brought the nudged arm to rest with
+    the bristles carrying gravity exactly, every one at 2.905 or above did not (a false rest or
+    a limit cycle, never a non-finite state); docs/model.md, "LuGre friction".
 
     Raises:
         ConfigError: If more than :data:`MAX_SUBSTEPS` would be needed.
