@@ -210,3 +210,16 @@ def install(root: str, *compiled_folders: str) -> None:
 
     enable_caching._voltarm = True  # type: ignore[attr-defined]
     Dispatcher.enable_caching = enable_caching  # type: ignore[method-assign]
+
+
+def cached(kernel: Any, types: tuple[Any, ...]) -> bool:
+    """Whether ``kernel`` (a numba dispatcher) is compiled for the argument ``types`` in this
+    process or in voltarm's cache, without loading it. A kernel that voltarm does not cache
+    counts as cached (nothing else could compile it ahead)."""
+    if tuple(types) in kernel.overloads:
+        return True
+    cache = getattr(kernel, "_cache", None)
+    if not isinstance(cache, _KernelCache):
+        return True
+    key = cache._index_key(tuple(types), kernel.targetctx.codegen())
+    return key in cache._cache_file._load_index()

@@ -22,8 +22,11 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the experiment, the check's findings, its verdict and what it does not model."""
+    from voltarm.compile_ahead import enable
     from voltarm.config import load_config
     from voltarm.experiment import Experiment
+
+    enable()  # a first run compiles its kernels on two cores
 
     loaded = load_config(args.config, args.set)
     exp = Experiment.build(loaded)

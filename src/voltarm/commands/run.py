@@ -76,10 +76,13 @@ class _Run:
 
 def run(args: argparse.Namespace) -> int:
     """Check, simulate, record, write the products and print the summary; the exit status."""
+    from voltarm.compile_ahead import enable
     from voltarm.config import load_config
     from voltarm.experiment import Experiment
     from voltarm.runs import FIGURES, PLAYBACK, check_parent
     from voltarm.validation import check_name
+
+    enable()  # a first run compiles its kernels on two cores
 
     if args.live:
         announce_host(args.host)

@@ -116,6 +116,7 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
         robot.check_inertia()
         self.robot = robot
         self.motors = motors
+        self._built_from = (robot, motors, rigid_body, viscous, coulomb)
         self.n = robot.nv
         self.electric = ElectricModel.from_motors(robot, motors, viscous, coulomb)
         model = pin.Model(robot.model if rigid_body is None else rigid_body)
@@ -260,6 +261,16 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
     def joint_limits(self, j: int) -> tuple[float, float]:
         """Position limits of joint j [rad or m]."""
         return float(self.electric.lower[j]), float(self.electric.upper[j])
+
+    def reference(self) -> ElectricArm:
+        """The same arm on Pinocchio's backend (the reference every backend is checked
+        against; the arm itself when it is that backend): for the analyses that evaluate the
+        derivative from Python a few times, without a compiled kernel's first compilation."""
+        if self.backend == "pinocchio":
+            return self
+        robot, motors, rigid_body, viscous, coulomb = self._built_from
+        return ElectricArm.ARM_CLASSES["pinocchio"](robot, motors, None, rigid_body, viscous,
+                                                    coulomb)  # fmt: skip
 
     def amplifier(self, v: FloatArray) -> FloatArray:
         """Commanded voltage -> applied voltage, clipped to ``±v_max`` [V]."""

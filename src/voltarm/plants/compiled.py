@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from voltarm.actuators import MotorBank
+from voltarm.compile_ahead import wait_for
 from voltarm.kernels.lumped import NO_FRAME, plant_rows
 from voltarm.kernels.plant import Drive, advance_period, rk4
 from voltarm.kernels.rigid_body import new_workspace
@@ -67,10 +68,20 @@ class CompiledArm(ElectricArm, backend="compiled"):
         (one compilation for both)."""
         x = np.array(x, dtype=float, ndmin=2)
         out = np.empty_like(x)
+        wait_for(plant_rows)
         plant_rows(x, np.array(v - phi, dtype=float, ndmin=2), *self._tuples,
                    tuple(new_workspace(self.n)), out, NO_FRAME, self._no_motion[0],
                    self._no_motion[1])  # fmt: skip
         return out[0]
+
+    def rows_job(self) -> tuple[Any, tuple[Any, ...]]:
+        """``plant_rows`` and arguments of the types :meth:`derivative` and the record's
+        ``psi`` call it with (one compilation): for compiling it ahead
+        (:mod:`voltarm.compile_ahead`)."""
+        x = np.zeros((1, self.state_size))
+        return plant_rows, (x, np.zeros((1, self.n)), *self._tuples,
+                            tuple(new_workspace(self.n)), np.empty_like(x), NO_FRAME,
+                            *self._no_motion)  # fmt: skip
 
     def _rk4(self, x: FloatArray, u: FloatArray, h: float, substeps: int) -> FloatArray:
         return rk4(x, np.asarray(u, dtype=float), h, substeps, *self._tuples)

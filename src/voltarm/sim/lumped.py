@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from voltarm.compile_ahead import wait_for
 from voltarm.kernels.lumped import plant_rows
 from voltarm.kernels.rigid_body import new_workspace
 from voltarm.plants import Plant
@@ -152,6 +153,7 @@ class LumpedTruth:
             N, n = q.shape
             acc, jac = np.empty((N, 6)), np.empty((N, 6, n))
             rows: Any = plant_rows
+            wait_for(plant_rows)  # a first run may compile it in a worker
             rows(x, v - phi, *self._model, tuple(new_workspace(n)), np.empty_like(x),
                  self._frame, acc, jac)  # fmt: skip
         return np.asarray(v - self.law.known(q, qd, acc, jac))

@@ -191,7 +191,11 @@ def choose_step(
 
     Args:
         plant: The plant (anything with ``derivative(x, v, phi)``; without it, only the
-            armature rates ``R/L`` are used).
+            armature rates ``R/L`` are used). An electric arm is linearised on its Pinocchio
+            twin (:meth:`~voltarm.plants.ElectricArm.reference`, which the compiled plant
+            follows to 1e-11): its 2 m derivatives from Python then need no compiled kernel,
+            so that a first run compiles the plant's rows beside the closed loop, not before
+            it (:mod:`voltarm.compile_ahead`).
         x0: The initial state (``[q, qd, I]`` and the blocks after it, ``state_blocks``).
         sampling_period: T [s].
         substeps: The configured number of steps per period, or None for ``auto``.
@@ -209,6 +213,9 @@ def choose_step(
     n = tau_e.shape[0]
     values: FloatArray = -1.0 / tau_e
     owner = np.arange(2 * n, 3 * n)  # the armature modes belong to the currents
+    reference = getattr(plant, "reference", None)
+    if callable(reference):  # an electric arm: its Pinocchio twin, no compiled kernel
+        plant = reference()
     if hasattr(plant, "derivative"):
         eig, vec = plant_eigenvalues(plant, x0)
         if np.all(np.isfinite(eig)):

@@ -1,0 +1,162 @@
+"""Compiling a first run's kernels on two cores: a worker process that fills numba's cache.
+
+Numba compiles one kernel at a time in a process (its compiler holds a lock), and a first run
+on a new machine compiles kernels that do not need each other's code: the controller's tick,
+the plant's sampling period and the plant's rows (the record's ``psi``). :func:`start` hands
+some of them to one worker process (``python -m voltarm.compile_ahead``), which compiles them
+in order into voltarm's numba cache (:mod:`voltarm.numba_cache`) while this process compiles
+the others; :func:`wait_for` waits until the worker has written a kernel, whose first call
+here then loads it from the cache instead of compiling it.
+
+Nothing depends on the worker: if it cannot start, fails, is killed or compiled for other
+types, this process compiles what it calls itself, as it would without it. The worker runs
+only where :func:`enable` was called (the command line's ``run`` and ``check``), for kernels
+the cache does not hold, and with a cache folder that can be written; it is stopped when this
+process exits. ``VOLTARM_COMPILE_AHEAD=0`` turns it off.
+"""
+
+from __future__ import annotations
+
+import atexit
+import contextlib
+import os
+import pickle
+import subprocess
+import sys
+import threading
+from collections.abc import Sequence
+from typing import Any
+
+#: How long :func:`wait_for` waits for the worker at most [s] (it then compiles here).
+WAIT_LIMIT_S = 600.0
+#: The variable that turns the worker off (``0``).
+SWITCH = "VOLTARM_COMPILE_AHEAD"
+
+_STATE: dict[str, Any] = {"enabled": False, "worker": None}
+
+
+def enable(on: bool = True) -> None:
+    """Let :func:`start` start a worker in this process (the command line does)."""
+    _STATE["enabled"] = bool(on)
+
+
+def wanted() -> bool:
+    """Whether a worker may be started: :func:`enable` was called, ``VOLTARM_COMPILE_AHEAD`` is
+    not ``0``, no worker runs yet, and the cache folder can be written."""
+    from voltarm.numba_cache import usable
+
+    return (
+        bool(_STATE["enabled"])
+        and os.environ.get(SWITCH, "1") != "0"
+        and _STATE["worker"] is None
+        and usable()
+    )
+
+
+def _types(args: Sequence[Any]) -> tuple[Any, ...]:
+    from numba import typeof
+
+    return tuple(typeof(a) for a in args)
+
+
+def _name(kernel: Any) -> str:
+    return f"{kernel.py_func.__module__}.{kernel.py_func.__qualname__}"
+
+
+def needs_compiling(kernel: Any, args: Sequence[Any]) -> bool:
+    """Whether calling ``kernel`` (a numba dispatcher of voltarm's) with ``args`` would compile
+    it: neither this process nor the cache has it for their types."""
+    from voltarm.numba_cache import cached
+
+    return not cached(kernel, _types(args))
+
+
+class _Worker:
+    """The worker process and the kernels it has written (a reader thread follows its
+    output: one line per kernel compiled)."""
+
+    def __init__(self, jobs: Sequence[tuple[Any, Sequence[Any]]]) -> None:
+        names = [_name(kernel) for kernel, _ in jobs]
+        self.done = {name: threading.Event() for name in names}
+        payload = pickle.dumps(
+            [(name, _types(args)) for name, (_, args) in zip(names, jobs, strict=True)]
+        )
+        env = dict(os.environ)
+        package_root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        env["PYTHONPATH"] = os.pathsep.join(
+            [package_root] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else [])
+        )
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "voltarm.compile_ahead"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env,
+        )  # fmt: skip
+        assert self.process.stdin is not None
+        with contextlib.suppress(OSError):
+            self.process.stdin.write(payload)
+            self.process.stdin.close()
+        threading.Thread(target=self._follow, daemon=True).start()
+
+    def _follow(self) -> None:
+        assert self.process.stdout is not None
+        for line in self.process.stdout:
+            event = self.done.get(line.decode(errors="replace").strip())
+            if event is not None:
+                event.set()
+        self.process.wait()
+        for event in self.done.values():  # ended: nothing more will come
+            event.set()
+
+    def stop(self) -> None:
+        if self.process.poll() is None:
+            self.process.kill()
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self.process.wait(timeout=5)
+
+
+def start(jobs: Sequence[tuple[Any, Sequence[Any]]]) -> bool:
+    """Compile the kernels of ``jobs`` (``(dispatcher, example arguments)``, voltarm's kernels
+    with voltarm's types) in a worker process, in order, those the cache does not hold; whether
+    a worker started (:func:`wanted`, and something to compile)."""
+    todo = [(kernel, args) for kernel, args in jobs if needs_compiling(kernel, args)]
+    if not todo or not wanted():
+        return False
+    try:
+        worker = _Worker(todo)
+    except OSError:
+        return False
+    _STATE["worker"] = worker
+    atexit.register(worker.stop)
+    return True
+
+
+def wait_for(kernel: Any, timeout: float = WAIT_LIMIT_S) -> None:
+    """Wait until the worker has compiled ``kernel`` (or ended); at once when it has no such
+    job."""
+    worker = _STATE["worker"]
+    event = None if worker is None else worker.done.get(_name(kernel))
+    if event is not None:
+        event.wait(timeout)
+
+
+def compile_here(kernel: Any, args: Sequence[Any]) -> None:
+    """Compile ``kernel`` for the types of ``args`` in this process (or load it from the
+    cache), as its first call from compiled code would."""
+    kernel.compile(_types(args))
+
+
+def _work() -> int:
+    """The worker: compile the kernels pickled on stdin, saying each one's name when done
+    (importing a kernel's module installs voltarm's numba cache first: ``voltarm.kernels``)."""
+    import importlib
+
+    jobs = pickle.loads(sys.stdin.buffer.read())
+    for name, types in jobs:
+        module, _, qualname = name.rpartition(".")
+        kernel = getattr(importlib.import_module(module), qualname)
+        kernel.compile(types)
+        print(name, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_work())
