@@ -10,9 +10,9 @@ here then loads it from the cache instead of compiling it.
 
 Nothing depends on the worker: if it cannot start, fails, is killed or compiled for other
 types, this process compiles what it calls itself, as it would without it. The worker runs
-only where :func:`enable` was called (the command line's ``run`` and ``check``), for kernels
-the cache does not hold, and with a cache folder that can be written; it is stopped when this
-process exits. ``VOLTARM_COMPILE_AHEAD=0`` turns it off.
+only within :func:`enabled` (the command line's ``run`` and ``check``), for kernels the cache
+does not hold, and with a cache folder that can be written; it is stopped when the command ends
+(or this process exits). ``VOLTARM_COMPILE_AHEAD=0`` turns it off.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import pickle
 import subprocess
 import sys
 import threading
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 #: How long :func:`wait_for` waits for the worker at most [s] (it then compiles here).
@@ -35,13 +35,22 @@ SWITCH = "VOLTARM_COMPILE_AHEAD"
 _STATE: dict[str, Any] = {"enabled": False, "worker": None}
 
 
-def enable(on: bool = True) -> None:
-    """Let :func:`start` start a worker in this process (the command line does)."""
-    _STATE["enabled"] = bool(on)
+@contextlib.contextmanager
+def enabled() -> Iterator[None]:
+    """Within: :func:`start` may start a worker (the command line's ``run`` and ``check``).
+    On leaving, a worker still compiling is stopped (what it wrote stays in the cache)."""
+    _STATE["enabled"] = True
+    try:
+        yield
+    finally:
+        _STATE["enabled"] = False
+        worker, _STATE["worker"] = _STATE["worker"], None
+        if worker is not None:
+            worker.stop()
 
 
 def wanted() -> bool:
-    """Whether a worker may be started: :func:`enable` was called, ``VOLTARM_COMPILE_AHEAD`` is
+    """Whether a worker may be started: within :func:`enabled`, ``VOLTARM_COMPILE_AHEAD`` is
     not ``0``, no worker runs yet, and the cache folder can be written."""
     from voltarm.numba_cache import usable
 

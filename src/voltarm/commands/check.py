@@ -22,11 +22,15 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the experiment, the check's findings, its verdict and what it does not model."""
-    from voltarm.compile_ahead import enable
+    from voltarm.compile_ahead import enabled
+
+    with enabled():  # a first run compiles its kernels on two cores
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     from voltarm.config import load_config
     from voltarm.experiment import Experiment
-
-    enable()  # a first run compiles its kernels on two cores
 
     loaded = load_config(args.config, args.set)
     exp = Experiment.build(loaded)

@@ -76,13 +76,17 @@ class _Run:
 
 def run(args: argparse.Namespace) -> int:
     """Check, simulate, record, write the products and print the summary; the exit status."""
-    from voltarm.compile_ahead import enable
+    from voltarm.compile_ahead import enabled
+
+    with enabled():  # a first run compiles its kernels on two cores
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     from voltarm.config import load_config
     from voltarm.experiment import Experiment
     from voltarm.runs import FIGURES, PLAYBACK, check_parent
     from voltarm.validation import check_name
-
-    enable()  # a first run compiles its kernels on two cores
 
     if args.live:
         announce_host(args.host)
