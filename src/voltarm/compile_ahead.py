@@ -9,10 +9,10 @@ the others; :func:`wait_for` waits until the worker has written a kernel, whose 
 here then loads it from the cache instead of compiling it.
 
 Nothing depends on the worker: if it cannot start, fails, is killed or compiled for other
-types, this process compiles what it calls itself, as it would without it. The worker runs
-only within :func:`enabled` (the command line's ``run`` and ``check``), for kernels the cache
-does not hold, and with a cache folder that can be written; it is stopped when the command ends
-(or this process exits). ``VOLTARM_COMPILE_AHEAD=0`` turns it off.
+types, this process compiles what it calls itself, as it would without it. The worker runs only
+within :func:`enabled` (the command line's ``run``, ``check`` and ``warmup``), for kernels the
+cache does not hold, and with a cache folder that can be written; it is stopped when the
+command ends (or this process exits). ``VOLTARM_COMPILE_AHEAD=0`` turns it off.
 """
 
 from __future__ import annotations
@@ -37,7 +37,8 @@ _STATE: dict[str, Any] = {"enabled": False, "worker": None}
 
 @contextlib.contextmanager
 def enabled() -> Iterator[None]:
-    """Within: :func:`start` may start a worker (the command line's ``run`` and ``check``).
+    """Within: :func:`start` may start a worker (the command line's ``run``, ``check`` and
+    ``warmup``).
     On leaving, a worker still compiling is stopped (what it wrote stays in the cache)."""
     _STATE["enabled"] = True
     try:

@@ -18,8 +18,10 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Compile (or load) every kernel; print how long it took."""
+    from voltarm.compile_ahead import enabled
     from voltarm.warmup import warmup
 
-    seconds = warmup(args.config)
+    with enabled():  # on two cores, as a first run
+        seconds = warmup(args.config)
     print(f"kernels ready in {seconds:.1f} s; runs load them from the cache from now on")
     return 0
