@@ -3,7 +3,7 @@
 Numba compiles one kernel at a time in a process (its compiler holds a lock), and a first run
 on a new machine compiles kernels that do not need each other's code: the controller's tick,
 the plant's sampling period and the plant's rows (the record's ``psi``). :func:`start` hands
-some of them to one worker process (``python -m voltarm.compile_ahead``), which compiles them
+some of them to one worker process (:func:`_work`, a new Python), which compiles them
 in order into voltarm's numba cache (:mod:`voltarm.numba_cache`) while this process compiles
 the others; :func:`wait_for` waits until the worker has written a kernel, whose first call
 here then loads it from the cache instead of compiling it.
@@ -32,22 +32,31 @@ WAIT_LIMIT_S = 600.0
 #: The variable that turns the worker off (``0``).
 SWITCH = "VOLTARM_COMPILE_AHEAD"
 
-_STATE: dict[str, Any] = {"enabled": False, "worker": None}
+#: The worker's start (``python -c``): without the current folder on its import path (``-m``
+#: and ``-c`` put it first, so that a ``pickle.py`` there would be imported and run).
+_BOOT = "import sys; del sys.path[0]; from voltarm.compile_ahead import _work; sys.exit(_work())"
+
+_STATE: dict[str, Any] = {"depth": 0, "worker": None}
 
 
 @contextlib.contextmanager
 def enabled() -> Iterator[None]:
     """Within: :func:`start` may start a worker (the command line's ``run``, ``check`` and
-    ``warmup``).
+    ``warmup``). Re-entrant: leaving the outermost stops the worker.
     On leaving, a worker still compiling is stopped (what it wrote stays in the cache)."""
-    _STATE["enabled"] = True
+    _STATE["depth"] += 1
     try:
         yield
     finally:
-        _STATE["enabled"] = False
-        worker, _STATE["worker"] = _STATE["worker"], None
-        if worker is not None:
-            worker.stop()
+        _STATE["depth"] -= 1
+        if _STATE["depth"] == 0:  # the outermost: its worker stops
+            _stop()
+
+
+def _stop() -> None:
+    worker, _STATE["worker"] = _STATE["worker"], None
+    if worker is not None:
+        worker.stop()
 
 
 def wanted() -> bool:
@@ -56,7 +65,7 @@ def wanted() -> bool:
     from voltarm.numba_cache import usable
 
     return (
-        bool(_STATE["enabled"])
+        _STATE["depth"] > 0
         and os.environ.get(SWITCH, "1") != "0"
         and _STATE["worker"] is None
         and usable()
@@ -97,7 +106,7 @@ class _Worker:
             [package_root] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else [])
         )
         self.process = subprocess.Popen(
-            [sys.executable, "-m", "voltarm.compile_ahead"],
+            [sys.executable, "-c", _BOOT],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env,
         )  # fmt: skip
         assert self.process.stdin is not None
@@ -135,7 +144,6 @@ def start(jobs: Sequence[tuple[Any, Sequence[Any]]]) -> bool:
     except OSError:
         return False
     _STATE["worker"] = worker
-    atexit.register(worker.stop)
     return True
 
 
@@ -154,6 +162,9 @@ def compile_here(kernel: Any, args: Sequence[Any]) -> None:
     kernel.compile(_types(args))
 
 
+atexit.register(_stop)  # a worker outlives no process that started it
+
+
 def _work() -> int:
     """The worker: compile the kernels pickled on stdin, saying each one's name when done
     (importing a kernel's module installs voltarm's numba cache first: ``voltarm.kernels``)."""
@@ -166,7 +177,3 @@ def _work() -> int:
         kernel.compile(types)
         print(name, flush=True)
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(_work())

@@ -215,11 +215,17 @@ def install(root: str, *compiled_folders: str) -> None:
 def cached(kernel: Any, types: tuple[Any, ...]) -> bool:
     """Whether ``kernel`` (a numba dispatcher) is compiled for the argument ``types`` in this
     process or in voltarm's cache, without loading it. A kernel that voltarm does not cache
-    counts as cached (nothing else could compile it ahead)."""
-    if tuple(types) in kernel.overloads:
+    counts as cached (nothing else could compile it ahead), as does a plain function
+    (``NUMBA_DISABLE_JIT``); a damaged index, as not cached (loading the kernel sets it aside
+    with a warning, :class:`_KernelCache`)."""
+    if not isinstance(kernel, Dispatcher) or tuple(types) in kernel.overloads:
         return True
     cache = getattr(kernel, "_cache", None)
     if not isinstance(cache, _KernelCache):
         return True
-    key = cache._index_key(tuple(types), kernel.targetctx.codegen())
-    return key in cache._cache_file._load_index()
+    try:
+        context: Any = kernel.targetctx
+        key = cache._index_key(tuple(types), context.codegen())
+        return key in cache._cache_file._load_index()
+    except Exception:  # a damaged index (its load sets it aside): not cached
+        return False

@@ -162,11 +162,6 @@ class CompiledPlant(Plant, Protocol):
         """The :class:`voltarm.kernels.loop.PlantKernel` of one run."""
         ...
 
-    def rows_job(self) -> tuple[Any, tuple[Any, ...]]:
-        """The kernel of its :meth:`derivative` from Python and example arguments of its
-        types: what a first run compiles ahead in a worker (:mod:`voltarm.compile_ahead`)."""
-        ...
-
 
 @runtime_checkable
 class FixedStepPlant(Plant, Protocol):

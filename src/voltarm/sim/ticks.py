@@ -190,14 +190,18 @@ def _compile_ahead(ticks: CompiledTicks, plant: CompiledPlant) -> None:
     plant's period (:func:`~voltarm.kernels.plant.advance_period_into`) and then its rows
     (``plant.rows_job``) compiled in a worker while the controller's tick is compiled here;
     the loop, which links the tick and the period, is compiled once the period is in the
-    cache. Measured on 2 cores: a first run of Simulation 1 in 19 s instead of 29 s."""
+    cache. Measured on 2 cores (``bench/results/startup_issue19d.json``): a first run of
+    Simulation 1 in 14.9 s instead of 27.4 s."""
     loop_args = (0, 0, ticks.x, ticks.refs, ticks.plant, ticks.ws, ticks.kernel, ticks.record)
     if not ahead.wanted() or not ahead.needs_compiling(compiled_loop.closed_loop, loop_args):
         return
     pk, kernel, refs = ticks.plant, ticks.kernel, ticks.refs
     period = (ticks.x, ticks.record.v[0], refs.phi[0], pk.lower, pk.upper, pk.h, pk.substeps,
               pk.tree, pk.circuit, ticks.ws)  # fmt: skip
-    jobs = [(advance_period_into, period), plant.rows_job()]
+    jobs = [(advance_period_into, period)]
+    rows = getattr(plant, "rows_job", None)  # CompiledArm's: its derivative's and psi's kernel
+    if callable(rows):
+        jobs.append(rows())
     if not ahead.start(jobs):
         return
     tick = TICKS.get(type(kernel.params))

@@ -1,0 +1,507 @@
+"""A first run compiles on two cores (issue 19, item 7): :mod:`voltarm.compile_ahead` starts
+one worker process that compiles the plant's period and then its rows into voltarm's numba
+cache while the command compiles the controller's tick, and the command loads them from there.
+
+Everything is real: numba compiles voltarm's kernels, the worker is ``python -m
+voltarm.compile_ahead``, the first run is the command line in a child process on empty caches.
+Which process compiled what is read from numba's own compile events (``numba:compile``, sent
+only when a kernel is compiled, not when it is loaded from the cache), through a
+``sitecustomize`` module that the children (the command and its worker) import at start-up.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import pickle
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import pytest
+from numba import njit, typeof
+
+import voltarm.compile_ahead as ahead
+from conftest import CONFIGS, ROOT
+from voltarm import ElectricArm, MotorBank, Robot
+from voltarm.actuators.lugre import LuGre
+from voltarm.actuators.thermal import Thermal
+from voltarm.kernels import _sources_digest
+from voltarm.kernels.amplifier import amplifier_into
+from voltarm.numba_cache import cached
+from voltarm.sim.step_size import StepChoice, choose_step
+from voltarm.uncertainty import perturbed_rigid_body
+
+SRC = ROOT / "src"
+#: The two kernels the worker compiles, in its order, as it names them.
+PERIOD = "voltarm.kernels.plant.advance_period_into"
+ROWS = "voltarm.kernels.lumped.plant_rows"
+AMPLIFIER = "voltarm.kernels.amplifier.amplifier_into"
+
+#: Imported at start-up by every child Python given ``PYTHONPATH=<its folder>``: in the
+#: command (``-m voltarm.cli``) and its worker (``-m voltarm.compile_ahead``), one line per
+#: kernel numba compiles, ``<role> <module>.<qualname>``, appended to
+#: ``$VOLTARM_TEST_COMPILE_LOG``; and, when the command ends, how often it loaded the two
+#: kernels from the cache (``<role>-loaded <name> <hits> <misses>``).
+SITECUSTOMIZE = """
+import os
+import sys
+
+_LOG = os.environ.get("VOLTARM_TEST_COMPILE_LOG")
+_ARGV = getattr(sys, "orig_argv", [])
+_ROLE = ("worker" if any("voltarm.compile_ahead" in a for a in _ARGV)
+         else "main" if "voltarm.cli" in _ARGV else "")
+
+
+def _write(line):
+    with open(_LOG, "a") as fh:
+        fh.write(line + "\\n")
+
+
+if _LOG and _ROLE:
+    import atexit
+
+    from numba.core import event
+
+    class _Listener(event.Listener):
+        def on_start(self, ev):
+            func = ev.data["dispatcher"].py_func
+            _write(f"{_ROLE} {func.__module__}.{func.__qualname__}")
+
+        def on_end(self, ev):
+            pass
+
+    event.register("numba:compile", _Listener())
+
+    def _loaded():
+        for module, name in (("voltarm.kernels.plant", "advance_period_into"),
+                             ("voltarm.kernels.lumped", "plant_rows")):
+            kernel = getattr(sys.modules.get(module), name, None)
+            if kernel is not None:
+                stats = kernel.stats
+                _write(f"{_ROLE}-loaded {module}.{name} {stats.cache_hits.total()} "
+                       f"{stats.cache_misses.total()}")
+
+    if _ROLE == "main":
+        atexit.register(_loaded)
+"""
+
+
+def _env(**extra: str) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", ahead.SWITCH)}
+    given = [env["PYTHONPATH"]] if env.get("PYTHONPATH") else []  # no empty entry (it would
+    env["PYTHONPATH"] = os.pathsep.join([str(SRC), *given])  # be the current folder)
+    env.update(extra)
+    return env
+
+
+def _python(code: str, env: dict[str, str]) -> list[str]:
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, timeout=300)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert "Traceback" not in res.stderr
+    return res.stdout.splitlines()
+
+
+def _index_files(cache: Path, stem: str) -> list[Path]:
+    """The numba index files of kernel ``stem`` (``<module>.<qualname>``) in a cache root."""
+    return sorted(cache.rglob(f"{stem}-*.nbi"))
+
+
+# --- a first run on empty caches, with and without the worker ------------------------------
+
+
+@dataclass
+class FirstRun:
+    """A first run of ``voltarm run`` on fresh numba and URDF caches."""
+
+    numba: Path  #: NUMBA_CACHE_DIR.
+    out: Path  #: --out.
+    compiled: dict[str, list[str]]  #: Per role ("main", "worker"): the kernels it compiled.
+    loaded: dict[str, tuple[int, int]]  #: The command's cache hits and misses per kernel.
+    seconds: float
+
+    @property
+    def cache(self) -> Path:
+        """voltarm's cache root in it."""
+        return self.numba / f"voltarm-{_sources_digest()}"
+
+    def records(self) -> dict[str, Any]:
+        """The run folder's ``results.npz``: each array, and ``meta`` as its JSON."""
+        (folder,) = self.out.iterdir()
+        with np.load(folder / "results.npz") as npz:
+            arrays: dict[str, Any] = {key: npz[key] for key in npz.files}
+        arrays["meta"] = json.loads(str(arrays["meta"]))
+        return arrays
+
+
+def _first_run(folder: Path, ahead_switch: str | None, *sets: str) -> FirstRun:
+    folder.mkdir()
+    site = folder / "site"
+    site.mkdir()
+    (site / "sitecustomize.py").write_text(SITECUSTOMIZE)
+    log = folder / "compiled.log"
+    extra = {"NUMBA_CACHE_DIR": str(folder / "numba"), "VOLTARM_URDF_CACHE": str(folder / "urdf"),
+             "VOLTARM_TEST_COMPILE_LOG": str(log), "OPENBLAS_NUM_THREADS": "1"}  # fmt: skip
+    if ahead_switch is not None:
+        extra[ahead.SWITCH] = ahead_switch
+    env = _env(**extra)
+    env["PYTHONPATH"] = os.pathsep.join([str(site), env["PYTHONPATH"]])
+    out = folder / "runs"
+    args = [sys.executable, "-m", "voltarm.cli", "run", str(CONFIGS / "scara_sim1.yaml"),
+            "--out", str(out), "--quiet", "--no-figures", "--no-playback",
+            "--set", "duration=0.2", *sets]  # fmt: skip
+    t0 = time.perf_counter()
+    res = subprocess.run(args, capture_output=True, text=True, env=env, timeout=280, cwd=folder)
+    seconds = time.perf_counter() - t0
+    assert res.returncode == 0, res.stderr
+    assert "status:     completed" in res.stdout.splitlines()
+    assert "Traceback" not in res.stderr
+    compiled: dict[str, list[str]] = {"main": [], "worker": []}
+    loaded: dict[str, tuple[int, int]] = {}
+    for line in log.read_text().splitlines():
+        role, name, *counts = line.split()
+        if role == "main-loaded":
+            loaded[name] = (int(counts[0]), int(counts[1]))
+        else:
+            compiled[role].append(name)
+    return FirstRun(folder / "numba", out, compiled, loaded, seconds)
+
+
+@pytest.fixture(scope="module")
+def first_run(tmp_path_factory: pytest.TempPathFactory) -> FirstRun:
+    """Simulation 1 (0.2 s of it) on empty caches, the worker on (as a user's first run)."""
+    return _first_run(tmp_path_factory.mktemp("ahead") / "on", None)
+
+
+@pytest.mark.slow
+def test_a_first_run_compiles_the_period_and_the_rows_in_the_worker_with_the_same_records(
+    first_run: FirstRun, tmp_path: Path
+) -> None:
+    """The worker compiles the plant's period and then its rows, the command compiles neither
+    and loads both from the cache; without the worker the command compiles them itself, and
+    the records are the same to the bit."""
+    with_worker = first_run
+    main, worker = with_worker.compiled["main"], with_worker.compiled["worker"]
+    assert PERIOD in worker and ROWS in worker, worker
+    assert worker.index(PERIOD) < worker.index(ROWS)  # the period first: the loop waits for it
+    assert PERIOD not in main and ROWS not in main, main
+    # the command compiled the rest itself (the listener works there): the tick and the loop
+    assert "voltarm.control.fuzzy_task_space.fuzzy_tick" in main
+    assert "voltarm.kernels.loop.closed_loop" in main
+    assert not set(worker) & {"voltarm.kernels.loop.closed_loop",
+                              "voltarm.control.fuzzy_task_space.fuzzy_tick"}  # fmt: skip
+    # ... and loaded the worker's kernels from the cache: the period into the loop, the rows
+    # for the record's psi
+    assert with_worker.loaded[PERIOD][0] >= 1 and with_worker.loaded[ROWS][0] >= 1
+    assert with_worker.loaded[PERIOD][1] == with_worker.loaded[ROWS][1] == 0
+    for stem in ("plant.advance_period_into", "lumped.plant_rows"):
+        (index,) = _index_files(with_worker.cache, stem)
+        assert list(index.parent.glob(index.name.removesuffix(".nbi") + ".*.nbc"))
+
+    without = _first_run(tmp_path / "off", "0")
+    assert without.compiled["worker"] == []  # no worker started
+    assert PERIOD in without.compiled["main"] and ROWS in without.compiled["main"]
+    assert without.loaded[PERIOD] == (0, 1) and without.loaded[ROWS] == (0, 1)
+
+    ours, theirs = with_worker.records(), without.records()
+    assert set(ours) == set(theirs) and {"q", "I", "v", "psi", "final_state"} <= set(ours)
+    meta_ours, meta_theirs = ours.pop("meta"), theirs.pop("meta")
+    for key, array in ours.items():
+        other = theirs[key]
+        assert array.dtype == other.dtype and array.shape == other.shape, key
+        assert array.tobytes() == other.tobytes(), key  # to the bit (NaN too)
+    assert meta_ours["ticks"] == 200 and meta_ours["status"] == "completed"
+    for meta in (meta_ours, meta_theirs):  # the one entry that differs: the loop's wall time
+        del meta["wall_time_s"]
+    assert meta_ours == meta_theirs
+
+
+@pytest.mark.slow
+def test_a_damaged_index_of_the_loop_is_set_aside_on_a_run_with_the_worker(
+    first_run: FirstRun, tmp_path: Path
+) -> None:
+    """A garbage index of the closed loop (whose index ``_compile_ahead`` reads first) means
+    the one-line warning and compiling the loop again, as it does with the worker off."""
+    numba = tmp_path / "numba"
+    shutil.copytree(first_run.numba, numba)
+    (index,) = _index_files(numba, "loop.closed_loop")
+    index.write_bytes(b"\x09 not a pickle" + os.urandom(32))
+    args = [sys.executable, "-m", "voltarm.cli", "run", str(CONFIGS / "scara_sim1.yaml"),
+            "--out", str(tmp_path / "runs"), "--quiet", "--no-figures", "--no-playback",
+            "--set", "duration=0.2"]  # fmt: skip
+    env = _env(NUMBA_CACHE_DIR=str(numba), VOLTARM_URDF_CACHE=str(tmp_path / "urdf"))
+    res = subprocess.run(args, capture_output=True, text=True, env=env, timeout=280)
+    assert "Traceback" not in res.stderr, res.stderr[-2000:]
+    assert res.returncode == 0
+    assert "voltarm: warning: damaged numba cache files in " in res.stderr
+    assert index.with_name(index.name + ".damaged").is_file()
+
+
+# --- the worker's failure is harmless -------------------------------------------------------
+
+
+def test_the_worker_names_what_it_compiled_and_stops_at_a_kernel_that_does_not_exist(
+    tmp_path: Path,
+) -> None:
+    """The worker (``python -c`` of ``compile_ahead._BOOT``) fed a payload by hand: the real
+    kernel is compiled into the cache and named; the name of no kernel makes it fail, without
+    a line for it."""
+    arrays = (typeof(np.zeros(2)),) * 3
+    bogus = "voltarm.kernels.amplifier.no_such_kernel"
+    payload = pickle.dumps([(AMPLIFIER, arrays), (bogus, arrays)])
+    res = subprocess.run([sys.executable, "-c", ahead._BOOT], input=payload,
+                         capture_output=True, env=_env(NUMBA_CACHE_DIR=str(tmp_path)),
+                         timeout=300)  # fmt: skip
+    assert res.returncode != 0
+    assert b"no_such_kernel" in res.stderr  # an AttributeError's traceback, its own stderr
+    assert res.stdout.decode().splitlines() == [AMPLIFIER]
+    assert _index_files(tmp_path, "amplifier.amplifier_into")
+
+
+def test_wait_for_returns_at_once_when_the_worker_ended_without_the_kernel(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A worker whose kernel cannot be compiled (arrays' code for scalars) ends in an error;
+    :func:`wait_for` then returns as soon as it has ended, not after ``WAIT_LIMIT_S``."""
+    monkeypatch.delenv(ahead.SWITCH, raising=False)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))  # the worker's cache, not the user's
+    scalars = (1.0, 2.0, 3.0)  # amplifier_into indexes v.shape: a typing error in numba
+    assert ahead.needs_compiling(amplifier_into, scalars)
+    with ahead.enabled():
+        assert ahead.start([(amplifier_into, scalars)])
+        worker = ahead._STATE["worker"]
+        t0 = time.perf_counter()
+        ahead.wait_for(amplifier_into, timeout=ahead.WAIT_LIMIT_S / 5)
+        waited = time.perf_counter() - t0
+        assert worker.done[AMPLIFIER].is_set()  # set because the worker ended
+        assert worker.process.wait(timeout=10) > 0  # it failed (not killed)
+    assert waited < ahead.WAIT_LIMIT_S / 20, waited
+    assert ahead.needs_compiling(amplifier_into, scalars)  # nothing claims it compiled
+    assert not ahead.wanted()
+
+
+def test_wait_for_returns_at_once_without_a_worker_or_without_such_a_job() -> None:
+    """No worker: at once (the command compiles the kernel itself on its first call)."""
+    t0 = time.perf_counter()
+    ahead.wait_for(amplifier_into, timeout=30.0)
+    assert time.perf_counter() - t0 < 1.0
+
+
+# --- numba_cache.cached ---------------------------------------------------------------------
+
+#: In a child: ``cached`` for float64 and float32 arrays, before and after calling the kernel
+#: with float64 arrays, and whether numba compiled it (or loaded it: ``cache_hits``).
+CACHED = (
+    "import sys\n"
+    "import numpy as np\n"
+    "from numba import typeof\n"
+    "from voltarm.kernels.amplifier import amplifier_into\n"
+    "from voltarm.numba_cache import cached\n"
+    "f64 = (typeof(np.zeros(2)),) * 3\n"
+    "f32 = (typeof(np.zeros(2, dtype=np.float32)),) * 3\n"
+    "print('before', cached(amplifier_into, f64), cached(amplifier_into, f32),\n"
+    "      len(amplifier_into.overloads))\n"
+    "out = np.zeros(2)\n"
+    "assert amplifier_into(np.array([1.0, 9.0]), np.array([5.0, 5.0]), out)\n"
+    "assert list(out) == [1.0, 5.0]\n"
+    "stats = amplifier_into.stats\n"
+    "print('after', cached(amplifier_into, f64), cached(amplifier_into, f32),\n"
+    "      stats.cache_hits.total(), stats.cache_misses.total())\n"
+)
+
+
+@pytest.fixture(scope="module")
+def amplifier_cache(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[str]]:
+    """A numba cache that a child filled with ``amplifier_into`` for float64 arrays: the
+    folder and what the child said (:data:`CACHED`)."""
+    folder = tmp_path_factory.mktemp("amplifier")
+    return folder, _python(CACHED, _env(NUMBA_CACHE_DIR=str(folder)))
+
+
+def test_cached_says_what_this_process_compiled_and_nothing_else() -> None:
+    """Compiled (or loaded) here for float64 arrays: cached for them, so no worker for it; a
+    function voltarm does not cache counts as cached (nothing could compile it ahead)."""
+    out = np.zeros(2)
+    assert amplifier_into(np.array([1.0, 9.0]), np.array([5.0, 5.0]), out)
+    f64 = (typeof(np.zeros(2)),) * 3
+    assert f64 in amplifier_into.overloads and cached(amplifier_into, f64)
+    assert not ahead.needs_compiling(amplifier_into, (out, out, out))
+
+    @njit
+    def not_ours(x: float) -> float:  # pragma: no cover - compiled
+        return 2.0 * x
+
+    assert cached(not_ours, (typeof(1.0),)) and not not_ours.overloads
+
+
+def test_cached_sees_another_process_kernel_in_the_cache_without_loading_it(
+    amplifier_cache: tuple[Path, list[str]],
+) -> None:
+    """A fresh cache: not cached until compiled; another process then sees it cached before
+    it loads anything, and its call loads it from the cache instead of compiling it."""
+    folder, first = amplifier_cache
+    assert first == ["before False False 0", "after True False 0 1"]  # compiled there
+    assert _index_files(folder, "amplifier.amplifier_into")
+    second = _python(CACHED, _env(NUMBA_CACHE_DIR=str(folder)))
+    assert second == ["before True False 0", "after True False 1 0"]  # loaded, not compiled
+
+
+def test_cached_takes_a_damaged_index_for_not_cached(
+    amplifier_cache: tuple[Path, list[str]], tmp_path: Path
+) -> None:
+    """The cache's own promise (:mod:`voltarm.numba_cache`): a damaged file is never fatal."""
+    folder = tmp_path / "numba"
+    shutil.copytree(amplifier_cache[0], folder)
+    (index,) = _index_files(folder, "amplifier.amplifier_into")
+    index.write_bytes(b"\x09 not a pickle" + os.urandom(32))
+    code = CACHED.split("out = np.zeros(2)")[0]  # the question only
+    assert _python(code, _env(NUMBA_CACHE_DIR=str(folder))) == ["before False False 0"]
+
+
+# --- when a worker may start, and its end with the command -----------------------------------
+
+
+def test_a_worker_is_wanted_only_within_enabled_and_not_when_switched_off(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """``wanted()``: False outside :func:`enabled` and with ``VOLTARM_COMPILE_AHEAD=0``, True
+    within it otherwise (the cache folder of the tests can be written)."""
+    monkeypatch.delenv(ahead.SWITCH, raising=False)
+    assert not ahead.wanted()
+    with ahead.enabled():
+        assert ahead.wanted()
+        monkeypatch.setenv(ahead.SWITCH, "0")
+        assert not ahead.wanted()
+        monkeypatch.setenv(ahead.SWITCH, "1")
+        assert ahead.wanted()
+    assert not ahead.wanted()
+    monkeypatch.setenv(ahead.SWITCH, "0")
+    with ahead.enabled():
+        assert not ahead.wanted()
+        assert not ahead.start([(amplifier_into, (1.0, 2.0, 3.0))])  # nothing starts
+        assert ahead._STATE["worker"] is None
+
+
+def test_start_outside_enabled_starts_nothing(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A library call (no command line): no worker, whatever the cache lacks."""
+    monkeypatch.delenv(ahead.SWITCH, raising=False)
+    assert ahead.needs_compiling(amplifier_into, (1.0, 2.0, 3.0))
+    assert not ahead.start([(amplifier_into, (1.0, 2.0, 3.0))])
+    assert ahead._STATE["worker"] is None
+
+
+def test_leaving_enabled_stops_a_running_worker(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The command ends while its worker compiles: the worker is killed (not left running),
+    and a second one may start in the next command."""
+    monkeypatch.delenv(ahead.SWITCH, raising=False)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))  # the worker's cache, not the user's
+    f32 = (np.zeros(2, dtype=np.float32),) * 3  # a signature this process never compiles
+    assert ahead.needs_compiling(amplifier_into, f32)
+    with ahead.enabled():
+        assert ahead.start([(amplifier_into, f32)])
+        worker = ahead._STATE["worker"]
+        assert worker.process.poll() is None  # still importing numba and voltarm
+        assert not ahead.wanted()  # one worker at a time
+    assert worker.process.poll() == -signal.SIGKILL  # killed, it did not finish
+    assert ahead._STATE["worker"] is None and not ahead.wanted()
+    assert not _index_files(tmp_path, "amplifier.amplifier_into")
+    with ahead.enabled():
+        assert ahead.wanted()
+
+
+def test_only_the_outermost_enabled_stops_the_worker(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``enabled()`` nests (``warmup`` inside a command, say): leaving an inner one leaves the
+    worker running; leaving the outermost stops it."""
+    monkeypatch.delenv(ahead.SWITCH, raising=False)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    f32 = (np.zeros(3, dtype=np.float32),) * 3
+    with ahead.enabled():
+        with ahead.enabled():
+            assert ahead.start([(amplifier_into, f32)])
+            worker = ahead._STATE["worker"]
+        assert ahead._STATE["worker"] is worker and worker.process.poll() is None
+    assert worker.process.poll() is not None and ahead._STATE["worker"] is None
+
+
+def test_the_worker_does_not_import_from_the_current_folder(tmp_path: Path) -> None:
+    """A ``pickle.py`` in the folder the command runs in is not what the worker imports
+    (``python -m`` and ``-c`` put the current folder first on the import path)."""
+    (tmp_path / "pickle.py").write_text("import sys\nsys.stdout.write('HIJACKED\\n')\n")
+    payload = pickle.dumps([(AMPLIFIER, (typeof(np.zeros(2)),) * 3)])
+    res = subprocess.run([sys.executable, "-c", ahead._BOOT], input=payload, cwd=tmp_path,
+                         capture_output=True, env=_env(NUMBA_CACHE_DIR=str(tmp_path / "nc")),
+                         timeout=300)  # fmt: skip
+    assert b"HIJACKED" not in res.stdout, res.stdout
+    assert res.returncode == 0, res.stderr.decode()[-2000:]
+    assert res.stdout.decode().splitlines() == [AMPLIFIER]
+
+
+# --- the step is chosen on the Pinocchio twin -----------------------------------------------
+
+
+def _lugre_thermal(scara: Robot, motors: MotorBank) -> MotorBank:
+    names = tuple(scara.joint_names)
+    return dataclasses.replace(
+        motors,
+        lugre=LuGre.create(names, stiffness=50.0, damping=0.05, coulomb=5e-3, static=8e-3,
+                           stribeck=1.0),
+        thermal=Thermal.create(names, resistance=10.0, timeconst=30.0),
+    )  # fmt: skip
+
+
+def _fields(choice: StepChoice) -> tuple[Any, ...]:
+    return (choice.substeps, choice.auto_substeps, choice.smallest_stable, choice.joint,
+            choice.entry, choice.auto)  # fmt: skip
+
+
+@pytest.mark.parametrize("kind", ["plain", "friction", "payload", "lugre_thermal"])
+def test_choose_step_on_a_compiled_arm_is_the_step_of_its_own_derivative(
+    kind: str, scara: Robot, scara_motors: MotorBank
+) -> None:
+    """The compiled arm's step is chosen on its Pinocchio twin (``reference()``): the same
+    substeps, auto substeps and smallest stable count as on the twin itself and as on the arm's
+    own compiled derivative (what ``choose_step`` linearised before), with ``auto`` and with
+    the smallest stable count configured (the boundary); the twin has the arm's friction,
+    rigid body and motors."""
+    motors = _lugre_thermal(scara, scara_motors) if kind == "lugre_thermal" else scara_motors
+    options: dict[str, Any] = {}
+    if kind == "friction":  # a stiff Coulomb: a mechanical mode faster than the circuits
+        options = {"viscous": np.array([0.5, 0.2, 5.0]), "coulomb": np.array([0.0, 0.0, 200.0])}
+    elif kind == "payload":
+        options = {"rigid_body": perturbed_rigid_body(scara, 2.0, 1.2)}
+    arm = ElectricArm(scara, motors, backend="compiled", **options)
+    twin = arm.reference()
+    assert arm.backend == "compiled" and twin.backend == "pinocchio" and twin is not arm
+    assert twin.reference() is twin and twin.state_blocks == arm.state_blocks
+    x0 = arm.initial_state(np.array([0.3, 1.2, 0.2]), [0.4, -0.3, 0.0], [1.0, -2.0, 0.5])
+    v, phi = np.array([10.0, -4.0, 3.0]), np.array([0.5, 0.0, -0.2])
+    np.testing.assert_allclose(twin.derivative(x0, v, phi), arm.derivative(x0, v, phi),
+                               rtol=1e-9, atol=1e-9)  # fmt: skip
+    tau = np.asarray(motors.L) / np.asarray(motors.R)
+    names = scara.joint_names
+    own = SimpleNamespace(n=arm.n, state_blocks=arm.state_blocks, derivative=arm.derivative,
+                          lugre_stage_rates=arm.lugre_stage_rates)  # no reference()  # fmt: skip
+    auto = choose_step(own, x0, 1e-3, None, names, tau)
+    for substeps in (None, auto.smallest_stable):
+        on_arm = choose_step(arm, x0, 1e-3, substeps, names, tau)
+        on_twin = choose_step(twin, x0, 1e-3, substeps, names, tau)
+        on_own = choose_step(own, x0, 1e-3, substeps, names, tau)
+        assert _fields(on_arm) == _fields(on_twin) == _fields(on_own), substeps
+        assert on_arm.rate == pytest.approx(on_own.rate, rel=1e-6)
+        assert on_arm.gain == pytest.approx(on_own.gain, rel=1e-6, abs=1e-12)
+    if kind == "friction":  # the twin kept the friction: its mode is the fastest
+        assert auto.entry == "qd" and auto.joint == "joint3" and auto.rate > 10.0 / tau[0]
+        assert auto.smallest_stable > 1
