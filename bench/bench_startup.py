@@ -22,6 +22,8 @@ issue19-startup, one kernel for the derivative and ``psi``; and a throwaway expe
 branch with ``electric_derivative_into`` compiled once as a kernel of its own instead of inlined
 five times, not committed). ``bench/results/startup_issue19c.json``: 27e1b02 against 5226d4a
 (LuGre and the housing node added, RK4's derivative from one call site) in turn at a load of 1.
+``bench/results/startup_issue19d.json``: 40bd682 against the first run on two cores
+(:mod:`voltarm.compile_ahead`), in turn at a load of 0.5 to 2.
     python bench/bench_startup.py --tests="-q -n auto"                   # also the test suite
 
 Each command's CPU time (user + system, of the command and its children) is kept beside its wall

@@ -13,7 +13,8 @@ non-finite within two ticks whatever the gains. Coulomb friction smoothed over
 ``FRICTION_EPS`` and light links behind stiff back-EMF coupling give fast modes too.
 
 :func:`choose_step` linearises the plant at the initial state by central differences (the
-plant's own ``derivative``, with every coupling: electrical and mechanical, friction, gear), takes
+plant's own ``derivative``, on an electric arm's Pinocchio twin, with every coupling: electrical
+and mechanical, friction, gear), takes
 the eigenvalues, and with ``substeps: auto`` picks the fewest RK4 steps per sampling period that
 put every mode at ``|h lambda| <= ACCURACY``; an explicit ``substeps`` (or ``step``) that is
 unstable for the plant is refused before the run, naming the joint whose mode it is, its
