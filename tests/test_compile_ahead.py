@@ -2,8 +2,9 @@
 one worker process that compiles the plant's period and then its rows into voltarm's numba
 cache while the command compiles the controller's tick, and the command loads them from there.
 
-Everything is real: numba compiles voltarm's kernels, the worker is ``python -m
-voltarm.compile_ahead``, the first run is the command line in a child process on empty caches.
+Everything is real: numba compiles voltarm's kernels, the worker is ``python -c`` of
+``compile_ahead.boot()``, the first run is the command line in a child process on empty
+caches.
 Which process compiled what is read from numba's own compile events (``numba:compile``, sent
 only when a kernel is compiled, not when it is loaded from the cache), through a
 ``sitecustomize`` module that the children (the command and its worker) import at start-up.
@@ -252,13 +253,13 @@ def test_a_damaged_index_of_the_loop_is_set_aside_on_a_run_with_the_worker(
 def test_the_worker_names_what_it_compiled_and_stops_at_a_kernel_that_does_not_exist(
     tmp_path: Path,
 ) -> None:
-    """The worker (``python -c`` of ``compile_ahead._BOOT``) fed a payload by hand: the real
+    """The worker (``python -c`` of ``compile_ahead.boot()``) fed a payload by hand: the real
     kernel is compiled into the cache and named; the name of no kernel makes it fail, without
     a line for it."""
     arrays = (typeof(np.zeros(2)),) * 3
     bogus = "voltarm.kernels.amplifier.no_such_kernel"
     payload = pickle.dumps([(AMPLIFIER, arrays), (bogus, arrays)])
-    res = subprocess.run([sys.executable, "-c", ahead._BOOT], input=payload,
+    res = subprocess.run([sys.executable, "-c", ahead.boot()], input=payload,
                          capture_output=True, env=_env(NUMBA_CACHE_DIR=str(tmp_path)),
                          timeout=300)  # fmt: skip
     assert res.returncode != 0
@@ -441,7 +442,7 @@ def test_the_worker_does_not_import_from_the_current_folder(tmp_path: Path) -> N
     (``python -m`` and ``-c`` put the current folder first on the import path)."""
     (tmp_path / "pickle.py").write_text("import sys\nsys.stdout.write('HIJACKED\\n')\n")
     payload = pickle.dumps([(AMPLIFIER, (typeof(np.zeros(2)),) * 3)])
-    res = subprocess.run([sys.executable, "-c", ahead._BOOT], input=payload, cwd=tmp_path,
+    res = subprocess.run([sys.executable, "-c", ahead.boot()], input=payload, cwd=tmp_path,
                          capture_output=True, env=_env(NUMBA_CACHE_DIR=str(tmp_path / "nc")),
                          timeout=300)  # fmt: skip
     assert b"HIJACKED" not in res.stdout, res.stdout
@@ -505,3 +506,90 @@ def test_choose_step_on_a_compiled_arm_is_the_step_of_its_own_derivative(
     if kind == "friction":  # the twin kept the friction: its mode is the fastest
         assert auto.entry == "qd" and auto.joint == "joint3" and auto.rate > 10.0 / tau[0]
         assert auto.smallest_stable > 1
+
+
+def test_the_twin_is_built_from_the_arm_own_copies_and_a_derivative_of_its_own_is_kept(
+    scara: Robot, scara_motors: MotorBank
+) -> None:
+    """``reference()`` reads the arm's copies, not the caller's arrays (changed after the arm
+    was built, they would have been read too late); a subclass with a derivative of its own is
+    its own reference (a Pinocchio twin would drop what it adds)."""
+    viscous = np.array([0.5, 0.2, 5.0])
+    arm = ElectricArm(scara, scara_motors, backend="compiled", viscous=viscous)
+    x0 = arm.initial_state(np.array([0.3, 1.2, 0.2]), [0.4, -0.3, 0.2], [1.0, -2.0, 0.5])
+    zero = np.zeros(3)
+    before = arm.reference().derivative(x0, zero, zero)
+    viscous[:] = 0.0  # the caller's array, after the build
+    np.testing.assert_array_equal(arm.reference().derivative(x0, zero, zero), before)
+    np.testing.assert_allclose(before, arm.derivative(x0, zero, zero), rtol=1e-9, atol=1e-9)
+
+    class Damped(type(arm)):  # type: ignore[misc]
+        def derivative(self, x: Any, v: Any, phi: Any) -> Any:
+            out = super().derivative(x, v, phi)
+            out[self.n : 2 * self.n] -= 50.0 * x[self.n : 2 * self.n]
+            return out
+
+    damped = Damped(scara, scara_motors)
+    assert damped.reference() is damped
+
+
+def test_a_worker_that_does_not_answer_in_time_is_stopped(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``wait_for`` past its limit gives the worker up: it is killed, and the next wait (the
+    rows after the period, say) returns at once instead of waiting its own limit."""
+    monkeypatch.delenv(ahead.SWITCH, raising=False)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    i64 = (np.zeros(2, dtype=np.int64),) * 3  # compiled nowhere yet: seconds of work
+    with ahead.enabled():
+        assert ahead.start([(amplifier_into, i64)])
+        worker = ahead._STATE["worker"]
+        start = time.perf_counter()
+        ahead.wait_for(amplifier_into, timeout=0.05)
+        assert worker.process.poll() is not None and ahead._STATE["worker"] is None
+        ahead.wait_for(amplifier_into)  # no worker: at once
+        assert time.perf_counter() - start < 5.0
+
+
+def test_wait_all_returns_when_every_kernel_of_the_worker_is_in_the_cache(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``voltarm warmup`` waits for the worker's last kernel (a run that does not call it would
+    otherwise stop the worker before it is written)."""
+    monkeypatch.delenv(ahead.SWITCH, raising=False)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    u8 = (np.zeros(2, dtype=np.uint8),) * 3
+    with ahead.enabled():
+        assert ahead.start([(amplifier_into, u8)])
+        worker = ahead._STATE["worker"]
+        ahead.wait_all()
+        assert worker.done[AMPLIFIER].is_set()
+    assert worker.process.wait(timeout=30) == 0  # it finished: not killed on leaving
+    assert _index_files(tmp_path, "amplifier.amplifier_into")
+
+
+def test_no_worker_on_one_core_nor_for_types_it_cannot_be_handed(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """On one core a worker would only compete with the command; types that cannot be pickled
+    (a named tuple defined in a function) are compiled here: ``start`` says no and raises
+    nothing."""
+    from typing import NamedTuple
+
+    monkeypatch.delenv(ahead.SWITCH, raising=False)
+    with ahead.enabled():
+        assert ahead.wanted()
+        monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0})
+        assert not ahead.wanted()
+        monkeypatch.undo()
+        monkeypatch.delenv(ahead.SWITCH, raising=False)
+
+        class Local(NamedTuple):
+            a: np.ndarray
+
+        def kernel_args() -> tuple[Any, ...]:
+            return (Local(np.zeros(2)),) * 3
+
+        assert ahead.needs_compiling(amplifier_into, kernel_args())
+        assert not ahead.start([(amplifier_into, kernel_args())])
+        assert ahead._STATE["worker"] is None

@@ -10,9 +10,10 @@ here then loads it from the cache instead of compiling it.
 
 Nothing depends on the worker: if it cannot start, fails, is killed or compiled for other
 types, this process compiles what it calls itself, as it would without it. The worker runs only
-within :func:`enabled` (the command line's ``run``, ``check`` and ``warmup``), for kernels the
-cache does not hold, and with a cache folder that can be written; it is stopped when the
-command ends (or this process exits). ``VOLTARM_COMPILE_AHEAD=0`` turns it off.
+within :func:`enabled` (the command line's ``run``, ``check`` and ``warmup``, and a study's
+compilation before its workers start), for kernels the cache does not hold, on two cores or
+more, and with a cache folder that can be written; it is stopped when the command ends (or this
+process exits). ``VOLTARM_COMPILE_AHEAD=0`` turns it off.
 """
 
 from __future__ import annotations
@@ -33,8 +34,16 @@ WAIT_LIMIT_S = 600.0
 SWITCH = "VOLTARM_COMPILE_AHEAD"
 
 #: The worker's start (``python -c``): without the current folder on its import path (``-m``
-#: and ``-c`` put it first, so that a ``pickle.py`` there would be imported and run).
-_BOOT = "import sys; del sys.path[0]; from voltarm.compile_ahead import _work; sys.exit(_work())"
+#: and ``-c`` put it first, unless ``PYTHONSAFEPATH``, so that a ``pickle.py`` there would be
+#: imported and run), and with the folder this voltarm is imported from last on it (for a
+#: process that found voltarm on a path of its own making).
+_BOOT = (
+    "import sys\n"
+    "if not getattr(sys.flags, 'safe_path', False): del sys.path[0]\n"
+    "if {root!r} not in sys.path: sys.path.append({root!r})\n"
+    "from voltarm.compile_ahead import _work\n"
+    "sys.exit(_work())\n"
+)
 
 _STATE: dict[str, Any] = {"depth": 0, "worker": None}
 
@@ -61,15 +70,29 @@ def _stop() -> None:
 
 def wanted() -> bool:
     """Whether a worker may be started: within :func:`enabled`, ``VOLTARM_COMPILE_AHEAD`` is
-    not ``0``, no worker runs yet, and the cache folder can be written."""
+    not ``0``, no worker runs yet, this process may run on two cores or more, and the cache
+    folder can be written."""
     from voltarm.numba_cache import usable
 
     return (
         _STATE["depth"] > 0
         and os.environ.get(SWITCH, "1") != "0"
         and _STATE["worker"] is None
+        and _cores() >= 2
         and usable()
     )
+
+
+def boot() -> str:
+    """The worker's ``python -c`` program (:data:`_BOOT` for this voltarm)."""
+    return _BOOT.format(root=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not on Linux
+        return os.cpu_count() or 1
 
 
 def _types(args: Sequence[Any]) -> tuple[Any, ...]:
@@ -100,14 +123,9 @@ class _Worker:
         payload = pickle.dumps(
             [(name, _types(args)) for name, (_, args) in zip(names, jobs, strict=True)]
         )
-        env = dict(os.environ)
-        package_root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-        env["PYTHONPATH"] = os.pathsep.join(
-            [package_root] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else [])
-        )
         self.process = subprocess.Popen(
-            [sys.executable, "-c", _BOOT],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env,
+            [sys.executable, "-c", boot()],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
         )  # fmt: skip
         assert self.process.stdin is not None
         with contextlib.suppress(OSError):
@@ -126,6 +144,10 @@ class _Worker:
             event.set()
 
     def stop(self) -> None:
+        """Kill the worker, unless it has compiled everything (it is then ending)."""
+        if all(event.is_set() for event in self.done.values()):
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self.process.wait(timeout=5)
         if self.process.poll() is None:
             self.process.kill()
             with contextlib.suppress(subprocess.TimeoutExpired):
@@ -136,12 +158,14 @@ def start(jobs: Sequence[tuple[Any, Sequence[Any]]]) -> bool:
     """Compile the kernels of ``jobs`` (``(dispatcher, example arguments)``, voltarm's kernels
     with voltarm's types) in a worker process, in order, those the cache does not hold; whether
     a worker started (:func:`wanted`, and something to compile)."""
-    todo = [(kernel, args) for kernel, args in jobs if needs_compiling(kernel, args)]
-    if not todo or not wanted():
+    if not wanted():
         return False
     try:
-        worker = _Worker(todo)
-    except OSError:
+        todo = [(kernel, args) for kernel, args in jobs if needs_compiling(kernel, args)]
+        worker = _Worker(todo) if todo else None
+    except Exception:  # types numba or pickle cannot carry, no process: compiled here instead
+        return False
+    if worker is None:
         return False
     _STATE["worker"] = worker
     return True
@@ -149,11 +173,21 @@ def start(jobs: Sequence[tuple[Any, Sequence[Any]]]) -> bool:
 
 def wait_for(kernel: Any, timeout: float = WAIT_LIMIT_S) -> None:
     """Wait until the worker has compiled ``kernel`` (or ended); at once when it has no such
-    job."""
+    job. After ``timeout`` the worker is stopped (later waits return at once)."""
     worker = _STATE["worker"]
     event = None if worker is None else worker.done.get(_name(kernel))
-    if event is not None:
-        event.wait(timeout)
+    if event is not None and not event.wait(timeout):
+        _stop()  # a worker that hangs is given up: what it has not written is compiled here
+
+
+def wait_all(timeout: float = WAIT_LIMIT_S) -> None:
+    """Wait until the worker has compiled all its kernels (or ended): before leaving
+    :func:`enabled` where the cache is the point (``voltarm warmup``), not only the run."""
+    worker = _STATE["worker"]
+    for kernel_name in [] if worker is None else list(worker.done):
+        if not worker.done[kernel_name].wait(timeout):
+            _stop()
+            return
 
 
 def compile_here(kernel: Any, args: Sequence[Any]) -> None:

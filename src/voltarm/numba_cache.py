@@ -133,14 +133,18 @@ class _KernelCache(caching.FunctionCache):
         from numba.core.runtime import rtsys
 
         rtsys.initialize(target_context)
-        with self._guard_against_spurious_io_errors():
+        with (
+            self._guard_against_spurious_io_errors(),
+            _locked(self._cache_file._index_path, shared=True),
+        ):
             return self._load_overload(sig, target_context)
 
     def save_overload(self, sig: Any, data: Any) -> None:
         if not _importable_anywhere(sig):
             return
         try:
-            super().save_overload(sig, data)
+            with _locked(self._cache_file._index_path):
+                super().save_overload(sig, data)
         except OSError as exc:
             self.disable()
             _in_memory(exc.strerror or type(exc).__name__)
@@ -154,6 +158,36 @@ class _KernelCache(caching.FunctionCache):
                 os.replace(path, path.with_name(path.name + ".damaged"))
                 moved += 1
         return moved
+
+
+@contextlib.contextmanager
+def _locked(index_path: str, shared: bool = False) -> Any:
+    """A lock on ``<index>.lock`` (POSIX; none elsewhere), exclusive to save a kernel, shared
+    to load one: numba adds a kernel to its index by reading it, adding the entry, writing it
+    back and then the data file, and two processes (a first run and its worker,
+    :mod:`voltarm.compile_ahead`) that save kernels both call at once must not interleave
+    those steps (two signatures would take the same data file), nor may a load read an index
+    entry whose data file is not written yet."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    if shared and not os.path.isfile(index_path):  # nothing to read: no lock file made
+        yield
+        return
+    try:
+        os.makedirs(os.path.dirname(index_path), exist_ok=True)
+        fh = open(index_path + ".lock", "a")  # noqa: SIM115  (closed below)
+    except OSError:  # a folder that cannot take it: as numba alone
+        yield
+        return
+    with fh:
+        fcntl.flock(fh, fcntl.LOCK_SH if shared else fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
 
 
 def _classes(numba_type: Any) -> Any:

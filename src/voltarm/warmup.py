@@ -88,7 +88,10 @@ def compile_before_workers(
     """Compile the kernels of one point of a study in this process, before a local Dask
     cluster starts, when they are not cached: the workers then load them from the shared cache
     (:func:`voltarm.kernels.cache_dir`) instead of each compiling them at once on its first
-    point. A point that does not build (a bad setting) is left to the workers to record."""
+    point. On two cores (:mod:`voltarm.compile_ahead`, for the command line's studies and
+    for ``voltarm.study`` and ``voltarm.tune`` alike). A point that does not build (a bad
+    setting) is left to the workers to record."""
+    from voltarm.compile_ahead import enabled, wait_all
     from voltarm.config import load_config
     from voltarm.errors import VoltarmError
     from voltarm.experiment import Experiment
@@ -98,6 +101,7 @@ def compile_before_workers(
     log("compiling the simulation kernels once, before the workers start (first run only)")
     # a point the sweep will refuse, or whose run stops, compiles nothing more: its error is
     # recorded by the sweep itself, so it is not raised here
-    with contextlib.suppress(VoltarmError):
+    with contextlib.suppress(VoltarmError), enabled():  # on two cores, as a first run
         exp = Experiment.build(load_config(config, updates={**updates, "duration": 0.005}))
         exp.run()
+        wait_all()  # every kernel of the worker in the cache before the workers start

@@ -116,13 +116,14 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
         robot.check_inertia()
         self.robot = robot
         self.motors = motors
-        self._built_from = (robot, motors, rigid_body, viscous, coulomb)
         self.n = robot.nv
         self.electric = ElectricModel.from_motors(robot, motors, viscous, coulomb)
         model = pin.Model(robot.model if rigid_body is None else rigid_body)
         model.armature = np.array(self.electric.armature)
         self._model = model
         self._data = model.createData()
+        # what reference() builds its twin from: the arm's own copies
+        self._friction = (np.array(viscous, dtype=float), np.array(coulomb, dtype=float))
 
     # --- state layout and checks ----------------------------------------------------------
 
@@ -264,13 +265,16 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
 
     def reference(self) -> ElectricArm:
         """The same arm on Pinocchio's backend (the reference every backend is checked
-        against; the arm itself when it is that backend): for the analyses that evaluate the
-        derivative from Python a few times, without a compiled kernel's first compilation."""
-        if self.backend == "pinocchio":
-            return self
-        robot, motors, rigid_body, viscous, coulomb = self._built_from
-        return ElectricArm.ARM_CLASSES["pinocchio"](robot, motors, None, rigid_body, viscous,
-                                                    coulomb)  # fmt: skip
+        against; the arm itself when it is that backend, or when its class has a derivative of
+        its own): for the analyses that evaluate the derivative from Python a few times,
+        without a compiled kernel's first compilation. Built from the arm's own rigid body
+        (payload and armature included) and motors."""
+        twin = ElectricArm.ARM_CLASSES["pinocchio"]
+        own = ElectricArm.ARM_CLASSES.get(self.backend)
+        if isinstance(self, twin) or type(self).derivative is not getattr(own, "derivative", None):
+            return self  # Pinocchio's already, or a derivative of its own (a subclass's)
+        viscous, coulomb = self._friction
+        return twin(self.robot, self.motors, None, self._model, viscous, coulomb)
 
     def amplifier(self, v: FloatArray) -> FloatArray:
         """Commanded voltage -> applied voltage, clipped to ``±v_max`` [V]."""
