@@ -23,7 +23,9 @@ branch with ``electric_derivative_into`` compiled once as a kernel of its own in
 five times, not committed). ``bench/results/startup_issue19c.json``: 27e1b02 against 5226d4a
 (LuGre and the housing node added, RK4's derivative from one call site) in turn at a load of 1.
 ``bench/results/startup_issue19d.json``: 40bd682 against the first run on two cores
-(:mod:`voltarm.compile_ahead`), in turn at a load of 0.5 to 2.
+(:mod:`voltarm.compile_ahead`), in turn at a load of 0.5 to 2; ``startup_issue19e.json`` the
+same again with the sweeps, three first runs each, at a load of 0.8 to 2 (the shared machine
+slower: 40bd682's first runs took 27.6 to 34.1 s).
     python bench/bench_startup.py --tests="-q -n auto"                   # also the test suite
 
 Each command's CPU time (user + system, of the command and its children) is kept beside its wall

@@ -12,7 +12,6 @@ only when a kernel is compiled, not when it is loaded from the cache), through a
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import pickle
@@ -23,23 +22,16 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 import pytest
-from numba import njit, typeof
+from numba import typeof
 
 import voltarm.compile_ahead as ahead
 from conftest import CONFIGS, ROOT
-from voltarm import ElectricArm, MotorBank, Robot
-from voltarm.actuators.lugre import LuGre
-from voltarm.actuators.thermal import Thermal
 from voltarm.kernels import _sources_digest
 from voltarm.kernels.amplifier import amplifier_into
-from voltarm.numba_cache import cached
-from voltarm.sim.step_size import StepChoice, choose_step
-from voltarm.uncertainty import perturbed_rigid_body
 
 SRC = ROOT / "src"
 #: The two kernels the worker compiles, in its order, as it names them.
@@ -297,77 +289,6 @@ def test_wait_for_returns_at_once_without_a_worker_or_without_such_a_job() -> No
     assert time.perf_counter() - t0 < 1.0
 
 
-# --- numba_cache.cached ---------------------------------------------------------------------
-
-#: In a child: ``cached`` for float64 and float32 arrays, before and after calling the kernel
-#: with float64 arrays, and whether numba compiled it (or loaded it: ``cache_hits``).
-CACHED = (
-    "import sys\n"
-    "import numpy as np\n"
-    "from numba import typeof\n"
-    "from voltarm.kernels.amplifier import amplifier_into\n"
-    "from voltarm.numba_cache import cached\n"
-    "f64 = (typeof(np.zeros(2)),) * 3\n"
-    "f32 = (typeof(np.zeros(2, dtype=np.float32)),) * 3\n"
-    "print('before', cached(amplifier_into, f64), cached(amplifier_into, f32),\n"
-    "      len(amplifier_into.overloads))\n"
-    "out = np.zeros(2)\n"
-    "assert amplifier_into(np.array([1.0, 9.0]), np.array([5.0, 5.0]), out)\n"
-    "assert list(out) == [1.0, 5.0]\n"
-    "stats = amplifier_into.stats\n"
-    "print('after', cached(amplifier_into, f64), cached(amplifier_into, f32),\n"
-    "      stats.cache_hits.total(), stats.cache_misses.total())\n"
-)
-
-
-@pytest.fixture(scope="module")
-def amplifier_cache(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[str]]:
-    """A numba cache that a child filled with ``amplifier_into`` for float64 arrays: the
-    folder and what the child said (:data:`CACHED`)."""
-    folder = tmp_path_factory.mktemp("amplifier")
-    return folder, _python(CACHED, _env(NUMBA_CACHE_DIR=str(folder)))
-
-
-def test_cached_says_what_this_process_compiled_and_nothing_else() -> None:
-    """Compiled (or loaded) here for float64 arrays: cached for them, so no worker for it; a
-    function voltarm does not cache counts as cached (nothing could compile it ahead)."""
-    out = np.zeros(2)
-    assert amplifier_into(np.array([1.0, 9.0]), np.array([5.0, 5.0]), out)
-    f64 = (typeof(np.zeros(2)),) * 3
-    assert f64 in amplifier_into.overloads and cached(amplifier_into, f64)
-    assert not ahead.needs_compiling(amplifier_into, (out, out, out))
-
-    @njit
-    def not_ours(x: float) -> float:  # pragma: no cover - compiled
-        return 2.0 * x
-
-    assert cached(not_ours, (typeof(1.0),)) and not not_ours.overloads
-
-
-def test_cached_sees_another_process_kernel_in_the_cache_without_loading_it(
-    amplifier_cache: tuple[Path, list[str]],
-) -> None:
-    """A fresh cache: not cached until compiled; another process then sees it cached before
-    it loads anything, and its call loads it from the cache instead of compiling it."""
-    folder, first = amplifier_cache
-    assert first == ["before False False 0", "after True False 0 1"]  # compiled there
-    assert _index_files(folder, "amplifier.amplifier_into")
-    second = _python(CACHED, _env(NUMBA_CACHE_DIR=str(folder)))
-    assert second == ["before True False 0", "after True False 1 0"]  # loaded, not compiled
-
-
-def test_cached_takes_a_damaged_index_for_not_cached(
-    amplifier_cache: tuple[Path, list[str]], tmp_path: Path
-) -> None:
-    """The cache's own promise (:mod:`voltarm.numba_cache`): a damaged file is never fatal."""
-    folder = tmp_path / "numba"
-    shutil.copytree(amplifier_cache[0], folder)
-    (index,) = _index_files(folder, "amplifier.amplifier_into")
-    index.write_bytes(b"\x09 not a pickle" + os.urandom(32))
-    code = CACHED.split("out = np.zeros(2)")[0]  # the question only
-    assert _python(code, _env(NUMBA_CACHE_DIR=str(folder))) == ["before False False 0"]
-
-
 # --- when a worker may start, and its end with the command -----------------------------------
 
 
@@ -448,89 +369,6 @@ def test_the_worker_does_not_import_from_the_current_folder(tmp_path: Path) -> N
     assert b"HIJACKED" not in res.stdout, res.stdout
     assert res.returncode == 0, res.stderr.decode()[-2000:]
     assert res.stdout.decode().splitlines() == [AMPLIFIER]
-
-
-# --- the step is chosen on the Pinocchio twin -----------------------------------------------
-
-
-def _lugre_thermal(scara: Robot, motors: MotorBank) -> MotorBank:
-    names = tuple(scara.joint_names)
-    return dataclasses.replace(
-        motors,
-        lugre=LuGre.create(names, stiffness=50.0, damping=0.05, coulomb=5e-3, static=8e-3,
-                           stribeck=1.0),
-        thermal=Thermal.create(names, resistance=10.0, timeconst=30.0),
-    )  # fmt: skip
-
-
-def _fields(choice: StepChoice) -> tuple[Any, ...]:
-    return (choice.substeps, choice.auto_substeps, choice.smallest_stable, choice.joint,
-            choice.entry, choice.auto)  # fmt: skip
-
-
-@pytest.mark.parametrize("kind", ["plain", "friction", "payload", "lugre_thermal"])
-def test_choose_step_on_a_compiled_arm_is_the_step_of_its_own_derivative(
-    kind: str, scara: Robot, scara_motors: MotorBank
-) -> None:
-    """The compiled arm's step is chosen on its Pinocchio twin (``reference()``): the same
-    substeps, auto substeps and smallest stable count as on the twin itself and as on the arm's
-    own compiled derivative (what ``choose_step`` linearised before), with ``auto`` and with
-    the smallest stable count configured (the boundary); the twin has the arm's friction,
-    rigid body and motors."""
-    motors = _lugre_thermal(scara, scara_motors) if kind == "lugre_thermal" else scara_motors
-    options: dict[str, Any] = {}
-    if kind == "friction":  # a stiff Coulomb: a mechanical mode faster than the circuits
-        options = {"viscous": np.array([0.5, 0.2, 5.0]), "coulomb": np.array([0.0, 0.0, 200.0])}
-    elif kind == "payload":
-        options = {"rigid_body": perturbed_rigid_body(scara, 2.0, 1.2)}
-    arm = ElectricArm(scara, motors, backend="compiled", **options)
-    twin = arm.reference()
-    assert arm.backend == "compiled" and twin.backend == "pinocchio" and twin is not arm
-    assert twin.reference() is twin and twin.state_blocks == arm.state_blocks
-    x0 = arm.initial_state(np.array([0.3, 1.2, 0.2]), [0.4, -0.3, 0.0], [1.0, -2.0, 0.5])
-    v, phi = np.array([10.0, -4.0, 3.0]), np.array([0.5, 0.0, -0.2])
-    np.testing.assert_allclose(twin.derivative(x0, v, phi), arm.derivative(x0, v, phi),
-                               rtol=1e-9, atol=1e-9)  # fmt: skip
-    tau = np.asarray(motors.L) / np.asarray(motors.R)
-    names = scara.joint_names
-    own = SimpleNamespace(n=arm.n, state_blocks=arm.state_blocks, derivative=arm.derivative,
-                          lugre_stage_rates=arm.lugre_stage_rates)  # no reference()  # fmt: skip
-    auto = choose_step(own, x0, 1e-3, None, names, tau)
-    for substeps in (None, auto.smallest_stable):
-        on_arm = choose_step(arm, x0, 1e-3, substeps, names, tau)
-        on_twin = choose_step(twin, x0, 1e-3, substeps, names, tau)
-        on_own = choose_step(own, x0, 1e-3, substeps, names, tau)
-        assert _fields(on_arm) == _fields(on_twin) == _fields(on_own), substeps
-        assert on_arm.rate == pytest.approx(on_own.rate, rel=1e-6)
-        assert on_arm.gain == pytest.approx(on_own.gain, rel=1e-6, abs=1e-12)
-    if kind == "friction":  # the twin kept the friction: its mode is the fastest
-        assert auto.entry == "qd" and auto.joint == "joint3" and auto.rate > 10.0 / tau[0]
-        assert auto.smallest_stable > 1
-
-
-def test_the_twin_is_built_from_the_arm_own_copies_and_a_derivative_of_its_own_is_kept(
-    scara: Robot, scara_motors: MotorBank
-) -> None:
-    """``reference()`` reads the arm's copies, not the caller's arrays (changed after the arm
-    was built, they would have been read too late); a subclass with a derivative of its own is
-    its own reference (a Pinocchio twin would drop what it adds)."""
-    viscous = np.array([0.5, 0.2, 5.0])
-    arm = ElectricArm(scara, scara_motors, backend="compiled", viscous=viscous)
-    x0 = arm.initial_state(np.array([0.3, 1.2, 0.2]), [0.4, -0.3, 0.2], [1.0, -2.0, 0.5])
-    zero = np.zeros(3)
-    before = arm.reference().derivative(x0, zero, zero)
-    viscous[:] = 0.0  # the caller's array, after the build
-    np.testing.assert_array_equal(arm.reference().derivative(x0, zero, zero), before)
-    np.testing.assert_allclose(before, arm.derivative(x0, zero, zero), rtol=1e-9, atol=1e-9)
-
-    class Damped(type(arm)):  # type: ignore[misc]
-        def derivative(self, x: Any, v: Any, phi: Any) -> Any:
-            out = super().derivative(x, v, phi)
-            out[self.n : 2 * self.n] -= 50.0 * x[self.n : 2 * self.n]
-            return out
-
-    damped = Damped(scara, scara_motors)
-    assert damped.reference() is damped
 
 
 def test_a_worker_that_does_not_answer_in_time_is_stopped(

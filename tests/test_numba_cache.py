@@ -3,19 +3,28 @@ sources with ``NUMBA_CACHE_DIR`` too, damaged files set aside with one warning, 
 unwritable cache folder meaning compiling in memory, never writing beside the sources.
 
 Every test compiles a real kernel with real numba in a child process (a small one,
-``amplifier_into``, so that it takes a second or two).
+``amplifier_into``, so that it takes a second or two), but one that asks this process: and
+:func:`voltarm.numba_cache.cached` says whether a kernel is compiled, in a process or in the
+cache, without loading it (what a first run's worker is not given, :mod:`voltarm.compile_ahead`;
+issue 19).
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
+from numba import njit, typeof
 
+import voltarm.compile_ahead as ahead
 from conftest import ROOT
+from voltarm.kernels.amplifier import amplifier_into
+from voltarm.numba_cache import cached
 
 SRC = ROOT / "src"
 COMPILE = (
@@ -155,3 +164,88 @@ def test_a_cached_kernel_loads_without_numbas_compiler_registries(tmp_path: Path
     assert loaded == "1 False"  # read from the cache, registries not imported
     assert compiled == "1 True"  # compiled (not cached yet): numba refreshed them itself
     assert res.stderr == ""
+
+
+def _python(code: str, env: dict[str, str]) -> list[str]:
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, timeout=300)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert "Traceback" not in res.stderr
+    return res.stdout.splitlines()
+
+
+def _index_files(cache: Path, stem: str) -> list[Path]:
+    """The numba index files of kernel ``stem`` (``<module>.<qualname>``) in a cache root."""
+    return sorted(cache.rglob(f"{stem}-*.nbi"))
+
+
+# --- numba_cache.cached ---------------------------------------------------------------------
+
+#: In a child: ``cached`` for float64 and float32 arrays, before and after calling the kernel
+#: with float64 arrays, and whether numba compiled it (or loaded it: ``cache_hits``).
+CACHED = (
+    "import sys\n"
+    "import numpy as np\n"
+    "from numba import typeof\n"
+    "from voltarm.kernels.amplifier import amplifier_into\n"
+    "from voltarm.numba_cache import cached\n"
+    "f64 = (typeof(np.zeros(2)),) * 3\n"
+    "f32 = (typeof(np.zeros(2, dtype=np.float32)),) * 3\n"
+    "print('before', cached(amplifier_into, f64), cached(amplifier_into, f32),\n"
+    "      len(amplifier_into.overloads))\n"
+    "out = np.zeros(2)\n"
+    "assert amplifier_into(np.array([1.0, 9.0]), np.array([5.0, 5.0]), out)\n"
+    "assert list(out) == [1.0, 5.0]\n"
+    "stats = amplifier_into.stats\n"
+    "print('after', cached(amplifier_into, f64), cached(amplifier_into, f32),\n"
+    "      stats.cache_hits.total(), stats.cache_misses.total())\n"
+)
+
+
+@pytest.fixture(scope="module")
+def amplifier_cache(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[str]]:
+    """A numba cache that a child filled with ``amplifier_into`` for float64 arrays: the
+    folder and what the child said (:data:`CACHED`)."""
+    folder = tmp_path_factory.mktemp("amplifier")
+    return folder, _python(CACHED, _env({"NUMBA_CACHE_DIR": str(folder)}))
+
+
+def test_cached_says_what_this_process_compiled_and_nothing_else() -> None:
+    """Compiled (or loaded) here for float64 arrays: cached for them, so no worker for it
+    (:mod:`voltarm.compile_ahead`); a function voltarm does not cache counts as cached
+    (nothing could compile it ahead)."""
+    out = np.zeros(2)
+    assert amplifier_into(np.array([1.0, 9.0]), np.array([5.0, 5.0]), out)
+    f64 = (typeof(np.zeros(2)),) * 3
+    assert f64 in amplifier_into.overloads and cached(amplifier_into, f64)
+    assert not ahead.needs_compiling(amplifier_into, (out, out, out))
+
+    @njit
+    def not_ours(x: float) -> float:  # pragma: no cover - compiled
+        return 2.0 * x
+
+    assert cached(not_ours, (typeof(1.0),)) and not not_ours.overloads
+
+
+def test_cached_sees_another_process_kernel_in_the_cache_without_loading_it(
+    amplifier_cache: tuple[Path, list[str]],
+) -> None:
+    """A fresh cache: not cached until compiled; another process then sees it cached before
+    it loads anything, and its call loads it from the cache instead of compiling it."""
+    folder, first = amplifier_cache
+    assert first == ["before False False 0", "after True False 0 1"]  # compiled there
+    assert _index_files(folder, "amplifier.amplifier_into")
+    second = _python(CACHED, _env({"NUMBA_CACHE_DIR": str(folder)}))
+    assert second == ["before True False 0", "after True False 1 0"]  # loaded, not compiled
+
+
+def test_cached_takes_a_damaged_index_for_not_cached(
+    amplifier_cache: tuple[Path, list[str]], tmp_path: Path
+) -> None:
+    """The cache's own promise (:mod:`voltarm.numba_cache`): a damaged file is never fatal."""
+    folder = tmp_path / "numba"
+    shutil.copytree(amplifier_cache[0], folder)
+    (index,) = _index_files(folder, "amplifier.amplifier_into")
+    index.write_bytes(b"\x09 not a pickle" + os.urandom(32))
+    code = CACHED.split("out = np.zeros(2)")[0]  # the question only
+    assert _python(code, _env({"NUMBA_CACHE_DIR": str(folder)})) == ["before False False 0"]
