@@ -30,6 +30,7 @@ from numba import typeof
 
 import voltarm.compile_ahead as ahead
 from conftest import CONFIGS, ROOT
+from test_numba_cache import _index_files
 from voltarm.kernels import _sources_digest
 from voltarm.kernels.amplifier import amplifier_into
 
@@ -94,19 +95,6 @@ def _env(**extra: str) -> dict[str, str]:
     env["PYTHONPATH"] = os.pathsep.join([str(SRC), *given])  # be the current folder)
     env.update(extra)
     return env
-
-
-def _python(code: str, env: dict[str, str]) -> list[str]:
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env=env, timeout=300)  # fmt: skip
-    assert res.returncode == 0, res.stderr
-    assert "Traceback" not in res.stderr
-    return res.stdout.splitlines()
-
-
-def _index_files(cache: Path, stem: str) -> list[Path]:
-    """The numba index files of kernel ``stem`` (``<module>.<qualname>``) in a cache root."""
-    return sorted(cache.rglob(f"{stem}-*.nbi"))
 
 
 # --- a first run on empty caches, with and without the worker ------------------------------
