@@ -41,7 +41,7 @@ ROWS = "voltarm.kernels.lumped.plant_rows"
 AMPLIFIER = "voltarm.kernels.amplifier.amplifier_into"
 
 #: Imported at start-up by every child Python given ``PYTHONPATH=<its folder>``: in the
-#: command (``-m voltarm.cli``) and its worker (``-m voltarm.compile_ahead``), one line per
+#: command (``-m voltarm.cli``) and its worker (``-c`` of ``compile_ahead.boot()``), one line per
 #: kernel numba compiles, ``<role> <module>.<qualname>``, appended to
 #: ``$VOLTARM_TEST_COMPILE_LOG``; and, when the command ends, how often it loaded the two
 #: kernels from the cache (``<role>-loaded <name> <hits> <misses>``).
