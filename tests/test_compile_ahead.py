@@ -419,3 +419,19 @@ def test_no_worker_on_one_core_nor_for_types_it_cannot_be_handed(
         assert ahead.needs_compiling(amplifier_into, kernel_args())
         assert not ahead.start([(amplifier_into, kernel_args())])
         assert ahead._STATE["worker"] is None
+
+
+def test_filling_lets_the_worker_finish_before_it_stops_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``filling()`` (``voltarm warmup``, a study before its workers): leaving it waits for
+    the worker's kernels, where leaving ``enabled()`` would kill it (the test above)."""
+    monkeypatch.delenv(ahead.SWITCH, raising=False)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    i32 = (np.zeros(2, dtype=np.int32),) * 3
+    with ahead.filling():
+        assert ahead.start([(amplifier_into, i32)])
+        worker = ahead._STATE["worker"]
+        assert worker.process.poll() is None
+    assert worker.process.returncode == 0  # it finished, not killed
+    assert _index_files(tmp_path, "amplifier.amplifier_into")

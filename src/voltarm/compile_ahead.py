@@ -10,10 +10,10 @@ here then loads it from the cache instead of compiling it.
 
 Nothing depends on the worker: if it cannot start, fails, is killed or compiled for other
 types, this process compiles what it calls itself, as it would without it. The worker runs only
-within :func:`enabled` (the command line's ``run``, ``check`` and ``warmup``, and a study's
-compilation before its workers start), for kernels the cache does not hold, on two cores or
-more, and with a cache folder that can be written; it is stopped when the command ends (or this
-process exits). ``VOLTARM_COMPILE_AHEAD=0`` turns it off.
+within :func:`enabled` (the command line's ``run`` and ``check``) or :func:`filling`
+(``voltarm warmup``, a study's compilation before its workers start), for kernels the cache
+does not hold, on two cores or more, and with a cache folder that can be written; it is stopped
+when the command ends (or this process exits). ``VOLTARM_COMPILE_AHEAD=0`` turns it off.
 """
 
 from __future__ import annotations
@@ -50,9 +50,9 @@ _STATE: dict[str, Any] = {"depth": 0, "worker": None}
 
 @contextlib.contextmanager
 def enabled() -> Iterator[None]:
-    """Within: :func:`start` may start a worker (the command line's ``run``, ``check`` and
-    ``warmup``). Re-entrant: leaving the outermost stops the worker.
-    On leaving, a worker still compiling is stopped (what it wrote stays in the cache)."""
+    """Within: :func:`start` may start a worker (the command line's ``run`` and ``check``;
+    :func:`filling`). Re-entrant: leaving the outermost stops a worker still compiling (what
+    it wrote stays in the cache)."""
     _STATE["depth"] += 1
     try:
         yield
@@ -60,6 +60,16 @@ def enabled() -> Iterator[None]:
         _STATE["depth"] -= 1
         if _STATE["depth"] == 0:  # the outermost: its worker stops
             _stop()
+
+
+@contextlib.contextmanager
+def filling() -> Iterator[None]:
+    """:func:`enabled`, where the cache is the point and not only the run in it
+    (``voltarm warmup``, a study's compilation before its workers): on a normal exit, every
+    kernel of the worker is waited for (:func:`wait_all`) before it would be stopped."""
+    with enabled():
+        yield
+        wait_all()
 
 
 def _stop() -> None:

@@ -55,6 +55,7 @@ def warmup(config: str | Path | None = None, log: Callable[[str], None] = print)
             a few ticks); default :data:`DEFAULT_EXPERIMENT`.
         log: Where the lines of progress go.
     """
+    from voltarm.compile_ahead import filling
     from voltarm.config import load_config
     from voltarm.control.fuzzy_task_space import FuzzyTaskSpaceController, FuzzyTaskSpaceParams
     from voltarm.experiment import Experiment
@@ -62,7 +63,7 @@ def warmup(config: str | Path | None = None, log: Callable[[str], None] = print)
     from voltarm.sim import simulate
 
     t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory() as tmp:
+    with filling(), tempfile.TemporaryDirectory() as tmp:  # on two cores, as a first run
         if config is None:
             config = Path(tmp) / "warmup.yaml"
             config.write_text(DEFAULT_EXPERIMENT)
@@ -91,7 +92,7 @@ def compile_before_workers(
     point. On two cores (:mod:`voltarm.compile_ahead`, for the command line's studies and
     for ``voltarm.study`` and ``voltarm.tune`` alike). A point that does not build (a bad
     setting) is left to the workers to record."""
-    from voltarm.compile_ahead import enabled, wait_all
+    from voltarm.compile_ahead import filling
     from voltarm.config import load_config
     from voltarm.errors import VoltarmError
     from voltarm.experiment import Experiment
@@ -101,7 +102,6 @@ def compile_before_workers(
     log("compiling the simulation kernels once, before the workers start (first run only)")
     # a point the sweep will refuse, or whose run stops, compiles nothing more: its error is
     # recorded by the sweep itself, so it is not raised here
-    with contextlib.suppress(VoltarmError), enabled():  # on two cores, as a first run
+    with contextlib.suppress(VoltarmError), filling():  # on two cores, as a first run
         exp = Experiment.build(load_config(config, updates={**updates, "duration": 0.005}))
         exp.run()
-        wait_all()  # every kernel of the worker in the cache before the workers start

@@ -18,11 +18,8 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Compile (or load) every kernel; print how long it took."""
-    from voltarm.compile_ahead import enabled, wait_all
     from voltarm.warmup import warmup
 
-    with enabled():  # on two cores, as a first run; the worker's kernels all in the cache
-        seconds = warmup(args.config)
-        wait_all()
+    seconds = warmup(args.config)
     print(f"kernels ready in {seconds:.1f} s; runs load them from the cache from now on")
     return 0

@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from voltarm.kernels.amplifier import amplifier_into
-from voltarm.kernels.dispatch import controller_tick
+from voltarm.kernels.dispatch import TICKS, controller_tick
 from voltarm.kernels.plant import Drive, advance_period_into, extra_blocks
 from voltarm.kernels.rigid_body import Workspace
 from voltarm.kernels.sensor import SensorKernel, measured
@@ -140,6 +140,25 @@ def closed_loop(
         if status != _OK:
             return k, status
     return k1, _OK
+
+
+def callees(
+    x: np.ndarray, path: Reference, plant: PlantKernel, ws: Workspace, ctrl: ControllerKernel,
+    record: StateLog,
+) -> tuple[tuple[Any, tuple[Any, ...]] | None, tuple[Any, tuple[Any, ...]]]:  # fmt: skip
+    """The two kernels :func:`closed_loop` links, each with arguments of the types it calls
+    them with: the controller's tick (None when its type has none registered) and the plant's
+    period :func:`~voltarm.kernels.plant.advance_period_into`. For compiling them before the
+    loop, apart (:mod:`voltarm.compile_ahead`); kept beside the loop's calls."""
+    tick = TICKS.get(type(ctrl.params))
+    measured_x = x if ctrl.sensor is None else ctrl.sensor.out  # what measured() returns
+    tick_job = None if tick is None else (tick, (
+        0, measured_x, path.X_d, path.V_d, path.A_d, ctrl.tree, ctrl.params, ctrl.state,
+        ctrl.log,
+    ))  # fmt: skip
+    period = (x, record.v[0], path.phi[0], plant.lower, plant.upper, plant.h, plant.substeps,
+              plant.tree, plant.circuit, ws)  # fmt: skip
+    return tick_job, (advance_period_into, period)
 
 
 def with_sensor(kernel: ControllerKernel | None, sensor: Any) -> ControllerKernel | None:

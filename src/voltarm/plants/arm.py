@@ -122,8 +122,6 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
         model.armature = np.array(self.electric.armature)
         self._model = model
         self._data = model.createData()
-        # what reference() builds its twin from: the arm's own copies
-        self._friction = (np.array(viscous, dtype=float), np.array(coulomb, dtype=float))
 
     # --- state layout and checks ----------------------------------------------------------
 
@@ -273,8 +271,8 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
         own = ElectricArm.ARM_CLASSES.get(self.backend)
         if isinstance(self, twin) or type(self).derivative is not getattr(own, "derivative", None):
             return self  # Pinocchio's already, or a derivative of its own (a subclass's)
-        viscous, coulomb = self._friction
-        return twin(self.robot, self.motors, None, self._model, viscous, coulomb)
+        e = self.electric
+        return twin(self.robot, self.motors, None, self._model, e.viscous, e.coulomb)
 
     def amplifier(self, v: FloatArray) -> FloatArray:
         """Commanded voltage -> applied voltage, clipped to ``±v_max`` [V]."""

@@ -23,6 +23,9 @@ from voltarm.plants.arm import ElectricArm
 from voltarm.robot import Robot
 
 FloatArray = np.ndarray
+#: Where ``plant_rows``' output rows stand in its arguments (after x, u, the tree, the drive and
+#: the workspace).
+_ROWS_OUT = 5
 
 
 class CompiledArm(ElectricArm, backend="compiled"):
@@ -66,22 +69,23 @@ class CompiledArm(ElectricArm, backend="compiled"):
         """State derivative ``xdot = [qd, qdd, dI/dt, ...]``, the rates of every block of x
         (:meth:`ElectricArm.derivative`), by the kernel that also serves the record's ``psi``
         (one compilation for both)."""
-        x = np.array(x, dtype=float, ndmin=2)
-        out = np.empty_like(x)
+        args = self._rows_args(x, v - phi)
         wait_for(plant_rows)
-        plant_rows(x, np.array(v - phi, dtype=float, ndmin=2), *self._tuples,
-                   tuple(new_workspace(self.n)), out, NO_FRAME, self._no_motion[0],
-                   self._no_motion[1])  # fmt: skip
-        return out[0]
+        plant_rows(*args)
+        return args[_ROWS_OUT][0]
 
     def rows_job(self) -> tuple[Any, tuple[Any, ...]]:
         """``plant_rows`` and arguments of the types :meth:`derivative` and the record's
         ``psi`` call it with (one compilation): for compiling it ahead
         (:mod:`voltarm.compile_ahead`)."""
-        x = np.zeros((1, self.state_size))
-        return plant_rows, (x, np.zeros((1, self.n)), *self._tuples,
-                            tuple(new_workspace(self.n)), np.empty_like(x), NO_FRAME,
-                            *self._no_motion)  # fmt: skip
+        return plant_rows, self._rows_args(np.zeros(self.state_size), np.zeros(self.n))
+
+    def _rows_args(self, x: FloatArray, u: FloatArray) -> tuple[Any, ...]:
+        """``plant_rows``' arguments for one state x and circuit input u, no frame wanted."""
+        x = np.array(x, dtype=float, ndmin=2)
+        return (x, np.array(u, dtype=float, ndmin=2), *self._tuples,
+                tuple(new_workspace(self.n)), np.empty_like(x), NO_FRAME,
+                *self._no_motion)  # fmt: skip
 
     def _rk4(self, x: FloatArray, u: FloatArray, h: float, substeps: int) -> FloatArray:
         return rk4(x, np.asarray(u, dtype=float), h, substeps, *self._tuples)

@@ -17,8 +17,6 @@ import numpy as np
 
 import voltarm.compile_ahead as ahead
 from voltarm.kernels import loop as compiled_loop
-from voltarm.kernels.dispatch import TICKS
-from voltarm.kernels.plant import advance_period_into
 from voltarm.kernels.rigid_body import new_workspace
 from voltarm.plants import CompiledPlant, Plant
 from voltarm.sim.controller import Controller
@@ -187,30 +185,24 @@ class CompiledTicks:
 
 def _compile_ahead(ticks: CompiledTicks, plant: CompiledPlant) -> None:
     """On a first run (:mod:`voltarm.compile_ahead`), before the closed loop is compiled: the
-    plant's period (:func:`~voltarm.kernels.plant.advance_period_into`) and then its rows
-    (``plant.rows_job``) compiled in a worker while the controller's tick is compiled here;
-    the loop, which links the tick and the period, is compiled once the period is in the
-    cache. Measured on 2 cores (``bench/results/startup_issue19d.json``): a first run of
-    Simulation 1 in 14.9 s instead of 27.4 s."""
+    plant's period and then its rows (``plant.rows_job``) compiled in a worker while the
+    controller's tick is compiled here (:func:`voltarm.kernels.loop.callees`); the loop, which
+    links the tick and the period, is compiled once the period is in the cache. Measured on 2
+    cores (``bench/results/startup_issue19d.json``): a first run of Simulation 1 in 14.9 s
+    instead of 27.4 s."""
     loop_args = (0, 0, ticks.x, ticks.refs, ticks.plant, ticks.ws, ticks.kernel, ticks.record)
     if not ahead.wanted() or not ahead.needs_compiling(compiled_loop.closed_loop, loop_args):
         return
-    pk, kernel, refs = ticks.plant, ticks.kernel, ticks.refs
-    period = (ticks.x, ticks.record.v[0], refs.phi[0], pk.lower, pk.upper, pk.h, pk.substeps,
-              pk.tree, pk.circuit, ticks.ws)  # fmt: skip
-    jobs = [(advance_period_into, period)]
+    tick, period = compiled_loop.callees(*loop_args[2:])
+    jobs = [period]
     rows = getattr(plant, "rows_job", None)  # CompiledArm's: its derivative's and psi's kernel
     if callable(rows):
         jobs.append(rows())
     if not ahead.start(jobs):
         return
-    tick = TICKS.get(type(kernel.params))
     if tick is not None:
-        measured = ticks.x if kernel.sensor is None else kernel.sensor.out
-        ahead.compile_here(tick, (0, measured, refs.X_d, refs.V_d, refs.A_d,
-                                          kernel.tree, kernel.params, kernel.state,
-                                          kernel.log))  # fmt: skip
-    ahead.wait_for(advance_period_into)
+        ahead.compile_here(*tick)
+    ahead.wait_for(period[0])
 
 
 def run_segment(
