@@ -49,8 +49,7 @@ class DriveLimits:
         Raises:
             MotorParameterError: On an unknown key, no key, or a value not positive.
         """
-        given_keys("saturation", keys, tuple(LIMIT_KEYS), source)
-        if all(keys.get(k) is None for k in LIMIT_KEYS):
+        if not given_keys("saturation", keys, tuple(LIMIT_KEYS), source):
             raise MotorParameterError(
                 "saturation",
                 "no limit given",

@@ -118,9 +118,10 @@ class LuGre:
     def mean_torque(self, z0: FloatArray, w: FloatArray, h: float) -> FloatArray:
         """The friction torque at the motor shafts averaged over a step of h from ``z0`` at the
         held speed w [N m]; ``h = 0``: the instantaneous ``stiffness z + damping dz/dt``."""
-        x = self.decay(w) * h
+        a = self.decay(w)
+        x = a * h
         p1, p2 = phi1(x), phi2(x)
-        drive = self.decay(w) * z0 + w
+        drive = a * z0 + w
         return self.stiffness * z0 + (self.stiffness * h * p2 + self.damping * p1) * drive
 
     def advance(self, z0: FloatArray, w: FloatArray, h: float) -> FloatArray:

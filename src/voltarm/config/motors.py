@@ -92,9 +92,10 @@ def _thermal(motors: MotorTable, sheets: list[Datasheet] | None, names: Sequence
              if v is not None and k != "nodes"}  # fmt: skip
     housing = any(k.startswith("housing_") for k in given)
     nodes = 2 if housing else motors.thermal.nodes  # a housing given is the second node
-    if sheets is not None and all(s.thermal(nodes) for s in sheets):
-        for key in sheets[0].thermal(nodes):
-            keys[key] = [s.thermal(nodes)[key] for s in sheets]
+    tables = [s.thermal(nodes) for s in sheets] if sheets is not None else []
+    if tables and all(tables):
+        for key in tables[0]:
+            keys[key] = [t[key] for t in tables]
     elif nodes == 2 and not housing:
         raise MotorParameterError("thermal.nodes", "2 needs catalogue motors whose datasheets "
                                   "give both thermal resistances and time constants",

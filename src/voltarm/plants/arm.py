@@ -246,12 +246,17 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
         if e.lugre is None:
             return None
         assert e.gear is not None
-        D = pin.crba(self._model, self._data, np.asarray(x[: self.n], dtype=float))
-        D = np.triu(D) + np.triu(D, 1).T  # crba fills the upper triangle
+        D = self._inertia(np.asarray(x[: self.n], dtype=float))
         damping = np.asarray(e.lugre.stage_damping(h) / e.gear**2, dtype=float)
         root = np.sqrt(damping)  # D^-1 C is similar to the symmetric C^1/2 D^-1 C^1/2
         sym = root[:, None] * np.linalg.inv(D) * root[None, :]
         return np.asarray(np.linalg.eigvalsh(sym), dtype=float)
+
+    def _inertia(self, q: FloatArray) -> FloatArray:
+        """The joint inertia D(q) with the rotors as armature (Pinocchio's ``crba``, which
+        fills the upper triangle, made symmetric)."""
+        D = pin.crba(self._model, self._data, q)
+        return np.asarray(np.triu(D) + np.triu(D, 1).T)
 
     def limit_violation(self, q: FloatArray, check_limits: bool = True) -> int | None:
         """The first joint outside its limits (:meth:`ElectricModel.limit_violation`)."""
@@ -350,8 +355,7 @@ class ElectricArm(metaclass=_BuiltByTheFactory):
         plant's bodies."""
         q, qd, current = self.split(np.asarray(x, dtype=float))
         model, data = self._model, self._data
-        M = pin.crba(model, data, q)
-        M = np.triu(M) + np.triu(M, 1).T - np.diag(model.armature)
+        M = self._inertia(q) - np.diag(model.armature)  # the links' alone
         kinetic = 0.5 * float(qd @ M @ qd)
         potential = float(pin.computePotentialEnergy(model, data, q))
         rotor = 0.5 * float(np.sum(self.electric.armature * qd**2))

@@ -46,8 +46,9 @@ class PinocchioArm(ElectricArm, backend="pinocchio"):
             parts.append(electric.thermal.housing_rate(temp, housing))
         if z is not None:
             assert electric.lugre is not None and electric.gear is not None
-            rate = electric.lugre.rate(z, qd / electric.gear)
-            parts.append(np.zeros(n) if h_mean > 0.0 else rate)
+            parts.append(
+                np.zeros(n) if h_mean > 0.0 else electric.lugre.rate(z, qd / electric.gear)
+            )
         return np.concatenate(parts)
 
     def _rk4(self, x: FloatArray, u: FloatArray, h: float, substeps: int) -> FloatArray:
