@@ -377,21 +377,32 @@ def test_a_worker_that_does_not_answer_in_time_is_stopped(
         assert time.perf_counter() - start < 5.0
 
 
+@pytest.fixture
+def worker_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A fresh numba cache for the worker (not the user's), the switch unset."""
+    monkeypatch.delenv(ahead.SWITCH, raising=False)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    return tmp_path
+
+
+def _start_worker(dtype: Any) -> Any:
+    """A worker started on ``amplifier_into`` for arrays of ``dtype`` (a signature this
+    process never compiles): its handle."""
+    assert ahead.start([(amplifier_into, (np.zeros(2, dtype=dtype),) * 3)])
+    return ahead._STATE["worker"]
+
+
 def test_wait_all_returns_when_every_kernel_of_the_worker_is_in_the_cache(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    worker_cache: Path,
 ) -> None:
     """``voltarm warmup`` waits for the worker's last kernel (a run that does not call it would
     otherwise stop the worker before it is written)."""
-    monkeypatch.delenv(ahead.SWITCH, raising=False)
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
-    u8 = (np.zeros(2, dtype=np.uint8),) * 3
     with ahead.enabled():
-        assert ahead.start([(amplifier_into, u8)])
-        worker = ahead._STATE["worker"]
+        worker = _start_worker(np.uint8)
         ahead.wait_all()
         assert worker.done[AMPLIFIER].is_set()
     assert worker.process.wait(timeout=30) == 0  # it finished: not killed on leaving
-    assert _index_files(tmp_path, "amplifier.amplifier_into")
+    assert _index_files(worker_cache, "amplifier.amplifier_into")
 
 
 def test_no_worker_on_one_core_nor_for_types_it_cannot_be_handed(
@@ -421,17 +432,11 @@ def test_no_worker_on_one_core_nor_for_types_it_cannot_be_handed(
         assert ahead._STATE["worker"] is None
 
 
-def test_filling_lets_the_worker_finish_before_it_stops_it(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_filling_lets_the_worker_finish_before_it_stops_it(worker_cache: Path) -> None:
     """``filling()`` (``voltarm warmup``, a study before its workers): leaving it waits for
     the worker's kernels, where leaving ``enabled()`` would kill it (the test above)."""
-    monkeypatch.delenv(ahead.SWITCH, raising=False)
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
-    i32 = (np.zeros(2, dtype=np.int32),) * 3
     with ahead.filling():
-        assert ahead.start([(amplifier_into, i32)])
-        worker = ahead._STATE["worker"]
+        worker = _start_worker(np.int32)
         assert worker.process.poll() is None
     assert worker.process.returncode == 0  # it finished, not killed
-    assert _index_files(tmp_path, "amplifier.amplifier_into")
+    assert _index_files(worker_cache, "amplifier.amplifier_into")
